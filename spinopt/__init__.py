@@ -1,0 +1,17 @@
+"""spinopt: spin-rate and misalignment-budget design for spin-stabilised solid-rocket stages.
+
+After NASA TR R-110 (Buglia, Young, Timmons, Brinkworth, 1961), on CasADi. SI units inside.
+"""
+
+from .errors import ProblemError, SpinoptError
+from .problem import Problem, load_problem, problem_from_dict
+from .simulate import MODELS, Sweep, Trajectory, simulate, sweep
+from .vehicle import DISTURBANCE_NAMES, PARAM_NAMES, Disturbance, Disturbances, Profile, Vehicle
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "DISTURBANCE_NAMES", "MODELS", "PARAM_NAMES", "Disturbance", "Disturbances", "Problem",
+    "ProblemError", "Profile", "SpinoptError", "Sweep", "Trajectory", "Vehicle", "load_problem",
+    "problem_from_dict", "simulate", "sweep", "__version__",
+]

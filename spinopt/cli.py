@@ -1,0 +1,178 @@
+"""The ``spinopt`` command line: a thin layer over the Python API.
+
+Exit codes: 0 success, 1 a result that failed (numerically, or an infeasible design), 2 bad input
+(the message says what and how to fix it; no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from .errors import SpinoptError
+
+RPM = 2 * math.pi / 60
+
+
+def _quantity(text: str, dimension: str, option: str) -> float:
+    from .units import parse_quantity
+
+    return parse_quantity(text, dimension, path="command line", key=option)
+
+
+def _models(text: str) -> list[str]:
+    from .simulate import MODELS, check_choice
+
+    return [check_choice(m.strip(), MODELS, "--model") for m in text.split(",") if m.strip()]
+
+
+def _print_warnings(warnings) -> None:
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+
+
+class _Progress:
+    """A one-line progress counter on a terminal; silent when stderr is not a terminal."""
+
+    def __init__(self, label: str):
+        self.label = label
+        self.active = sys.stderr.isatty()
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.active:
+            end = "\n" if done == total else ""
+            print(f"\r{self.label}: {done}/{total}", end=end, file=sys.stderr, flush=True)
+
+
+def cmd_simulate(args) -> int:
+    from .problem import load_problem
+    from .simulate import simulate
+
+    problem = load_problem(args.problem)
+    spin = None if args.spin_rate is None else _quantity(args.spin_rate, "angular_rate", "--spin-rate")
+    models = _models(args.model)
+    if len(models) != 1:
+        raise SpinoptError("simulate takes one --model (use sweep to compare models)")
+    traj = simulate(problem, spin, model=models[0], integrator=args.integrator,
+                    steps_per_revolution=args.steps_per_revolution)
+    if args.plot:
+        traj.plot(args.plot)
+    if args.json:
+        print(json.dumps(traj.to_dict(), indent=2))
+    else:
+        fin = traj.final()
+        rows = [
+            ("problem", problem.name),
+            ("model", f"{traj.model} ({traj.info.get('integrator', '')}, {traj.info.get('steps', '')} steps)"
+             if traj.model == "sixdof" else traj.model),
+            ("spin rate", f"{traj.spin_rate_rpm:.6g} rpm"),
+            ("sigma at burnout", f"{traj.sigma_final_deg:.6g} deg"),
+            ("gamma, lambda at burnout", f"{math.degrees(fin['gamma']):.6g} deg, "
+                                         f"{math.degrees(fin['lambda']):.6g} deg"),
+            ("peak body tilt", f"{math.degrees(float(np.max(traj['body_tilt']))):.6g} deg"),
+            ("peak angle of attack", f"{math.degrees(float(np.max(traj['angle_of_attack']))):.6g} deg"),
+            ("speed at burnout", f"{fin['speed']:.6g} m/s"),
+            ("run time", f"{traj.info.get('seconds', float('nan')) * 1e3:.3g} ms"),
+        ]
+        width = max(len(k) for k, _ in rows)
+        for k, v in rows:
+            print(f"{k:<{width}}  {v}")
+        if args.plot:
+            print(f"{'plot':<{width}}  {args.plot}")
+    _print_warnings(traj.warnings)
+    return 0 if traj.success else 1
+
+
+def cmd_sweep(args) -> int:
+    from .problem import load_problem
+    from .simulate import sweep
+
+    problem = load_problem(args.problem)
+    lo = _quantity(args.spin_range[0], "angular_rate", "--spin-range")
+    hi = _quantity(args.spin_range[1], "angular_rate", "--spin-range")
+    if not 0 <= lo < hi:
+        raise SpinoptError(f"command line: --spin-range: need 0 <= low < high; got "
+                           f"{lo / RPM:g} rpm to {hi / RPM:g} rpm: give the lower spin first")
+    if args.points < 2:
+        raise SpinoptError(f"command line: --points: need at least 2 points; got {args.points}")
+    rates = np.linspace(lo, hi, args.points)
+    result = sweep(problem, rates, models=_models(args.model),
+                   steps_per_revolution=args.steps_per_revolution, progress=_Progress("sweep"))
+    if args.plot:
+        result.plot(args.plot)
+    if args.json:
+        out = result.to_dict()
+        if args.gains:
+            if result.gains is None:
+                raise SpinoptError("--gains needs the linear model in --model")
+            from .vehicle import DISTURBANCE_NAMES
+
+            out["gains"] = {name: {"real": result.gains[:, i].real.tolist(),
+                                   "imag": result.gains[:, i].imag.tolist()}
+                            for i, name in enumerate(DISTURBANCE_NAMES)}
+        print(json.dumps(out, indent=2))
+    else:
+        models = result.models
+        print(f"{problem.name}: sigma at burnout [deg]")
+        print(f"{'spin [rpm]':>11}" + "".join(f"{m:>14}" for m in models))
+        for i, rpm in enumerate(result.spin_rate_rpm):
+            print(f"{rpm:>11.5g}" + "".join(f"{result.sigma_deg[m][i]:>14.6g}" for m in models))
+        if args.plot:
+            print(f"plot: {args.plot}")
+    _print_warnings(result.warnings)
+    return 0 if result.success else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="spinopt",
+        description="Spin-rate and misalignment-budget design for spin-stabilised solid-rocket "
+                    "stages (after NASA TR R-110). Problem files: see problems/README.md.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def common(p, model_default="sixdof"):
+        p.add_argument("problem", metavar="PROBLEM", help="problem file (YAML)")
+        p.add_argument("--model", default=model_default,
+                       help="sixdof (truth), linear (small-angle) or r110 (closed form); "
+                            "sweep takes a comma list. Default: %(default)s")
+        p.add_argument("--steps-per-revolution", type=int, default=40, metavar="N",
+                       help="RK4 steps per revolution of the fastest rotation (default %(default)s)")
+        p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+        p.add_argument("--plot", metavar="FILE.png", help="write the plot to this file")
+
+    p = sub.add_parser("simulate", help="simulate one burn and report sigma at burnout",
+                       description="Simulate one burn and report sigma at burnout.")
+    common(p)
+    p.add_argument("--spin-rate", metavar="QUANTITY", help='spin rate, e.g. "120 rpm" (default: the file\'s)')
+    p.add_argument("--integrator", default="rk", choices=("rk", "cvodes"),
+                   help="6-DOF integrator: fixed-step RK4 (fast) or adaptive CVODES (cross-check)")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("sweep", help="sigma at burnout against spin rate",
+                       description="sigma at burnout against spin rate, for one or more models.")
+    common(p)
+    p.add_argument("--spin-range", nargs=2, required=True, metavar=("LOW", "HIGH"),
+                   help='spin-rate range, e.g. "40 rpm" "400 rpm"')
+    p.add_argument("--points", type=int, default=25, help="number of spin rates (default %(default)s)")
+    p.add_argument("--gains", action="store_true",
+                   help="with --json and the linear model: per-disturbance complex gains")
+    p.set_defaults(func=cmd_sweep)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except SpinoptError as exc:
+        print(f"spinopt: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

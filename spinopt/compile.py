@@ -1,0 +1,108 @@
+"""Compile CasADi functions to native code with the system C compiler, cached on disk.
+
+CasADi's virtual machine interprets an expression graph; the same graph generated as C and built
+with ``-O2`` runs tens of times faster. The shared library is named by the SHA-256 of its C source,
+so a second run (or a second process) loads it instead of compiling, and two different vehicles
+never collide. Without a compiler the caller gets the uncompiled functions and a warning.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+from .errors import SpinoptError
+
+# -O2 rather than -O3: measured on the 6-DOF block, -O3 compiles slower and runs no faster.
+DEFAULT_FLAGS = ("-O2", "-fPIC", "-shared")
+
+
+def cache_dir() -> Path:
+    """Where compiled libraries live: $SPINOPT_CACHE, else $XDG_CACHE_HOME/spinopt, else ~/.cache."""
+    env = os.environ.get("SPINOPT_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "spinopt"
+
+
+def find_compiler() -> str | None:
+    """The C compiler to use: $CC if set and found, else cc, gcc or clang on PATH."""
+    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if name and shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def sanitize(name: str) -> str:
+    """A C identifier / file stem from any string (export names come from users)."""
+    out = re.sub(r"[^A-Za-z0-9_]", "_", name)
+    return out if out and not out[0].isdigit() else "f_" + out
+
+
+def generate_c(functions: list[ca.Function], stem: str, *, real: str = "double",
+               with_header: bool = False, directory: str | Path | None = None) -> Path:
+    """Write C source for ``functions`` as ``stem.c`` (and ``stem.h``) in ``directory``."""
+    directory = Path(directory or tempfile.mkdtemp(prefix="spinopt_"))
+    directory.mkdir(parents=True, exist_ok=True)
+    opts = {"with_header": with_header, "casadi_real": real}
+    cg = ca.CodeGenerator(sanitize(stem) + ".c", opts)
+    for f in functions:
+        cg.add(f)
+    cwd = os.getcwd()
+    try:  # CodeGenerator writes into the current directory unless given a prefix
+        cg.generate(str(directory) + os.sep)
+    finally:
+        os.chdir(cwd)
+    return directory / (sanitize(stem) + ".c")
+
+
+def build_shared_library(source: Path, library: Path, compiler: str | None = None,
+                         flags: tuple[str, ...] = DEFAULT_FLAGS) -> Path:
+    """Compile ``source`` into ``library``; arguments go as a list, never through a shell."""
+    compiler = compiler or find_compiler()
+    if compiler is None:
+        raise SpinoptError(
+            "no C compiler found (looked for $CC, cc, gcc, clang): install one, for example "
+            "'apt-get install gcc' on Debian or Ubuntu, or set CC to its path"
+        )
+    library.parent.mkdir(parents=True, exist_ok=True)
+    tmp = library.with_suffix(f".{os.getpid()}.tmp")
+    cmd = [compiler, *flags, str(source), "-o", str(tmp), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise SpinoptError(f"C compiler failed ({' '.join(cmd)}):\n{proc.stderr.strip()[:2000]}")
+    os.replace(tmp, library)  # atomic, so concurrent processes never load a half-written file
+    return library
+
+
+def compile_functions(functions: list[ca.Function], stem: str) -> tuple[dict[str, ca.Function], str | None]:
+    """Native versions of ``functions`` by name, loaded from the disk cache or compiled now.
+
+    Returns ``(functions_by_name, warning)``. The warning is ``None`` on success; when no compiler
+    is found or compilation fails the original (virtual-machine) functions come back with it.
+    """
+    vm = {f.name(): f for f in functions}
+    if os.environ.get("SPINOPT_NO_COMPILE"):
+        return vm, None
+    compiler = find_compiler()
+    if compiler is None:
+        return vm, ("no C compiler found: running CasADi's virtual machine, about 20x slower; "
+                    "install gcc (or set CC) for compiled speed")
+    with tempfile.TemporaryDirectory(prefix="spinopt_") as tmp:
+        source = generate_c(functions, stem, directory=tmp)
+        digest = hashlib.sha256(source.read_bytes() + " ".join(DEFAULT_FLAGS).encode()).hexdigest()[:20]
+        library = cache_dir() / f"{sanitize(stem)}_{digest}.so"
+        if not library.exists():
+            try:
+                build_shared_library(source, library, compiler)
+            except (SpinoptError, OSError) as exc:
+                return vm, f"compilation failed, running CasADi's virtual machine instead: {exc}"
+    return {name: ca.external(name, str(library)) for name in vm}, None

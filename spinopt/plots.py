@@ -1,0 +1,84 @@
+"""Figures an engineer puts in a report. Every function returns the figure and never shows it.
+
+The figure layouts mirror NASA TR R-110: body attitude theta against psi (fig. 3), sigma against
+time (fig. 4), pitch and yaw Euler angles against time (figs. 5, 6), and sigma at burnout against
+spin rate (figs. 7 to 16).
+"""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless-safe; the CLI and CI have no display
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+RPM = 2 * math.pi / 60
+MODEL_LABELS = {"sixdof": "6-DOF (truth)", "linear": "linear small-angle", "r110": "R-110 closed form"}
+MODEL_STYLES = {"sixdof": dict(color="k", lw=1.8), "linear": dict(color="tab:blue", ls="--", lw=1.4),
+                "r110": dict(color="tab:red", ls=":", lw=1.6)}
+
+
+def _finish(fig, path):
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=130)
+    return fig
+
+
+def _title(result, what: str) -> str:
+    name = result.problem.name if result.problem is not None else "stage"
+    return f"{name}: {what}"
+
+
+def plot_trajectory(traj, path=None):
+    """Four panels: attitude (R-110 fig. 3), sigma (fig. 4), pitch and yaw (figs. 5, 6)."""
+    t = traj.time
+    o = traj.outputs
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8))
+    ax = axes[0, 0]
+    # R-110 fig. 3 shows the last seconds of burning; show the last third of the burn.
+    last = t >= t[-1] * 2 / 3
+    ax.plot(np.degrees(o["yaw"][last]), np.degrees(o["pitch"][last]), lw=0.9)
+    ax.set_xlabel("yaw Euler angle psi [deg]")
+    ax.set_ylabel("pitch Euler angle theta [deg]")
+    ax.set_title("body attitude, last third of burn (cf. R-110 fig. 3)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+
+    ax = axes[0, 1]
+    ax.plot(t, np.degrees(o["sigma"]), color="k", lw=1.2)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("sigma [deg]")
+    ax.set_title(f"velocity-vector deviation (cf. R-110 fig. 4); burnout {traj.sigma_final_deg:.4g} deg")
+    ax.grid(True, alpha=0.3)
+
+    for ax, key, label, fig_no in ((axes[1, 0], "pitch", "pitch Euler angle theta", 5),
+                                   (axes[1, 1], "yaw", "yaw Euler angle psi", 6)):
+        ax.plot(t, np.degrees(o[key]), lw=0.9)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(f"{label} [deg]")
+        ax.set_title(f"{label} (cf. R-110 fig. {fig_no})")
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(_title(traj, f"{MODEL_LABELS.get(traj.model, traj.model)}, "
+                              f"{traj.spin_rate_rpm:.4g} rpm"))
+    return _finish(fig, path)
+
+
+def plot_sweep(sweep, path=None, *, title: str | None = None, tolerance_deg: float | None = None):
+    """sigma at burnout against spin rate, one curve per model (R-110 figs. 7 to 16 form)."""
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    rpm = sweep.spin_rate_rpm
+    for model, sig in sweep.sigma_deg.items():
+        ax.plot(rpm, sig, label=MODEL_LABELS.get(model, model), **MODEL_STYLES.get(model, {}))
+    if tolerance_deg is not None:
+        ax.axhline(tolerance_deg, color="tab:green", ls="-.", label=f"tolerance {tolerance_deg:g} deg")
+    ax.set_xlabel("spin rate p0 [rpm]")
+    ax.set_ylabel("sigma at burnout [deg]")
+    ax.set_ylim(bottom=0)
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    ax.set_title(title or _title(sweep, "velocity deviation at burnout against spin rate"))
+    return _finish(fig, path)

@@ -1,0 +1,228 @@
+"""The 6-DOF truth model against exact solutions, a published case, CVODES and invariants.
+
+Vehicles are built directly in SI here so these tests stand on the dynamics alone; the problem
+files are tested in test_problem.py and end to end in test_cli.py.
+"""
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+from scipy.special import fresnel
+
+from spinopt.problem import Problem
+from spinopt.simulate import simulate, sixdof_model
+from spinopt.sixdof import N_STATES, SixDof, cvodes_integrator, initial_state, steps_for
+from spinopt.vehicle import Disturbance, Disturbances, Profile, Vehicle
+
+RPM = 2 * math.pi / 60
+DEG = math.pi / 180
+
+SCOUT = Vehicle(
+    burn_time=30.0, thrust=Profile.constant(17.3e3), mass=Profile.linear(304.3, 97.5, 30.0),
+    roll_inertia=Profile.linear(8.8, 2.8, 30.0), transverse_inertia=Profile.linear(79.0, 25.0, 30.0),
+    nozzle_distance=Profile.constant(0.9), initial_speed=4850.0, nozzle_exit_radius=0.15)
+SCOUT_DAMPED = Vehicle(**{**SCOUT.__dict__, "jet_damping": "mass_flow"})
+ALL_DISTURBANCES = Disturbances(
+    thrust_misalignment=Disturbance(0.1 * DEG, 0.3),
+    thrust_offset=Disturbance(0.5e-3, 1.1),
+    principal_axis_misalignment=Disturbance(0.1 * DEG, 2.0),
+    initial_pitch_rate=Disturbance(0.5 * DEG, -0.7),
+)
+
+
+def problem(vehicle, disturbances, spin_rpm, gravity=(0.0, 0.0, 0.0)):
+    return Problem(name="test stage", source="tests", vehicle=vehicle, disturbances=disturbances,
+                   spin_rate=spin_rpm * RPM, gravity=gravity)
+
+
+def cvodes_sigma(vehicle, params, gravity=(0.0, 0.0, 0.0)):
+    f = cvodes_integrator(vehicle, gravity, np.array([0.0, vehicle.burn_time]))
+    xf = np.array(f(x0=initial_state(vehicle, ca.DM(params)), p=params)["xf"]).ravel()
+    return math.atan2(math.hypot(xf[4], xf[5]), xf[3]), xf
+
+
+def test_torque_free_axisymmetric_body_keeps_invariants():
+    """Exact: a torque-free, constant-mass axisymmetric body keeps |H|, energy and spin, and its
+    transverse rate turns at (1 - Ix/I) p in body axes (Euler's equations, closed form)."""
+    ix, it, p0, q0 = 2.0, 10.0, 12.0, 0.3
+    veh = Vehicle(burn_time=10.0, thrust=Profile.constant(0.0), mass=Profile.constant(100.0),
+                  roll_inertia=Profile.constant(ix), transverse_inertia=Profile.constant(it),
+                  nozzle_distance=Profile.constant(1.0), initial_speed=100.0)
+    prob = problem(veh, Disturbances(initial_pitch_rate=Disturbance(q0)), p0 / RPM)
+    # RK4 is not symplectic: |H| and energy drift by its truncation error, ~1e-9 at 100 steps a turn.
+    traj = simulate(prob, compile=False, steps_per_revolution=100)
+    p, q, r = (traj.outputs["spin"], *(np.array(sixdof_model(veh, (0, 0, 0), False).record(
+        prob.disturbances.params(p0), traj.info["steps"])[1][11:13])))
+    h = np.sqrt((ix * p) ** 2 + (it * q) ** 2 + (it * r) ** 2)
+    energy = 0.5 * (ix * p**2 + it * (q**2 + r**2))
+    assert np.max(np.abs(h / h[0] - 1)) < 1e-8
+    assert np.max(np.abs(energy / energy[0] - 1)) < 1e-8
+    assert np.max(np.abs(p - p0)) < 1e-12
+    lam = (1 - ix / it) * p0
+    t = traj.time
+    assert np.max(np.abs(q - q0 * np.cos(lam * t))) < 1e-5 * q0  # RK4 phase error, ~5e-6 rad
+    assert np.max(np.abs(r + q0 * np.sin(lam * t))) < 1e-5 * q0
+    assert np.max(np.abs(traj.outputs["quaternion_norm"] - 1)) < 1e-7
+
+
+def test_non_spinning_body_with_thrust_offset_matches_fresnel_closed_form():
+    """Exact: constant T, m, I and an offset d at azimuth 0 give the moment -d T about z, so the
+    yaw angle is psi = -a t^2 with a = d T / (2 I), and v_y = (T/m) int sin(psi) (Fresnel)."""
+    thrust, mass, it, d, tb, v0 = 1000.0, 200.0, 50.0, 2e-4, 20.0, 1000.0  # yaw reaches -0.8 rad
+    veh = Vehicle(burn_time=tb, thrust=Profile.constant(thrust), mass=Profile.constant(mass),
+                  roll_inertia=Profile.constant(5.0), transverse_inertia=Profile.constant(it),
+                  nozzle_distance=Profile.constant(1.0), initial_speed=v0)
+    prob = problem(veh, Disturbances(thrust_offset=Disturbance(d)), 0.0)
+    traj = simulate(prob, compile=False)
+    a = d * thrust / (2 * it)
+    scale = math.sqrt(math.pi / (2 * a))
+    s_f, c_f = fresnel(tb / scale)
+    vx = v0 + thrust / mass * scale * c_f
+    vy = -thrust / mass * scale * s_f
+    v = traj.outputs["velocity"][:, -1]
+    assert v[0] == pytest.approx(vx, rel=1e-8)
+    assert v[1] == pytest.approx(vy, rel=1e-8)
+    assert abs(v[2]) < 1e-12
+    assert traj.outputs["yaw"][-1] == pytest.approx(-a * tb**2, rel=1e-10)
+
+
+def _cylinder(exit_radius):
+    """Eke and Nanjangud's uniformly burning cylinder (reference-data.md)."""
+    rho, length, radius, mdot, tb = 1020.0, 1.0, 1.0, 32.04, 99.0
+    h = length / 2
+    m0 = rho * math.pi * radius**2 * length
+    mf = m0 - mdot * tb
+    k1sq = radius**2 / 4 + h**2 / 3
+    k3sq = radius**2 / 2
+    return Vehicle(
+        burn_time=tb, thrust=Profile.constant(mdot * 5.0), mass=Profile.linear(m0, mf, tb),
+        roll_inertia=Profile.linear(m0 * k3sq, mf * k3sq, tb),
+        transverse_inertia=Profile.linear(m0 * k1sq, mf * k1sq, tb),
+        nozzle_distance=Profile.constant(h), initial_speed=10.0,
+        nozzle_exit_radius=exit_radius, jet_damping="mass_flow"), m0, k1sq, h
+
+
+def test_eke_nanjangud_uniform_burn_cylinder_transverse_rate_decay():
+    """Published: Nanjangud and Eke (J. Astronaut. Sci. 64(2), 2017), uniformly burning cylinder:
+    |omega_t| = omega0 (m/m0)^(2 h^2 / (3 k1^2)) = 0.2 (m/m0)^0.5, spin constant; 0.0200 rad/s at
+    burnout. Exhaust through the whole aft face (exit radius R)."""
+    veh, m0, k1sq, h = _cylinder(exit_radius=1.0)
+    exponent = 2 * h**2 / (3 * k1sq)
+    assert exponent == pytest.approx(0.5)
+    # spin 0.3 rad/s, transverse 0.2 rad/s
+    prob = problem(veh, Disturbances(initial_pitch_rate=Disturbance(0.2)), 0.3 / RPM)
+    traj = simulate(prob, compile=False)
+    ratio = veh.mass.sample(traj.time) / m0
+    expected = 0.2 * ratio**exponent
+    # RK4 truncation grows as m -> 0.01 m0 (c/I ~ 1/m); 1e-5 relative over the whole burn.
+    assert np.max(np.abs(traj.outputs["transverse_rate"] / expected - 1)) < 1e-5
+    # The published 0.0200 rad/s is rounded: m/m0 is 0.01013 at 99 s, so 0.2 sqrt(m/m0) = 0.02013.
+    assert traj.outputs["transverse_rate"][-1] == pytest.approx(0.0200, abs=2e-4)
+    assert np.max(np.abs(traj.outputs["spin"] - 0.3)) < 1e-12
+
+
+def test_point_exit_damping_makes_the_cylinder_anti_damped():
+    """Published (same source): without the exit-radius term R-110's point-exit c' is negative for
+    this cylinder, c' = mdot (h^2 - k1^2) < 0, and the transverse rate grows."""
+    veh, m0, k1sq, h = _cylinder(exit_radius=0.0)
+    prob = problem(veh, Disturbances(initial_pitch_rate=Disturbance(0.2)), 0.3 / RPM)
+    traj = simulate(prob, compile=False)
+    assert traj.outputs["transverse_rate"][-1] > 0.2
+    ratio = veh.mass.sample(traj.time[-1]) / m0
+    # c'/I = -mdot (h^2 - k1^2) / (m k1^2) => |omega_t| ~ (m/m0)^((h^2 - k1^2)/k1^2)
+    assert traj.outputs["transverse_rate"][-1] == pytest.approx(0.2 * ratio ** ((h**2 - k1sq) / k1sq), rel=1e-5)
+
+
+@pytest.mark.parametrize("vehicle", [SCOUT, SCOUT_DAMPED], ids=["undamped", "mass_flow"])
+def test_rk4_matches_cvodes(vehicle):
+    """Independent method: fixed-step RK4 (fine step) against adaptive CVODES, 1e-6 relative in sigma,
+    all four disturbances at once."""
+    sim = SixDof.build(vehicle)
+    params = ALL_DISTURBANCES.params(120 * RPM)
+    n = steps_for(vehicle, 120 * RPM, steps_per_revolution=128)
+    rk = sim.sigma_final(params, n)
+    cv, _ = cvodes_sigma(vehicle, params)
+    assert rk == pytest.approx(cv, rel=1e-6)
+
+
+@pytest.mark.parametrize("spin_rpm", [40, 120, 400])
+@pytest.mark.parametrize("name", ["thrust_misalignment", "thrust_offset", "principal_axis_misalignment",
+                                  "initial_pitch_rate"])
+def test_default_step_keeps_sigma_within_1e4_of_cvodes(name, spin_rpm):
+    """Independent method: the default 40 steps per revolution stays within 1e-4 relative of CVODES
+    for each disturbance alone (the accuracy the default promises)."""
+    sim = sixdof_model(SCOUT, (0.0, 0.0, 0.0))
+    params = ALL_DISTURBANCES.only(name).params(spin_rpm * RPM)
+    q0 = ALL_DISTURBANCES.only(name).initial_pitch_rate.value
+    rk = sim.sigma_final(params, steps_for(SCOUT, spin_rpm * RPM, q0))
+    cv, _ = cvodes_sigma(SCOUT, params)
+    assert rk == pytest.approx(cv, rel=1e-4)
+
+
+def test_cvodes_integrator_option_agrees_with_rk():
+    """Independent method through the public API: simulate(integrator='cvodes') against 'rk'."""
+    prob = problem(SCOUT, ALL_DISTURBANCES, 90)
+    rk = simulate(prob)
+    cv = simulate(prob, integrator="cvodes")
+    assert rk.sigma_final == pytest.approx(cv.sigma_final, rel=1e-4)
+    assert rk.success and cv.success
+
+
+def test_no_disturbance_gives_zero_sigma():
+    """Invariant: with no disturbance the velocity never leaves +x."""
+    traj = simulate(problem(SCOUT, Disturbances(), 120))
+    assert traj.sigma_final == 0.0
+    assert np.max(np.abs(traj.sigma)) == 0.0
+
+
+@pytest.mark.parametrize("name", ["thrust_misalignment", "principal_axis_misalignment", "initial_pitch_rate",
+                                  "thrust_offset"])
+def test_sigma_is_linear_in_a_small_disturbance(name):
+    """Invariant: doubling a small disturbance doubles sigma (to second order in the angle)."""
+    sim = sixdof_model(SCOUT, (0.0, 0.0, 0.0))
+    base = ALL_DISTURBANCES.only(name).scaled(0.1)
+    n = steps_for(SCOUT, 100 * RPM, ALL_DISTURBANCES.initial_pitch_rate.value)
+    s1 = sim.sigma_final(base.params(100 * RPM), n)
+    s2 = sim.sigma_final(base.scaled(2.0).params(100 * RPM), n)
+    assert s1 > 0
+    assert s2 / s1 == pytest.approx(2.0, rel=2e-4)
+
+
+@pytest.mark.parametrize("name", ["thrust_misalignment", "principal_axis_misalignment", "initial_pitch_rate",
+                                  "thrust_offset"])
+def test_sigma_is_independent_of_a_single_disturbance_azimuth(name):
+    """Invariant: the stage is axisymmetric, so turning one disturbance about x turns the whole
+    solution and leaves sigma unchanged."""
+    sim = sixdof_model(SCOUT, (0.0, 0.0, 0.0))
+    n = steps_for(SCOUT, 150 * RPM, ALL_DISTURBANCES.initial_pitch_rate.value)
+    values = [sim.sigma_final(ALL_DISTURBANCES.only(name, azimuth=az).params(150 * RPM), n)
+              for az in (0.0, 1.0, 2.5, -2.0)]
+    assert max(values) - min(values) < 1e-10 * max(values)
+
+
+def test_gravity_bends_the_path_by_g_t_over_v():
+    """Exact to first order: with gravity -g z and no disturbance, the body keeps its attitude and
+    the velocity gains -g t_b in z, so gamma = atan(-g t_b / v_x)."""
+    g = 9.81
+    traj = simulate(problem(SCOUT, Disturbances(), 120, gravity=(0.0, 0.0, -g)))
+    v = traj.outputs["velocity"][:, -1]
+    assert v[2] == pytest.approx(-g * SCOUT.burn_time, rel=1e-12)
+    assert traj.outputs["gamma"][-1] == pytest.approx(math.atan2(-g * 30.0, v[0]), rel=1e-12)
+
+
+def test_batched_burn_matches_single_calls():
+    """Invariant: the burn function mapped over a batch gives the same as one call at a time
+    (the Monte Carlo path: no global state in the burn)."""
+    sim = sixdof_model(SCOUT, (0.0, 0.0, 0.0))
+    n = steps_for(SCOUT, 120 * RPM, ALL_DISTURBANCES.initial_pitch_rate.value)
+    burn = sim.burn(n)
+    rng = np.random.default_rng(1)
+    params = np.array([ALL_DISTURBANCES.params(120 * RPM)] * 4).T
+    params[[2, 4, 6, 8], :] = rng.uniform(-math.pi, math.pi, (4, 4))
+    x0 = np.hstack([np.array(initial_state(SCOUT, ca.DM(params[:, k]))) for k in range(4)])
+    xf, sig = burn.map(4, "thread", 2)(x0, params)
+    for k in range(4):
+        assert float(sig[k]) == pytest.approx(sim.sigma_final(params[:, k], n), rel=1e-14)
+    assert xf.shape == (N_STATES, 4)
