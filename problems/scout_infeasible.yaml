@@ -1,0 +1,27 @@
+name: Scout-like fourth stage, principal-axis misalignment (infeasible)
+source: estimates built from public ABL X-248 Altair / Scout fourth-stage figures (shared/docs/reference-data.md), NOT R-110 Table I, whose numbers were not recovered
+description: >-
+  Spin cannot cure principal-axis misalignment: the moment grows as p0^2 and the gyroscopic
+  stiffness as p0, so sigma hardly changes with spin. With 0.1 deg of misalignment a 0.2 deg
+  tolerance should not be met anywhere in 20-400 rpm; the design must report that, not a spin.
+vehicle:
+  burn_time: 30 s                       # note: R-110 ran its study to burnout at 30 s (X-248 burns 38.5-40 s)
+  thrust: 17.3 kN                       # note: constant; X-248 propellant and Isp (~255 s) burnt in 30 s instead of ~39 s
+  mass: [304.3 kg, 97.5 kg]             # note: [ignition, burnout], linear in time; stage 4 + 67.5 kg payload (NASA 19620003288 as transcribed)
+  roll_inertia: [8.8 kg*m^2, 2.8 kg*m^2]          # note: roll radius of gyration squared ~0.029 m^2 times mass
+  transverse_inertia: [79 kg*m^2, 25 kg*m^2]      # note: transverse radius of gyration squared ~0.26 m^2 times mass; I_x/I ~ 0.11
+  nozzle_distance: 0.9 m                # note: cg to nozzle exit; not published, fits the 1.8 m stage length
+  nozzle_exit_radius: 0.15 m            # note: estimate; used only by jet_damping: mass_flow
+  jet_damping: none                     # note: R-110's "undamped body" (c' = 0)
+  initial_speed: 4850 m/s               # note: assumed; upper stages of this class ignite at 4-5 km/s
+disturbances:
+  principal_axis_misalignment: 0.1 deg  # note: R-110's figure magnitude
+spin_rate: 120 rpm
+gravity: off
+design:
+  find: min_spin_rate
+  pointing_tolerance: 0.2 deg           # note: chosen to be unreachable; expect success: false with a clear message
+  combine: worst_case
+  spin_rate_range: [20 rpm, 400 rpm]
+  surrogate: linear
+  verify: true

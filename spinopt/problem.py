@@ -1,0 +1,481 @@
+"""Problem files: YAML in any consistent units -> validated SI dataclasses.
+
+``load_problem("problems/scout_like.yaml")`` reads a file, ``problem_from_dict(data)`` a parsed
+mapping. Every rule is checked here, before anything runs, and a broken rule raises
+``ProblemError`` naming the file, the key path, the rule, the value with its unit and the fix.
+The file format is documented key by key in ``problems/README.md``; the conventions it follows
+(body axes, azimuths, e(phi)) are those of ``../shared/docs/physics.md``, section Conventions.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .errors import ProblemError
+from .units import DIMENSIONS, display_unit, format_quantity, parse_quantity, to_si
+from .vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances, Profile, Vehicle
+
+FIND_CHOICES = ("min_spin_rate", "budget", "spin_and_budget")
+COMBINE_CHOICES = ("worst_case", "rss")
+SURROGATE_CHOICES = ("linear", "r110")
+JET_DAMPING_CHOICES = ("none", "mass_flow")  # or a damping coefficient (constant, pair or table)
+
+RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
+DEFAULT_SPIN_RATE_RANGE = (20.0 * RPM, 400.0 * RPM)  # [rad/s]
+# Misalignments at or above this are refused: the models are small-angle (sin(delta) ~ delta).
+SMALL_ANGLE_LIMIT = math.radians(10.0)  # [rad]
+# Table end times and burn time come from separate unit conversions (e.g. "0.5 min" vs "30 s").
+TIME_MATCH_RTOL = 1e-9
+
+# key -> (dimension, form, label in messages, rule); form: scalar | profile | jet_damping.
+VEHICLE_SCHEMA = {
+    "burn_time": ("time", "scalar", "burn time", "positive"),
+    "thrust": ("force", "profile", "thrust", "positive"),
+    "mass": ("mass", "profile", "mass", "positive"),
+    "roll_inertia": ("inertia", "profile", "roll inertia I_x", "positive"),
+    "transverse_inertia": ("inertia", "profile", "transverse inertia I", "positive"),
+    "nozzle_distance": ("length", "profile", "nozzle distance (cg to nozzle exit)", "positive"),
+    "nozzle_exit_radius": ("length", "scalar", "nozzle exit radius", "non_negative"),
+    "jet_damping": ("damping", "jet_damping", "jet-damping coefficient", None),
+    "initial_speed": ("speed", "scalar", "initial speed", "positive"),
+}
+VEHICLE_OPTIONAL = ("nozzle_exit_radius", "jet_damping", "note")
+DISTURBANCE_DIMENSIONS = {
+    "thrust_misalignment": "angle",
+    "thrust_offset": "length",
+    "principal_axis_misalignment": "angle",
+    "initial_pitch_rate": "angular_rate",
+}
+SMALL_ANGLE_DISTURBANCES = ("thrust_misalignment", "principal_axis_misalignment")
+TOP_KEYS = ("name", "source", "description", "note", "vehicle", "disturbances", "spin_rate",
+            "gravity", "design")
+DESIGN_KEYS = ("find", "pointing_tolerance", "combine", "spin_rate_range", "surrogate", "verify",
+               "budget", "spin_cost", "note")
+BUDGET_KEYS = ("min", "max", "weight", "fixed", "note")
+MISSING_HINTS = {
+    "name": "every problem needs a name, a short title used in reports and plots",
+    "source": "source is required: say where the numbers come from (provenance), e.g. "
+              '"estimates from public Altair X-248 figures", so results can be traced to their inputs',
+}
+
+
+@dataclass(frozen=True)
+class BudgetItem:
+    """One disturbance in ``design.budget`` [SI unit of that disturbance]."""
+
+    min: float | None = None
+    max: float | None = None
+    weight: float = 1.0
+    fixed: float | None = None
+
+
+@dataclass(frozen=True)
+class DesignSpec:
+    """What to design (the problem's ``design`` block) [SI]."""
+
+    find: str  # one of FIND_CHOICES
+    pointing_tolerance: float  # [rad], on sigma at burnout
+    combine: str = "worst_case"  # one of COMBINE_CHOICES
+    spin_rate_range: tuple[float, float] = DEFAULT_SPIN_RATE_RANGE  # [rad/s]
+    surrogate: str = "linear"  # one of SURROGATE_CHOICES
+    verify: bool = True  # verify and correct on the 6-DOF
+    budget: dict[str, BudgetItem] = field(default_factory=dict)  # keys from DISTURBANCE_NAMES
+    spin_cost: float = 1.0  # weight on log(spin rate) in spin_and_budget
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A stage, its disturbances and its spin, as read from a problem file [SI]."""
+
+    name: str
+    source: str
+    vehicle: Vehicle
+    disturbances: Disturbances
+    spin_rate: float  # p0 [rad/s]
+    gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m/s^2] reference axes; zeros when off
+    description: str = ""
+    path: str | None = None
+    design: DesignSpec | None = None
+
+    def with_spin_rate(self, spin_rate: float) -> "Problem":
+        return replace(self, spin_rate=float(spin_rate))
+
+    def with_disturbances(self, disturbances: Disturbances) -> "Problem":
+        return replace(self, disturbances=disturbances)
+
+
+# ----------------------------------------------------------------------------------------------
+# YAML reading
+
+
+class _Loader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses duplicate keys (PyYAML silently keeps the last one)."""
+
+
+def _construct_mapping(loader, node, deep=False):
+    loader.flatten_mapping(node)
+    seen = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if isinstance(key, (str, int, float, bool)) or key is None:
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r} (first given on line {seen[key] + 1})",
+                    key_node.start_mark)
+            seen[key] = key_node.start_mark.line
+    return loader.construct_mapping(node, deep=deep)
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def load_problem(path) -> Problem:
+    """Read and validate a YAML problem file (``problems/README.md`` documents the format)."""
+    shown = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ProblemError(f"cannot read the problem file ({exc.strerror or exc})", path=shown) from None
+    try:
+        data = yaml.load(text, Loader=_Loader)  # safe: a SafeLoader subclass
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        raise ProblemError(f"{where}YAML syntax error: {exc.problem or exc.context}; fix the file "
+                           "(indentation, a missing colon or an unclosed bracket)", path=shown) from None
+    except yaml.YAMLError as exc:
+        raise ProblemError(f"YAML syntax error: {exc}", path=shown) from None
+    return problem_from_dict(data, path=shown)
+
+
+def problem_from_dict(data, path: str = "<dict>") -> Problem:
+    """Validate a parsed problem mapping (the YAML shape) and convert it to SI."""
+    return _Reader(path).problem(data)
+
+
+# ----------------------------------------------------------------------------------------------
+# Validation and conversion
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _quoted(x) -> str:
+    return f'"{x}"' if isinstance(x, str) else ("none" if x is None else str(x).lower()
+                                               if isinstance(x, bool) else repr(x))
+
+
+class _Reader:
+    """Walks one problem mapping; ``self.path`` names the file in every error."""
+
+    def __init__(self, path: str):
+        self.path = path
+
+    def fail(self, key: str | None, message: str):
+        raise ProblemError(message, path=self.path, key=key)
+
+    def q(self, raw, dimension: str, key: str) -> float:
+        return parse_quantity(raw, dimension, path=self.path, key=key)
+
+    def mapping(self, raw, key: str | None, valid, required=()) -> dict:
+        """``raw`` as a dict whose keys are all in ``valid`` and include ``required``."""
+        where = "" if key else "the problem "
+        if not isinstance(raw, dict):
+            self.fail(key, f"{where}must be a mapping with keys {', '.join(valid)}; got {_quoted(raw)}")
+        for k in raw:
+            if k not in valid:
+                close = difflib.get_close_matches(str(k), valid, n=1)
+                hint = f' (did you mean "{close[0]}"?)' if close else ""
+                self.fail(_join(key, k), f'unknown key "{k}"{hint}; valid keys here: {", ".join(valid)}')
+        for k in required:
+            if k not in raw or raw[k] is None:
+                self.fail(_join(key, k), MISSING_HINTS.get(k, f'missing required key "{k}"; '
+                          f'required here: {", ".join(required)}'))
+        return raw
+
+    def choice(self, raw, choices, key: str) -> str:
+        if raw not in choices:
+            close = difflib.get_close_matches(str(raw), choices, n=1)
+            hint = f' (did you mean "{close[0]}"?)' if close else ""
+            self.fail(key, f'must be one of {", ".join(choices)}; got {_quoted(raw)}{hint}')
+        return raw
+
+    def text(self, raw, key: str) -> str:
+        if not isinstance(raw, str) or not raw.strip():
+            self.fail(key, f"must be a non-empty text; got {_quoted(raw)}")
+        return raw.strip()
+
+    def number(self, raw, key: str, minimum: float, strict: bool) -> float:
+        bad = not _is_number(raw) or not math.isfinite(raw) or raw < minimum or (strict and raw == minimum)
+        if bad:
+            rule = f"{'>' if strict else '>='} {minimum:g}"
+            self.fail(key, f"must be a plain number {rule}; got {_quoted(raw)}")
+        return float(raw)
+
+    def pair(self, raw, dimension: str, key: str, what: str) -> tuple[float, float]:
+        if not isinstance(raw, list) or len(raw) != 2:
+            self.fail(key, f"must be a pair [{what}] such as [{DIMENSIONS[dimension][1]}, "
+                           f"{DIMENSIONS[dimension][1]}]; got {_quoted(raw)}")
+        return self.q(raw[0], dimension, f"{key}[0]"), self.q(raw[1], dimension, f"{key}[1]")
+
+    # -- top level --------------------------------------------------------------------------
+
+    def problem(self, data) -> Problem:
+        if data is None:
+            self.fail(None, "the problem file is empty; start from problems/scout_like.yaml")
+        finds_spin = isinstance(data, dict) and isinstance(data.get("design"), dict) and (
+            data["design"].get("find") in ("min_spin_rate", "spin_and_budget"))
+        required = ("name", "source", "vehicle") + (() if finds_spin else ("spin_rate",))
+        self.mapping(data, None, TOP_KEYS, required)
+        name, source = self.text(data["name"], "name"), self.text(data["source"], "source")
+        vehicle = self.vehicle(data["vehicle"])
+        design = self.design(data["design"]) if data.get("design") is not None else None
+        if "spin_rate" in data and data["spin_rate"] is not None:
+            spin_rate = self.q(data["spin_rate"], "angular_rate", "spin_rate")
+            if spin_rate < 0:
+                self.fail("spin_rate", f"must not be negative, got {self.fmt(spin_rate, 'spin_rate')}; "
+                          "spin is about the +x body axis: give its magnitude")
+        else:  # only when the design searches the spin: start from the top of the range
+            spin_rate = design.spin_rate_range[1]
+        return Problem(
+            name=name,
+            source=source,
+            description=self.text(data["description"], "description") if data.get("description") else "",
+            vehicle=vehicle,
+            disturbances=self.disturbances(data.get("disturbances")),
+            spin_rate=spin_rate,
+            gravity=self.gravity(data.get("gravity")),
+            path=None if self.path == "<dict>" else self.path,
+            design=design,
+        )
+
+    def fmt(self, value: float, name: str, dimension: str | None = None) -> str:
+        return format_quantity(value, display_unit(name, dimension))
+
+    # -- vehicle ----------------------------------------------------------------------------
+
+    def vehicle(self, raw) -> Vehicle:
+        required = tuple(k for k in VEHICLE_SCHEMA if k not in VEHICLE_OPTIONAL)
+        v = self.mapping(raw, "vehicle", tuple(VEHICLE_SCHEMA) + ("note",), required)
+        tb = self.q(v["burn_time"], "time", "vehicle.burn_time")
+        self.check_sign(Profile.constant(tb), tb, "vehicle.burn_time", "burn_time", "time",
+                        "burn time", "positive")
+        out = {"burn_time": tb}
+        for name, (dim, form, label, rule) in VEHICLE_SCHEMA.items():
+            key = f"vehicle.{name}"
+            if name == "burn_time" or name not in v:
+                continue
+            if form == "scalar":
+                out[name] = self.q(v[name], dim, key)
+                self.check_sign(Profile.constant(out[name]), tb, key, name, dim, label, rule)
+            elif form == "profile":
+                out[name] = self.profile(v[name], dim, key, tb)
+                self.check_sign(out[name], tb, key, name, dim, label, rule)
+            else:
+                out.update(self.jet_damping(v[name], v, tb))
+        self.check_vehicle(out, tb)
+        return Vehicle(**out)
+
+    def profile(self, raw, dim: str, key: str, tb: float) -> Profile:
+        """Constant, ``[ignition, burnout]`` pair (linear in time) or ``{table: [[t, v], ...]}``."""
+        if isinstance(raw, list):
+            return Profile.linear(*self.pair(raw, dim, key, "ignition, burnout"), tb)
+        if not isinstance(raw, dict):
+            return Profile.constant(self.q(raw, dim, key))
+        rows = self.mapping(raw, key, ("table", "note"), ("table",))["table"]
+        key = f"{key}.table"
+        if not isinstance(rows, list) or len(rows) < 2:
+            self.fail(key, f"must be a list of at least two [time, value] rows such as "
+                           f"[[0 s, {DIMENSIONS[dim][1]}], [30 s, {DIMENSIONS[dim][1]}]]; got {_quoted(rows)}")
+        times, values = [], []
+        for i, row in enumerate(rows):
+            if not isinstance(row, list) or len(row) != 2:
+                self.fail(f"{key}[{i}]", f"each row must be a pair [time, value]; got {_quoted(row)}")
+            times.append(self.q(row[0], "time", f"{key}[{i}][0]"))
+            values.append(self.q(row[1], dim, f"{key}[{i}][1]"))
+        if times[0] != 0.0:
+            self.fail(key, f"the first time must be 0 s (ignition), got {self.fmt(times[0], 'time')}")
+        for i in range(1, len(times)):
+            if times[i] <= times[i - 1]:
+                self.fail(key, f"times must increase strictly, but row {i} has "
+                          f"{self.fmt(times[i], 'time')} after {self.fmt(times[i - 1], 'time')}")
+        if times[-1] < tb * (1.0 - TIME_MATCH_RTOL):
+            self.fail(key, f"the table ends at {self.fmt(times[-1], 'time')}, before burnout at "
+                      f"{self.fmt(tb, 'time')}; extend it to cover the whole burn")
+        return Profile(tuple(times), tuple(values))
+
+    def jet_damping(self, raw, v: dict, tb: float) -> dict:
+        key = "vehicle.jet_damping"
+        if raw is None or raw is False or raw == "none":
+            return {"jet_damping": "none"}
+        if raw == "mass_flow":
+            if "nozzle_exit_radius" not in v:
+                self.fail(key, "mass_flow needs vehicle.nozzle_exit_radius (the exit-plane term "
+                          "mdot r_n^2/4 of c' = mdot (l^2 + r_n^2/4) + dI/dt); add it, e.g. "
+                          'nozzle_exit_radius: 0.15 m (write 0 m for R-110\'s point-exit form)')
+            return {"jet_damping": "mass_flow"}
+        if isinstance(raw, str) and not raw.strip()[:1].isdigit() and raw.strip()[:1] not in "+-.":
+            close = difflib.get_close_matches(raw, JET_DAMPING_CHOICES, n=1)
+            hint = f' (did you mean "{close[0]}"?)' if close else ""
+            self.fail(key, f'must be none, mass_flow or a damping coefficient such as "3.8 N*m*s" '
+                           f"(a constant, an [ignition, burnout] pair or a table); got {_quoted(raw)}{hint}")
+        return {"jet_damping": "coefficient",
+                "jet_damping_coefficient": self.profile(raw, "damping", key, tb)}
+
+    def check_sign(self, prof: Profile, tb: float, key, name, dim, label, rule):
+        if rule is None:
+            return
+        grid = _grid(tb, prof)
+        vals = prof.sample(grid)
+        k = int(np.argmin(vals))
+        if vals[k] < 0 or (rule == "positive" and vals[k] == 0):
+            when = f" at t = {self.fmt(grid[k], 'time')}" if not prof.is_constant else ""
+            need = "positive" if rule == "positive" else "zero or positive"
+            self.fail(key, f"{label} must be {need}, got {self.fmt(vals[k], name, dim)}{when}; "
+                      "give its magnitude" + (" (the nozzle exit is aft of the cg)"
+                                              if name == "nozzle_distance" else ""))
+
+    def check_vehicle(self, out: dict, tb: float):
+        m = out["mass"]
+        m0, m1 = float(m(0.0)), float(m(tb))
+        if m1 >= m0:
+            verb = "exceeds" if m1 > m0 else "equals"
+            self.fail("vehicle.mass", f"burnout mass {self.fmt(m1, 'mass')} {verb} ignition mass "
+                      f"{self.fmt(m0, 'mass')}; a burning stage loses mass: give [ignition, burnout]")
+        ix, it = out["roll_inertia"], out["transverse_inertia"]
+        grid = _grid(tb, ix, it)  # I_x - 2 I is linear between these points: exact check
+        excess = ix.sample(grid) - 2.0 * it.sample(grid)
+        k = int(np.argmax(excess))
+        if excess[k] > 0:
+            self.fail("vehicle.roll_inertia",
+                      f"roll inertia I_x = {self.fmt(ix.sample(grid[k]), 'inertia')} exceeds twice the "
+                      f"transverse inertia, 2 I = {self.fmt(2 * it.sample(grid[k]), 'inertia')}, at "
+                      f"t = {self.fmt(grid[k], 'time')}; a rigid body has I_x <= I_y + I_z = 2 I (triangle "
+                      "inequality): check the two are not swapped and both are about the cg")
+
+    # -- disturbances -----------------------------------------------------------------------
+
+    def magnitude(self, raw, name: str, key: str) -> float:
+        """A disturbance magnitude [SI]: not negative, misalignments below SMALL_ANGLE_LIMIT."""
+        value = self.q(raw, DISTURBANCE_DIMENSIONS[name], key)
+        if value < 0:
+            self.fail(key, f"magnitude must not be negative, got {self.fmt(value, name)}; give the "
+                      "magnitude and set the direction with azimuth (e.g. azimuth: 180 deg)")
+        if name in SMALL_ANGLE_DISTURBANCES and value >= SMALL_ANGLE_LIMIT:
+            self.fail(key, f"{self.fmt(value, name)} is too large: spinopt is a small-angle study "
+                      "(the linear and R-110 models take sin(delta) ~ delta); misalignments must be "
+                      "below 10 deg")
+        return value
+
+    def disturbances(self, raw) -> Disturbances:
+        if raw is None:
+            return Disturbances()
+        self.mapping(raw, "disturbances", DISTURBANCE_NAMES + ("note",))
+        out = {}
+        for name in DISTURBANCE_NAMES:
+            if name not in raw:
+                continue
+            key, entry = f"disturbances.{name}", raw[name]
+            if isinstance(entry, dict):
+                self.mapping(entry, key, ("value", "azimuth", "note"), ("value",))
+                value = self.magnitude(entry["value"], name, f"{key}.value")
+                azimuth = self.q(entry.get("azimuth", 0), "angle", f"{key}.azimuth")
+            else:
+                value, azimuth = self.magnitude(entry, name, key), 0.0
+            out[name] = Disturbance(value=value, azimuth=azimuth)
+        return Disturbances(**out)
+
+    # -- gravity ----------------------------------------------------------------------------
+
+    def gravity(self, raw) -> tuple[float, float, float]:
+        forms = ('off, a list of three accelerations such as [0 m/s^2, 0 m/s^2, -9.81 m/s^2], or '
+                 "{vector: [0, 0, -9.81], unit: m/s^2} (reference axes)")
+        if raw is None or raw is False or raw in ("off", "none"):
+            return (0.0, 0.0, 0.0)
+        if isinstance(raw, list) and len(raw) == 3:
+            return tuple(self.q(g, "acceleration", f"gravity[{i}]") for i, g in enumerate(raw))
+        if isinstance(raw, dict):
+            self.mapping(raw, "gravity", ("vector", "unit", "note"), ("vector", "unit"))
+            vec, unit = raw["vector"], raw["unit"]
+            if not (isinstance(vec, list) and len(vec) == 3 and all(_is_number(g) for g in vec)):
+                self.fail("gravity.vector", f"must be three plain numbers such as [0, 0, -9.81]; got {_quoted(vec)}")
+            self.q(f"1 {unit}", "acceleration", "gravity.unit")
+            return tuple(to_si(float(g), unit) for g in vec)
+        self.fail("gravity", f"must be {forms}; got {_quoted(raw)}")
+
+    # -- design -----------------------------------------------------------------------------
+
+    def design(self, raw) -> DesignSpec:
+        d = self.mapping(raw, "design", DESIGN_KEYS, ("find", "pointing_tolerance"))
+        find = self.choice(d["find"], FIND_CHOICES, "design.find")
+        tol = self.q(d["pointing_tolerance"], "angle", "design.pointing_tolerance")
+        if tol <= 0:
+            self.fail("design.pointing_tolerance", f"must be positive, got {self.fmt(tol, 'angle')}")
+        out = {"find": find, "pointing_tolerance": tol}
+        if "combine" in d:
+            out["combine"] = self.choice(d["combine"], COMBINE_CHOICES, "design.combine")
+        if "surrogate" in d:
+            out["surrogate"] = self.choice(d["surrogate"], SURROGATE_CHOICES, "design.surrogate")
+        if "verify" in d:
+            if not isinstance(d["verify"], bool):
+                self.fail("design.verify", f"must be true or false; got {_quoted(d['verify'])}")
+            out["verify"] = d["verify"]
+        if "spin_rate_range" in d:
+            lo, hi = self.pair(d["spin_rate_range"], "angular_rate", "design.spin_rate_range", "low, high")
+            if not 0 < lo < hi:
+                self.fail("design.spin_rate_range", f"needs 0 < low < high; got [{self.fmt(lo, 'spin_rate')}, "
+                          f"{self.fmt(hi, 'spin_rate')}]")
+            out["spin_rate_range"] = (lo, hi)
+        if "spin_cost" in d:
+            out["spin_cost"] = self.number(d["spin_cost"], "design.spin_cost", 0.0, strict=False)
+        budget = d.get("budget")
+        if find == "min_spin_rate" and budget is not None:
+            self.fail("design.budget", "is used only by find: budget or spin_and_budget; remove it "
+                      "or change design.find")
+        if find != "min_spin_rate":
+            if not budget:
+                self.fail("design.budget", f"find: {find} needs a non-empty budget, e.g. "
+                          "thrust_misalignment: {min: 0.01 deg, max: 0.5 deg, weight: 1}")
+            out["budget"] = self.budget(budget)
+        return DesignSpec(**out)
+
+    def budget(self, raw) -> dict[str, BudgetItem]:
+        self.mapping(raw, "design.budget", DISTURBANCE_NAMES)
+        out = {}
+        for name, entry in raw.items():
+            key = f"design.budget.{name}"
+            if not isinstance(entry, dict):  # a bare quantity is shorthand for {fixed: ...}
+                out[name] = BudgetItem(fixed=self.magnitude(entry, name, key))
+                continue
+            self.mapping(entry, key, BUDGET_KEYS)
+            vals = {k: self.magnitude(entry[k], name, f"{key}.{k}")
+                    for k in ("min", "max", "fixed") if entry.get(k) is not None}
+            if "fixed" in vals and ("min" in vals or "max" in vals):
+                self.fail(key, "fixed cannot be combined with min or max: a fixed disturbance is not "
+                          "designed; give either fixed or min/max")
+            if "min" in vals and "max" in vals and vals["min"] > vals["max"]:
+                self.fail(key, f"min {self.fmt(vals['min'], name)} exceeds max "
+                          f"{self.fmt(vals['max'], name)}; swap them")
+            weight = self.number(entry.get("weight", 1.0), f"{key}.weight", 0.0, strict=True)
+            out[name] = BudgetItem(weight=weight, **vals)
+        return out
+
+
+def _join(key: str | None, k) -> str:
+    return f"{key}.{k}" if key else str(k)
+
+
+def _grid(tb: float, *profiles: Profile) -> np.ndarray:
+    """Breakpoints of ``profiles`` inside [0, tb] plus both ends: piecewise-linear data (and any
+    linear combination of it) takes its extremes over the burn at these points."""
+    pts = {0.0, tb}
+    for p in profiles:
+        pts.update(t for t in p.times if 0.0 < t < tb)
+    return np.array(sorted(pts))
