@@ -27,8 +27,9 @@ MODELS = ("sixdof", "linear", "r110")
 INTEGRATORS = ("rk", "cvodes")
 RPM = 2 * math.pi / 60  # rad/s per rpm
 
-# Quaternion norm drift beyond this means the step is far too coarse for the motion.
-QUATERNION_DRIFT_LIMIT = 1e-6
+# Quaternion norm drift beyond this means the step is far too coarse for the motion (the default
+# step drifts by a few 1e-6 over a burn, and the rotation matrix divides the drift out).
+QUATERNION_DRIFT_LIMIT = 1e-4
 
 
 def check_choice(value: str, choices: Sequence[str], what: str) -> str:

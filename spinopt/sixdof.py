@@ -43,11 +43,16 @@ BLOCK_STEPS = 16  # steps per compiled block: amortises the per-call cost, keeps
 
 
 def quaternion_to_matrix(qw, qx, qy, qz):
-    """Rotation matrix body -> reference of a unit quaternion (scalar first)."""
+    """Rotation matrix body -> reference of a quaternion (scalar first).
+
+    Divided by the squared norm, so it stays a rotation while RK4 lets the norm drift (by about
+    1e-6 over a burn at 40 steps a revolution): the drift then cannot scale the thrust.
+    """
+    s = 2.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
     return ca.vertcat(
-        ca.horzcat(1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)),
-        ca.horzcat(2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)),
-        ca.horzcat(2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)),
+        ca.horzcat(1 - s * (qy * qy + qz * qz), s * (qx * qy - qw * qz), s * (qx * qz + qw * qy)),
+        ca.horzcat(s * (qx * qy + qw * qz), 1 - s * (qx * qx + qz * qz), s * (qy * qz - qw * qx)),
+        ca.horzcat(s * (qx * qz - qw * qy), s * (qy * qz + qw * qx), 1 - s * (qx * qx + qy * qy)),
     )
 
 
@@ -83,13 +88,14 @@ def rhs_expression(vehicle: Vehicle, gravity, t, x, params):
     rhs = moment_b - ca.cross(w, h) - ca.vertcat(0, damping * q, damping * r)
     # Solve J dw = rhs by the Schur complement of the 2x2 transverse block (it * identity):
     # S = Ix - a^2 / I, exact for any a, and cheaper in generated code than a general solve.
-    schur = ix - a * a / it
-    dp = (rhs[0] - a * (ce * rhs[1] + se * rhs[2]) / it) / schur
-    dq = (rhs[1] - a * ce * dp) / it
-    dr = (rhs[2] - a * se * dp) / it
+    # (Reciprocals taken once: divisions dominate the cost of the generated code.)
+    inv_it = 1.0 / it
+    dp = (rhs[0] - a * inv_it * (ce * rhs[1] + se * rhs[2])) / (ix - a * a * inv_it)
+    dq = (rhs[1] - a * ce * dp) * inv_it
+    dr = (rhs[2] - a * se * dp) * inv_it
 
     rot = quaternion_to_matrix(qw, qx, qy, qz)
-    dv = ca.mtimes(rot, force_b) / mass + ca.DM(gravity)
+    dv = ca.mtimes(rot, force_b) * (1.0 / mass) + ca.DM(gravity)
     # dq/dt = q (x) (0, omega) / 2, body rates.
     dquat = 0.5 * ca.vertcat(
         -qx * p - qy * q - qz * r,
@@ -127,7 +133,9 @@ def rk4_block_function(rhs: ca.Function, steps: int, name: str) -> ca.Function:
         k4 = rhs(t + h, x + h * k3, params)
         x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         t = t + h
-    return ca.Function(name, [xt, h, params], [ca.vertcat(x, t)], ["xt0", "h", "params"], ["xt"])
+    # Common-subexpression elimination: the trigonometry of the parameters and the mass-property
+    # tables at shared stage times are computed once per block, not once per evaluation.
+    return ca.Function(name, [xt, h, params], [ca.cse(ca.vertcat(x, t))], ["xt0", "h", "params"], ["xt"])
 
 
 def initial_state(vehicle: Vehicle, params):
