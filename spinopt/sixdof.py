@@ -155,8 +155,10 @@ def steps_for(vehicle: Vehicle, spin_rate: float, pitch_rate: float = 0.0,
     """
     ratio = max(1.0, vehicle.inertia_ratio_range()[1])
     fastest = ratio * abs(spin_rate) + abs(pitch_rate)
-    n = max(MIN_STEPS, math.ceil(steps_per_revolution * fastest * vehicle.burn_time / (2 * math.pi)))
-    return BLOCK_STEPS * math.ceil(n / BLOCK_STEPS)
+    n = steps_per_revolution * fastest * vehicle.burn_time / (2 * math.pi)
+    # The 1e-9 keeps a spin that is a round number in rpm, give or take an ulp, on one step count.
+    blocks = math.ceil(max(MIN_STEPS, n) / BLOCK_STEPS - 1e-9)
+    return BLOCK_STEPS * blocks
 
 
 @dataclass
