@@ -52,7 +52,9 @@ def plot_trajectory(traj, path=None):
     ax.plot(t, np.degrees(o["sigma"]), color="k", lw=1.2)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("sigma [deg]")
-    ax.set_title(f"velocity-vector deviation (cf. R-110 fig. 4); burnout {traj.sigma_final_deg:.4g} deg")
+    ax.set_title("velocity-vector deviation sigma (cf. R-110 fig. 4)")
+    ax.annotate(f"burnout: {traj.sigma_final_deg:.4g} deg", xy=(t[-1], traj.sigma_final_deg),
+                xytext=(0.03, 0.92), textcoords="axes fraction")
     ax.grid(True, alpha=0.3)
 
     for ax, key, label, fig_no in ((axes[1, 0], "pitch", "pitch Euler angle theta", 5),
