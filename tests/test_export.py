@@ -1,0 +1,300 @@
+"""Export: generated C, shared libraries, serialized functions, manifest, C driver, float code.
+
+Oracles: the in-memory CasADi function the export was made from (compiled and serialized copies
+must reproduce it: same operations, so to rounding); ``spinopt.simulate`` on the same problem (an
+independent code path: one compiled RK4 step mapped over the burn, against the exported loop over
+16-step blocks, the same RK4 steps, so sigma agrees to rounding, 1e-9 relative); and the
+``steps_for`` rule the manifest's spin-rate range inverts.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import spinopt
+from spinopt import compile as compile_mod
+from spinopt.errors import SpinoptError
+from spinopt.export import (
+    CHECK_RTOL, FLOAT_RTOL, FUNCTION_CHOICES, burn_validity, export, load_exported,
+)
+from spinopt.sixdof import STATE_NAMES, initial_state, steps_for
+from spinopt.vehicle import PARAM_NAMES
+
+RPM = 2 * math.pi / 60
+C_DIR = Path(__file__).resolve().parent / "c"
+# Compiled (or serialized) burn against simulate(): the same RK4 steps, summed in a different
+# grouping (CSE over 16-step blocks), so they agree to rounding accumulated over 2400 steps.
+SAME_STEPS_RTOL = 1e-9
+
+needs_compiler = pytest.mark.skipif(compile_mod.find_compiler() is None, reason="no C compiler")
+HAS_LINEAR = spinopt.export._module_exists("sigma")
+HAS_DESIGN = spinopt.export._module_exists("design")
+
+
+def _functions():
+    return [k for k in FUNCTION_CHOICES if k in ("rhs", "burn") or
+            (k == "sigma" and HAS_LINEAR) or (k == "design" and HAS_DESIGN)]
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory, scout):
+    """The Scout-like stage exported with every available function, compiled and checked."""
+    out = tmp_path_factory.mktemp("export") / "scout"
+    result = export(scout, out, functions=_functions(), compile=compile_mod.find_compiler() is not None)
+    return result
+
+
+@pytest.fixture(scope="module")
+def scout_sigma(scout):
+    """sigma at burnout from spinopt.simulate (RK4 at the file's 120 rpm, 2400 steps)."""
+    return spinopt.simulate(scout).sigma_final
+
+
+# -- compile and compare -------------------------------------------------------------------------
+
+
+@needs_compiler
+def test_every_function_compiles_and_matches_in_memory(exported):
+    """Each generated C file, built and loaded with casadi.external, reproduces the in-memory
+    function on random inputs to CHECK_RTOL (1e-12 relative)."""
+    assert exported.success, exported.message
+    checked = {c["function"] for c in exported.checks if "skipped" not in c}
+    codegen = {k for k, e in exported.manifest["functions"].items() if e["files"]["c"]}
+    assert codegen <= checked
+    assert {"rhs", "burn", "initial_state"} <= checked
+    for c in exported.checks:
+        if "skipped" in c:
+            continue
+        assert c["ok"] and c["max_relative_difference"] <= CHECK_RTOL, c
+        assert (exported.out_dir / c["library"]).is_file()
+
+
+@needs_compiler
+def test_library_loads_back_and_reproduces_simulate(exported, scout, scout_sigma):
+    lib = load_exported(exported.out_dir, source="library")
+    params = scout.disturbances.params(scout.spin_rate)
+    x0 = lib["initial_state"](params)
+    xf, sigma = lib["burn"](x0, params)
+    assert float(sigma) == pytest.approx(scout_sigma, rel=SAME_STEPS_RTOL)
+
+
+def test_serialized_round_trip(exported, scout, scout_sigma):
+    """The .casadi files load into functions equal to the ones exported (and to simulate)."""
+    exp = load_exported(exported.out_dir)
+    assert set(exp.functions) >= {"rhs", "burn", "initial_state"}
+    params = scout.disturbances.params(scout.spin_rate)
+    x0 = exp["initial_state"](params)
+    assert np.allclose(np.array(x0).ravel(), np.array(initial_state(scout.vehicle, ca.DM(params))).ravel(),
+                       rtol=0, atol=0)
+    xf, sigma = exp["burn"](x0, params)
+    assert float(sigma) == pytest.approx(scout_sigma, rel=SAME_STEPS_RTOL)
+    rhs = spinopt.sixdof.rhs_function(scout.vehicle)
+    t, x = 7.5, np.array(x0).ravel()
+    assert np.array_equal(np.array(exp["rhs"](t, x, params)), np.array(rhs(t, x, params)))
+    assert exp["burn"].name_in() == ["x0", "params"]
+    assert exp["burn"].name_out() == ["xf", "sigma_final"]
+    with pytest.raises(SpinoptError, match="no exported function 'nope'.*burn"):
+        exp["nope"]
+
+
+def test_manifest_fields(exported, scout):
+    m = json.loads((exported.out_dir / "manifest.json").read_text())
+    assert m["versions"]["spinopt"] == spinopt.__version__
+    assert m["versions"]["casadi"] == ca.__version__
+    import hashlib
+
+    assert m["problem"]["file_sha256"] == hashlib.sha256(Path(scout.path).read_bytes()).hexdigest()
+    assert len(m["problem"]["content_sha256"]) == 64
+    assert m["real"] == "double"
+    assert [s["name"] for s in m["state_layout"]] == list(STATE_NAMES)
+    assert [p["name"] for p in m["param_layout"]] == list(PARAM_NAMES)
+    burn = m["functions"]["burn"]
+    assert burn["symbol"] == "spinopt_burn"
+    assert [p["name"] for p in burn["inputs"]] == ["x0", "params"]
+    assert [p["shape"] for p in burn["inputs"]] == [[13, 1], [9, 1]]
+    assert burn["outputs"][1] == {"name": "sigma_final", "shape": [1, 1], "units": "rad",
+                                  "description": burn["outputs"][1]["description"]}
+    assert burn["inputs"][1]["units"][0] == "rad/s" and burn["inputs"][1]["layout"] == list(PARAM_NAMES)
+    assert burn["steps"] == steps_for(scout.vehicle, scout.spin_rate) == 2400
+    lo, hi = burn["validity"]["spin_rate_range"]
+    assert lo == 0.0 and hi == pytest.approx(scout.spin_rate, rel=1e-12)  # 2400 = 40/rev at 120 rpm
+    assert "under-resolved" in burn["validity"]["rule"]
+    assert burn["helpers"]["initial_state"]["symbol"] == "spinopt_initial_state"
+    rhs = m["functions"]["rhs"]
+    assert [p["name"] for p in rhs["inputs"]] == ["t", "x", "params"]
+    assert rhs["outputs"][0]["units"][3] == "m/s^2"
+    for key, entry in m["functions"].items():
+        for f in entry["files"]["casadi"].values():
+            assert (exported.out_dir / f).is_file()
+        if entry["files"]["c"]:
+            assert (exported.out_dir / entry["files"]["c"]).is_file()
+            assert (exported.out_dir / entry["files"]["h"]).is_file()
+    readme = (exported.out_dir / "README.md").read_text()
+    for key in m["functions"]:
+        assert f"## `{key}`" in readme
+    assert "spinopt.load_exported" in readme and '#include "spinopt_burn.h"' in readme
+    layout = (exported.out_dir / "spinopt_layout.h").read_text()
+    assert "#define SPINOPT_PARAM_INITIAL_PITCH_RATE_AZIMUTH 8" in layout
+    assert "#define SPINOPT_BURN_STEPS 2400" in layout
+
+
+def test_validity_range_inverts_the_step_rule(scout, spherical):
+    """The manifest's top spin is the highest spin for which steps_for asks no more steps."""
+    for problem in (scout, spherical):
+        n = steps_for(problem.vehicle, problem.spin_rate)
+        hi = burn_validity(problem, n)["spin_rate_range"][1]
+        assert steps_for(problem.vehicle, hi * (1 - 1e-9)) <= n
+        assert steps_for(problem.vehicle, hi * 1.02) > n
+
+
+# -- the C driver --------------------------------------------------------------------------------
+
+
+@needs_compiler
+def test_c_driver_gets_the_sigma_of_simulate(exported, scout, scout_sigma, tmp_path):
+    """tests/c/burn_driver.c, linked with the generated burn source, prints simulate's sigma."""
+    out = exported.out_dir
+    exe = tmp_path / "burn_driver"
+    cmd = [compile_mod.find_compiler(), "-O2", "-std=c99", "-I", str(out), str(C_DIR / "burn_driver.c"),
+           str(out / "spinopt_burn.c"), "-o", str(exe), "-lm"]
+    build = subprocess.run(cmd, capture_output=True, text=True)
+    assert build.returncode == 0, build.stderr
+    params = scout.disturbances.params(scout.spin_rate)
+    run = subprocess.run([str(exe), *[repr(float(p)) for p in params]], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    values = dict(line.split() for line in run.stdout.splitlines())
+    assert int(values["steps"]) == 2400
+    assert float(values["sigma_final"]) == pytest.approx(scout_sigma, rel=SAME_STEPS_RTOL)
+    bad = subprocess.run([str(exe), "1", "2"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "usage" in bad.stderr
+
+
+# -- float ---------------------------------------------------------------------------------------
+
+
+@needs_compiler
+def test_float_export_within_float_accuracy(scout, tmp_path, scout_sigma):
+    """casadi_real float: the burn agrees with the double function to FLOAT_RTOL (1e-4; single
+    precision random-walks to ~1e-5 in sigma over 2400 RK4 steps), and is not bit-equal to it
+    (so the float code really is single precision)."""
+    result = export(scout, tmp_path / "f", functions="burn", real="float", compile=True)
+    assert result.success, result.message
+    header = (tmp_path / "f" / "spinopt_burn.h").read_text()
+    assert "#define casadi_real float" in header
+    burn_check = next(c for c in result.checks if c["function"] == "burn")
+    assert burn_check["real"] == "float" and burn_check["ok"]
+    assert 1e-9 < burn_check["per_output"]["sigma_final"] <= FLOAT_RTOL
+    c_burn = spinopt.export.CFunction(tmp_path / "f" / "libspinopt_burn.so", "spinopt_burn", "float")
+    params = scout.disturbances.params(scout.spin_rate)
+    x0 = np.array(initial_state(scout.vehicle, ca.DM(params))).ravel()
+    assert c_burn([x0, params])[1].item() == pytest.approx(scout_sigma, rel=FLOAT_RTOL)
+    with pytest.raises(SpinoptError, match="double code only"):
+        load_exported(tmp_path / "f", source="library")
+
+
+# -- user errors ---------------------------------------------------------------------------------
+
+
+def test_output_directory_is_a_file(scout, tmp_path):
+    f = tmp_path / "taken"
+    f.write_text("x")
+    with pytest.raises(SpinoptError, match="--out: the output directory is an existing file"):
+        export(scout, f, functions="rhs")
+    with pytest.raises(SpinoptError, match="because .*taken is a file"):
+        export(scout, f / "sub", functions="rhs")
+
+
+def test_unknown_function_and_options(scout, tmp_path):
+    with pytest.raises(SpinoptError, match="unknown function 'brun'; choose from rhs, burn, sigma, design"):
+        export(scout, tmp_path, functions="rhs,brun")
+    with pytest.raises(SpinoptError, match="--real: must be one of double, float; got 'half'"):
+        export(scout, tmp_path, functions="rhs", real="half")
+    with pytest.raises(SpinoptError, match="--spin-rate"):
+        export(scout, tmp_path, functions="burn", spin_rate=-1.0)
+    assert not any(tmp_path.iterdir())  # nothing written on bad input
+
+
+def test_missing_compiler_message_and_sources_written(scout, tmp_path, monkeypatch):
+    monkeypatch.setattr(compile_mod, "find_compiler", lambda: None)
+    result = export(scout, tmp_path / "nocc", functions="rhs", compile=True)
+    assert not result.success
+    assert "no C compiler found" in result.message and "apt-get install gcc" in result.message
+    assert "set CC" in result.message
+    assert (tmp_path / "nocc" / "spinopt_rhs.c").is_file()
+    assert (tmp_path / "nocc" / "manifest.json").is_file()
+    assert not list((tmp_path / "nocc").glob("*.so"))
+
+
+def test_casadi_version_mismatch_is_reported(exported, tmp_path):
+    copy = tmp_path / "old"
+    shutil.copytree(exported.out_dir, copy)
+    m = json.loads((copy / "manifest.json").read_text())
+    m["versions"]["casadi"] = "3.5.5"
+    (copy / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(SpinoptError, match=f"exported with CasADi 3.5.5, running CasADi {ca.__version__}"):
+        load_exported(copy)
+    with pytest.warns(UserWarning, match="3.5.5"):
+        exp = load_exported(copy, strict=False)
+    assert "burn" in exp and exp.warnings
+    with pytest.raises(SpinoptError, match="not an export directory"):
+        load_exported(tmp_path / "nothing")
+
+
+def test_prefix_is_sanitised_and_spin_option_sets_steps(scout, tmp_path):
+    """A user prefix becomes a C identifier; exporting for 240 rpm doubles the burn's steps."""
+    result = export(scout, tmp_path, functions="burn", prefix="my-rocket ", spin_rate=240 * RPM)
+    assert any("not a C identifier" in w for w in result.warnings)
+    m = result.manifest
+    assert m["prefix"] == "my_rocket_"
+    burn = m["functions"]["burn"]
+    assert burn["symbol"] == "my_rocket_burn" and (tmp_path / "my_rocket_burn.c").is_file()
+    assert burn["steps"] == 4800
+    assert burn["validity"]["spin_rate_range_rpm"][1] == pytest.approx(240, rel=1e-9)
+    assert "MY_ROCKET_BURN_STEPS 4800" in (tmp_path / "my_rocket_layout.h").read_text()
+
+
+def test_problem_from_dict_hashes_its_content(tmp_path, problems_dir):
+    import yaml
+
+    data = yaml.safe_load((problems_dir / "scout_like.yaml").read_text())
+    a = export(spinopt.problem_from_dict(data), tmp_path / "a", functions="rhs").manifest["problem"]
+    b = export(spinopt.load_problem(problems_dir / "scout_like.yaml"), tmp_path / "b",
+               functions="rhs").manifest["problem"]
+    assert a["file_sha256"] is None and a["content_sha256"] == b["content_sha256"]
+    data["spin_rate"] = "121 rpm"
+    c = export(spinopt.problem_from_dict(data), tmp_path / "c", functions="rhs").manifest["problem"]
+    assert c["content_sha256"] != a["content_sha256"]
+
+
+# -- surrogate functions -------------------------------------------------------------------------
+
+
+@pytest.mark.skipif(not HAS_LINEAR, reason="spinopt/linear.py not in this tree")
+def test_sigma_gradient_matches_finite_differences(exported, scout):
+    """Oracle: central finite differences of the exported sigma itself."""
+    exp = load_exported(exported.out_dir)
+    params = np.array(scout.disturbances.params(scout.spin_rate), dtype=float)
+    sigma, grad = exp["sigma"](params)
+    grad = np.array(grad).ravel()
+    for name in ("spin_rate", "thrust_misalignment"):
+        i = PARAM_NAMES.index(name)
+        h = 1e-6 * max(abs(params[i]), 1e-3)
+        up, dn = params.copy(), params.copy()
+        up[i] += h
+        dn[i] -= h
+        fd = (float(exp["sigma"](up)[0]) - float(exp["sigma"](dn)[0])) / (2 * h)
+        assert grad[i] == pytest.approx(fd, rel=1e-5, abs=1e-12)
+
+
+@pytest.mark.skipif(HAS_LINEAR, reason="spinopt/linear.py is present")
+def test_sigma_without_linear_module_says_so(scout, tmp_path):
+    with pytest.raises(SpinoptError, match="function 'sigma' needs spinopt/linear.py"):
+        export(scout, tmp_path, functions="sigma")
