@@ -127,6 +127,53 @@ def cmd_sweep(args) -> int:
     return 0 if result.success else 1
 
 
+def cmd_solve(args) -> int:
+    from .design import solve
+    from .problem import load_problem
+
+    problem = load_problem(args.problem)
+    if problem.design is None:
+        raise SpinoptError(f"{args.problem}: design: solve needs a design block, e.g. "
+                           "design: {find: min_spin_rate, pointing_tolerance: 0.5 deg} (problems/README.md)")
+    result = solve(problem, verify=False if args.no_verify else None, surrogate=args.surrogate)
+    if args.plot:
+        result.plot(args.plot)
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2))
+    else:
+        sig = result.sigma_deg
+        rows = [("problem", problem.name),
+                ("find", f"{result.find} ({result.combine.replace('_', ' ')}, {result.surrogate} surrogate)"),
+                ("tolerance", f"{result.pointing_tolerance_deg:.6g} deg"),
+                ("success", "yes" if result.success else "no")]
+        if result.spin_rate is not None:
+            rows.append(("spin rate", f"{result.spin_rate_rpm:.6g} rpm"))
+        for name, text in result.budget_display.items():
+            mark = " (designed)" if name in result.designed else ""
+            rows.append((f"  {name}", text + mark))
+        for key, label in (("surrogate", "sigma, surrogate"), ("sixdof", "sigma, 6-DOF"),
+                           ("sixdof_azimuth_search", "sigma, 6-DOF azimuth search")):
+            if key in sig:
+                rows.append((label, f"{sig[key]:.6g} deg"))
+        if result.spin_rate is not None:
+            rows.append(("corrections", ", ".join(f"{n} {c:.5g}" for n, c in result.corrections.items()
+                                                   if result.budget.get(n, 0) > 0)))
+        rows.append(("iterations", f"{result.iterations} surrogate solves, "
+                                   f"{result.solver.get('ipopt_iterations', 0)} IPOPT iterations, "
+                                   f"{result.solver.get('sixdof_burns', 0)} 6-DOF burns"))
+        t = result.timings
+        rows.append(("time", f"{t.get('total_seconds', 0):.3g} s (surrogate {t.get('surrogate_seconds', 0):.3g} s, "
+                             f"6-DOF {t.get('sixdof_seconds', 0):.3g} s)"))
+        width = max(len(k) for k, _ in rows)
+        for k, v in rows:
+            print(f"{k:<{width}}  {v}")
+        print(result.message)
+        if args.plot:
+            print(f"{'plot':<{width}}  {args.plot}")
+    _print_warnings(result.warnings)
+    return 0 if result.success else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="spinopt",
@@ -161,6 +208,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gains", action="store_true",
                    help="with --json and the linear model: per-disturbance complex gains")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("solve", help="design: minimum spin rate and misalignment budget",
+                       description="Solve the problem's design block (minimum spin rate, misalignment "
+                                   "budget, or both) on a surrogate and verify it on the 6-DOF. Exit 1 "
+                                   "if the design is infeasible or fails verification.")
+    p.add_argument("problem", metavar="PROBLEM", help="problem file (YAML) with a design block")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.add_argument("--plot", metavar="FILE.png", help="write sigma against spin for the design here")
+    p.add_argument("--surrogate", choices=("linear", "r110"), default=None,
+                   help="override design.surrogate")
+    p.add_argument("--no-verify", action="store_true", help="skip the 6-DOF verification")
+    p.set_defaults(func=cmd_solve)
     return parser
 
 

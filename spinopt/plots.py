@@ -84,3 +84,40 @@ def plot_sweep(sweep, path=None, *, title: str | None = None, tolerance_deg: flo
     ax.legend()
     ax.set_title(title or _title(sweep, "velocity deviation at burnout against spin rate"))
     return _finish(fig, path)
+
+
+def plot_design(design, path=None):
+    """sigma at burnout against spin for a design: the combined surrogate sigma (with the 6-DOF
+    corrections), each disturbance's contribution at its design magnitude, the tolerance line and
+    the design point (surrogate and 6-DOF)."""
+    from .design import LABELS, _combine
+
+    fig, ax = plt.subplots(figsize=(8.5, 5.5))
+    scan = design.scan
+    if scan:
+        rpm = np.asarray(scan["spin_rates"]) / RPM
+        contrib = np.degrees(np.asarray(scan["contributions"]))
+        names = list(LABELS)
+        for i, name in enumerate(names):
+            if np.any(contrib[:, i] > 0):
+                ax.plot(rpm, contrib[:, i], lw=1.0, ls="--", label=f"{LABELS[name]} alone")
+        total = _combine(contrib, design.combine)
+        ax.plot(rpm, total, color="k", lw=1.8,
+                label=f"combined ({design.combine.replace('_', ' ')}), {design.surrogate} surrogate")
+    ax.axhline(design.pointing_tolerance_deg, color="tab:green", ls="-.",
+               label=f"tolerance {design.pointing_tolerance_deg:.4g} deg")
+    if design.spin_rate is not None:
+        sig = design.sigma_deg
+        ax.plot([design.spin_rate_rpm], [sig["surrogate"]], "o", color="tab:red", ms=7,
+                label=f"design {design.spin_rate_rpm:.4g} rpm (surrogate)")
+        if "sixdof" in sig:
+            ax.plot([design.spin_rate_rpm], [sig["sixdof"]], "x", color="k", ms=10, mew=2,
+                    label=f"6-DOF check {sig['sixdof']:.4g} deg")
+    ax.set_xlabel("spin rate p0 [rpm]")
+    ax.set_ylabel("sigma at burnout [deg]")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    status = "" if design.success else " (infeasible)"
+    ax.set_title(_title(design, f"design: {design.find.replace('_', ' ')}{status}"))
+    return _finish(fig, path)
