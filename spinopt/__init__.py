@@ -7,6 +7,7 @@ from .errors import ProblemError, SpinoptError
 from .problem import Problem, load_problem, problem_from_dict
 from .simulate import MODELS, Sweep, Trajectory, simulate, sweep
 from .vehicle import DISTURBANCE_NAMES, PARAM_NAMES, Disturbance, Disturbances, Profile, Vehicle
+from .export import export, load_exported  # spinopt.export is the function: import names "from spinopt.export"
 
 __version__ = "0.1.0"
 
@@ -15,3 +16,4 @@ __all__ = [
     "ProblemError", "Profile", "SpinoptError", "Sweep", "Trajectory", "Vehicle", "load_problem",
     "problem_from_dict", "simulate", "sweep", "__version__",
 ]
+__all__ += ["export", "load_exported"]

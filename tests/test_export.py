@@ -23,7 +23,8 @@ import spinopt
 from spinopt import compile as compile_mod
 from spinopt.errors import SpinoptError
 from spinopt.export import (
-    CHECK_RTOL, FLOAT_RTOL, FUNCTION_CHOICES, burn_validity, export, load_exported,
+    CHECK_RTOL, FLOAT_RTOL, FUNCTION_CHOICES, CFunction, _module_exists, burn_validity, export,
+    load_exported,
 )
 from spinopt.sixdof import STATE_NAMES, initial_state, steps_for
 from spinopt.vehicle import PARAM_NAMES
@@ -35,8 +36,8 @@ C_DIR = Path(__file__).resolve().parent / "c"
 SAME_STEPS_RTOL = 1e-9
 
 needs_compiler = pytest.mark.skipif(compile_mod.find_compiler() is None, reason="no C compiler")
-HAS_LINEAR = spinopt.export._module_exists("sigma")
-HAS_DESIGN = spinopt.export._module_exists("design")
+HAS_LINEAR = _module_exists("sigma")
+HAS_DESIGN = _module_exists("design")
 
 
 def _functions():
@@ -192,7 +193,7 @@ def test_float_export_within_float_accuracy(scout, tmp_path, scout_sigma):
     burn_check = next(c for c in result.checks if c["function"] == "burn")
     assert burn_check["real"] == "float" and burn_check["ok"]
     assert 1e-9 < burn_check["per_output"]["sigma_final"] <= FLOAT_RTOL
-    c_burn = spinopt.export.CFunction(tmp_path / "f" / "libspinopt_burn.so", "spinopt_burn", "float")
+    c_burn = CFunction(tmp_path / "f" / "libspinopt_burn.so", "spinopt_burn", "float")
     params = scout.disturbances.params(scout.spin_rate)
     x0 = np.array(initial_state(scout.vehicle, ca.DM(params))).ravel()
     assert c_burn([x0, params])[1].item() == pytest.approx(scout_sigma, rel=FLOAT_RTOL)
