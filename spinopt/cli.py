@@ -174,6 +174,30 @@ def cmd_solve(args) -> int:
     return 0 if result.success else 1
 
 
+def cmd_export(args) -> int:
+    from .export import export
+
+    spin = None if args.spin_rate is None else _quantity(args.spin_rate, "angular_rate", "--spin-rate")
+    quiet = args.json
+    result = export(args.problem, args.out, functions=args.functions, compile=args.compile,
+                    real=args.real, spin_rate=spin, steps_per_revolution=args.steps_per_revolution,
+                    prefix=args.prefix, log=None if quiet else print)
+    if quiet:
+        print(json.dumps(result.to_dict(), indent=2))
+    else:
+        burn = result.manifest["functions"].get("burn")
+        if burn:
+            v = burn["validity"]
+            print(f"burn: {burn['steps']} RK4 steps, valid for spin rates up to "
+                  f"{v['spin_rate_range_rpm'][1]:.5g} rpm (re-export with --spin-rate for faster spin)")
+        print(f"wrote {result.out_dir}/manifest.json and {result.out_dir}/README.md "
+              f"({len(result.files)} files, C code in {result.manifest['real']})")
+        if not result.success:
+            print(f"spinopt: export: {result.message}", file=sys.stderr)
+    _print_warnings(result.warnings)
+    return 0 if result.success else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="spinopt",
@@ -220,6 +244,28 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override design.surrogate")
     p.add_argument("--no-verify", action="store_true", help="skip the 6-DOF verification")
     p.set_defaults(func=cmd_solve)
+
+    p = sub.add_parser("export", help="export the dynamics and design functions as C and .casadi",
+                       description="Write C source and headers, serialized CasADi functions, "
+                                   "manifest.json and README.md for the problem's functions. With "
+                                   "--compile, build shared libraries and check them against the "
+                                   "in-memory functions. Exit 1 if compiling or the check fails.")
+    p.add_argument("problem", metavar="PROBLEM", help="problem file (YAML)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if missing)")
+    p.add_argument("--functions", default=None, metavar="LIST",
+                   help="comma list of rhs, burn, sigma, design (default: all available)")
+    p.add_argument("--compile", action="store_true",
+                   help="build shared libraries with the system C compiler and check them")
+    p.add_argument("--real", default="double", metavar="TYPE",
+                   help="casadi_real of the C code: double or float (default %(default)s)")
+    p.add_argument("--spin-rate", metavar="QUANTITY",
+                   help='highest spin rate the burn must resolve, e.g. "200 rpm" (default: the file\'s); '
+                        "the burn's step count is fixed for it")
+    p.add_argument("--steps-per-revolution", type=int, default=40, metavar="N",
+                   help="RK4 steps per revolution at that spin (default %(default)s)")
+    p.add_argument("--prefix", default="spinopt_", help="C symbol and file prefix (default %(default)s)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of progress lines")
+    p.set_defaults(func=cmd_export)
     return parser
 
 

@@ -415,8 +415,9 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
     keys = _choose_functions(functions, available)
     if functions is None and len(available) < len(FUNCTION_CHOICES):
         missing = [k for k in FUNCTION_CHOICES if k not in available]
-        warnings.append(f"not exported: {', '.join(missing)} (their modules, spinopt/linear.py "
-                        "and spinopt/design.py, are not in this installation)")
+        absent = [f"spinopt/{m}.py" for m in ("linear", "design") if not _spec(m)]
+        warnings.append(f"not exported: {', '.join(missing)} (needs {' and '.join(absent)}, "
+                        "not in this installation)")
     out = _check_out_dir(out_dir)
 
     items: list[_Exportable] = []
@@ -493,14 +494,16 @@ def _json_default(x):
     raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
-def _module_exists(key: str) -> bool:
-    name = {"sigma": "linear", "design": "design"}[key]
-    if key == "design" and not _module_exists("sigma"):
-        return False
+def _spec(module: str) -> bool:
     try:
-        return importlib.util.find_spec(f"spinopt.{name}") is not None
+        return importlib.util.find_spec(f"spinopt.{module}") is not None
     except (ImportError, ValueError):
         return False
+
+
+def _module_exists(key: str) -> bool:
+    """Whether the modules ``key`` needs are installed (sigma: linear; design: linear and design)."""
+    return _spec("linear") and (key == "sigma" or _spec("design"))
 
 
 # ----------------------------------------------------------------------------------------------

@@ -299,3 +299,34 @@ def test_sigma_gradient_matches_finite_differences(exported, scout):
 def test_sigma_without_linear_module_says_so(scout, tmp_path):
     with pytest.raises(SpinoptError, match="function 'sigma' needs spinopt/linear.py"):
         export(scout, tmp_path, functions="sigma")
+
+
+# -- command line --------------------------------------------------------------------------------
+
+
+def test_cli_export_writes_files(problems_dir, tmp_path, capsys):
+    from spinopt.cli import main
+
+    code = main(["export", str(problems_dir / "scout_like.yaml"), "--out", str(tmp_path / "o"),
+                 "--functions", "rhs,burn", "--spin-rate", "200 rpm"])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "valid for spin rates up to 200 rpm" in out
+    m = json.loads((tmp_path / "o" / "manifest.json").read_text())
+    assert set(m["functions"]) == {"rhs", "burn"} and m["checks"] == []
+    code = main(["export", str(problems_dir / "scout_like.yaml"), "--out", str(tmp_path / "o"),
+                 "--functions", "rhs,bogus"])
+    err = capsys.readouterr().err
+    assert code == 2 and "unknown function 'bogus'; choose from rhs, burn, sigma, design" in err
+    assert "Traceback" not in err
+
+
+def test_cli_export_without_compiler_exits_1(problems_dir, tmp_path, capsys, monkeypatch):
+    from spinopt.cli import main
+
+    monkeypatch.setattr(compile_mod, "find_compiler", lambda: None)
+    code = main(["export", str(problems_dir / "scout_like.yaml"), "--out", str(tmp_path),
+                 "--functions", "rhs", "--compile"])
+    captured = capsys.readouterr()
+    assert code == 1 and "no C compiler found" in captured.err and "install" in captured.err
+    assert (tmp_path / "spinopt_rhs.c").is_file()
