@@ -793,6 +793,8 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
                 msg += f" [6-DOF: sigma {_deg(sixdof['sixdof'], 3)} at {_rpm(p_chk)}]"
             return base(False, msg, spin_rate=None, budget=dict(zip(DISTURBANCE_NAMES, map(float, setup.x))),
                         sigma=sixdof, iterations=it + 1, history=history,
+                        solver={"ipopt_iterations": nlp_iters, "nlp_solves": it + 1,
+                                "sixdof_burns": check.burns if check else 0, "scan_points": len(grid)},
                         timings={"surrogate_seconds": t_sur + setup_seconds, "sixdof_seconds": t_six,
                                  "total_seconds": _time.perf_counter() - start_all},
                         scan={"spin_rates": grid, "contributions": contrib},
