@@ -17,3 +17,5 @@ __all__ = [
     "problem_from_dict", "simulate", "sweep", "__version__",
 ]
 __all__ += ["export", "load_exported"]
+from .design import Design, solve  # noqa: E402
+__all__ += ["Design", "solve"]
