@@ -49,7 +49,7 @@ from .sixdof import (
     BLOCK_STEPS, DEFAULT_STEPS_PER_REVOLUTION, N_PARAMS, N_STATES, STATE_NAMES, STATE_UNITS,
     initial_state, rhs_function, rk4_block_function, sigma_of_velocity, steps_for,
 )
-from .vehicle import DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, PARAM_UNITS
+from .vehicle import DISTURBANCE_NAMES, DISTURBANCE_SI_UNITS, PARAM_INDEX, PARAM_NAMES, PARAM_UNITS
 
 FUNCTION_CHOICES = ("rhs", "burn", "sigma", "design")
 REAL_CHOICES = ("double", "float")
@@ -290,8 +290,98 @@ def _is_sx(f: ca.Function) -> bool:
     return f.is_a("SXFunction")
 
 
+def design_function(model, grid, combine: str = "worst_case", name: str = "spinopt_design",
+                    ipopt_options: dict | None = None) -> ca.Function:
+    """The robust minimum-spin solve as one CasADi function ``(tolerance, disturbances) -> spin``.
+
+    model: a ``spinopt.design.GainModel`` (``spin_rate -> |G_i|``, DISTURBANCE_NAMES order);
+    grid: increasing, evenly spaced spin rates [rad/s] that resolve the ripple of sigma(p)
+    (``design.scan_grid``). The method is ``design.solve``'s for ``min_spin_rate``, written as one
+    symbolic graph: the gains on the grid are constants, so sigma on the grid is linear in the
+    disturbances; the top grid point that breaks the tolerance and the next one bracket the
+    answer; IPOPT minimises ``log(p / p_top)`` in that bracket subject to sigma(p) <= tolerance.
+    sigma ripples with spin, so the bracket (not a local solve from the bottom) keeps the answer
+    robust: sigma stays within the tolerance from it to the top of the grid.
+
+    ``error_on_fail``: a tolerance not met even at the top of the grid gives a degenerate bracket
+    and an infeasible NLP, so the call raises instead of returning a number. When no grid point
+    breaks the tolerance the answer is the bottom of the grid.
+    """
+    from .design import IPOPT_OPTIONS
+
+    if combine not in ("worst_case", "rss"):
+        raise SpinoptError(f"combine must be one of worst_case, rss; got {combine!r}")
+    grid = np.asarray(grid, dtype=float)
+    if grid.ndim != 1 or len(grid) < 2 or np.any(np.diff(grid) <= 0) or grid[0] <= 0:
+        raise SpinoptError("design grid: need at least 2 increasing spin rates > 0 rad/s")
+    step = np.diff(grid)
+    if np.max(np.abs(step - step.mean())) > 1e-9 * grid[-1]:
+        raise SpinoptError("design grid: spin rates must be evenly spaced (numpy.linspace)")
+    n_dist = len(DISTURBANCE_NAMES)
+    gains = np.asarray(model(grid), dtype=float).reshape(len(grid), n_dist)
+    p_top = float(grid[-1])
+
+    def combined(contrib):
+        return ca.sum1(contrib) if combine == "worst_case" else ca.sqrt(ca.sum1(contrib * contrib))
+
+    tol = ca.MX.sym("tolerance")
+    dist = ca.MX.sym("disturbances", n_dist)
+    if combine == "worst_case":
+        sig_grid = ca.mtimes(ca.DM(gains), dist)
+    else:
+        sig_grid = ca.sqrt(ca.mtimes(ca.DM(gains * gains), dist * dist))
+    broken = sig_grid > tol  # 1 where the grid point breaks the tolerance
+    p_lo = ca.fmax(ca.mmax(broken * ca.DM(grid)), grid[0])
+    p_hi = ca.fmin(p_lo + float(step.mean()), p_top)
+    # NLP in s = log(p / p_top) (style.md practice 9); parameters: tolerance and disturbances.
+    s, par = ca.MX.sym("log_spin"), ca.MX.sym("par", 1 + n_dist)
+    contrib = model.function(p_top * ca.exp(s)) * par[1:]
+    g = ca.sum1(contrib) / par[0] if combine == "worst_case" else ca.sum1(contrib * contrib) / par[0] ** 2
+    opts = dict(ipopt_options or IPOPT_OPTIONS)
+    opts["error_on_fail"] = True
+    solver = ca.nlpsol(name + "_nlp", "ipopt", {"x": s, "p": par, "f": s, "g": g}, opts)
+    lbx, ubx = ca.log(p_lo / p_top), ca.log(p_hi / p_top)
+    sol = solver(x0=ubx, lbx=lbx, ubx=ubx, lbg=-ca.inf, ubg=1.0, p=ca.vertcat(tol, dist))
+    # Clamped into the bracket: IPOPT relaxes bounds by ~1e-8 relative.
+    spin = ca.fmin(ca.fmax(p_top * ca.exp(sol["x"]), p_lo), p_hi)
+    sigma = combined(model.function(spin) * dist)
+    return ca.Function(name, [tol, dist], [spin, sigma], ["tolerance", "disturbances"],
+                       ["spin_rate", "sigma"])
+
+
 def _design_exportable(problem: Problem, prefix: str) -> _Exportable:
-    raise SpinoptError("function 'design' is not available yet")  # replaced below when design exists
+    _surrogate_module("linear", "design")
+    design = _surrogate_module("design", "design")
+    from .problem import DEFAULT_SPIN_RATE_RANGE
+
+    spec = problem.design
+    lo, hi = spec.spin_rate_range if spec is not None else DEFAULT_SPIN_RATE_RANGE
+    combine = spec.combine if spec is not None else "worst_case"
+    grid = design.scan_grid(problem.vehicle, lo, hi)
+    model = design.linear_gain_model(problem.vehicle)
+    f = design_function(model, grid, combine, prefix + "design")
+    nominal = np.array([getattr(problem.disturbances, n).value for n in DISTURBANCE_NAMES])
+    tol = spec.pointing_tolerance if spec is not None else math.radians(0.5)
+
+    def sample(rng):
+        return [np.array([tol]), nominal * rng.uniform(0.5, 1.0)]
+
+    return _Exportable(
+        "design", f,
+        [_Port("tolerance", (1, 1), "rad", None, "pointing tolerance on sigma at burnout"),
+         _Port("disturbances", (len(DISTURBANCE_NAMES), 1),
+               tuple(DISTURBANCE_SI_UNITS[n] for n in DISTURBANCE_NAMES), DISTURBANCE_NAMES,
+               "disturbance magnitudes (any azimuths: the combination is over azimuths)")],
+        [_Port("spin_rate", (1, 1), "rad/s", None,
+               "the lowest spin from which sigma stays within the tolerance to the top of the range"),
+         _Port("sigma", (1, 1), "rad", None, f"{combine.replace('_', ' ')} surrogate sigma at that spin")],
+        f"minimum spin rate on the linear surrogate ({combine.replace('_', ' ')} over azimuths), "
+        f"{lo * 60 / (2 * math.pi):.4g} to {hi * 60 / (2 * math.pi):.4g} rpm; raises when infeasible",
+        sample, codegen=False,
+        codegen_note="IPOPT (nlpsol) cannot be generated as C; use the serialized .casadi file",
+        extra={"surrogate": "linear", "combine": combine, "spin_rate_range": [lo, hi],
+               "scan_points": len(grid), "error_on_fail": True,
+               "method": "ripple-resolving grid brackets the top crossing, IPOPT in log(spin) refines it"})
 
 
 _BUILDERS = {"rhs": _rhs_exportable, "sigma": _sigma_exportable, "design": _design_exportable}

@@ -330,3 +330,74 @@ def test_cli_export_without_compiler_exits_1(problems_dir, tmp_path, capsys, mon
     captured = capsys.readouterr()
     assert code == 1 and "no C compiler found" in captured.err and "install" in captured.err
     assert (tmp_path / "spinopt_rhs.c").is_file()
+
+
+# -- the design function -------------------------------------------------------------------------
+
+
+def _rippled_gains(spin_rates):
+    """An analytic gain model (as in tests/test_design.py): thrust-misalignment gain 1/p^2 with a
+    30 % ripple of period 10 rad/s, so sigma(p) = tol has several roots; other gains zero."""
+    p = np.atleast_1d(spin_rates)
+    g = np.zeros((len(p), 4))
+    g[:, 0] = 400.0 / p**2 * (1 + 0.3 * np.sin(2 * math.pi * p / 10.0))
+    return g
+
+
+def test_design_function_matches_design_solve_and_raises_when_infeasible(tmp_path, problems_dir):
+    """Independent method: spinopt.design.solve (NumPy scan, then IPOPT called numerically) on the
+    same gain model and grid, against the exported symbolic graph, 1e-9 relative; the serialized
+    copy behaves the same, and an unreachable tolerance raises (error_on_fail)."""
+    from dataclasses import replace
+
+    from spinopt.design import solve, tabulated_gain_model
+    from spinopt.export import design_function
+    from spinopt.vehicle import Disturbance, Disturbances
+
+    table = np.linspace(1.0, 60.0, 6000)
+    model = tabulated_gain_model(table, _rippled_gains(table), "rippled")
+    grid = np.linspace(5.0, 55.0, 400)
+    f = design_function(model, grid)
+    f.save(str(tmp_path / "design.casadi"))
+    loaded = ca.Function.load(str(tmp_path / "design.casadi"))
+    base = spinopt.load_problem(problems_dir / "scout_min_spin.yaml")
+    x = math.radians(0.1)
+    for tol_deg in (0.02, 0.05, 0.2):
+        tol = math.radians(tol_deg)
+        prob = replace(base, design=replace(base.design, pointing_tolerance=tol, spin_rate_range=(5.0, 55.0)),
+                       disturbances=Disturbances(thrust_misalignment=Disturbance(x)))
+        want = solve(prob, gains=model, verify=False, scan_points=len(grid))
+        assert want.success
+        for fn in (f, loaded):
+            spin, sigma = fn(tol, [x, 0, 0, 0])
+            assert float(spin) == pytest.approx(want.spin_rate, rel=1e-9)
+            assert float(sigma) == pytest.approx(tol, rel=1e-7)
+    assert float(f(math.radians(10.0), [x, 0, 0, 0])[0]) == pytest.approx(5.0, rel=1e-12)  # bottom
+    for fn in (f, loaded):
+        with pytest.raises(RuntimeError, match="nlpsol process failed"):
+            fn(math.radians(0.001), [x, 0, 0, 0])
+
+
+@pytest.mark.skipif(HAS_DESIGN, reason="spinopt/linear.py and design.py are present")
+def test_design_without_surrogate_says_so(scout, tmp_path):
+    with pytest.raises(SpinoptError, match="function 'design' needs spinopt/linear.py"):
+        export(scout, tmp_path, functions="design")
+
+
+@pytest.mark.skipif(not HAS_DESIGN, reason="spinopt/linear.py not in this tree")
+def test_exported_design_matches_solve(problems_dir, tmp_path):
+    """Independent method: design.solve on the linear surrogate (no 6-DOF verification) gives the
+    spin the exported (serialized) design function returns for the same tolerance and
+    disturbances; an unreachable tolerance raises."""
+    from spinopt.design import solve
+
+    problem = spinopt.load_problem(problems_dir / "scout_min_spin.yaml")
+    result = export(problem, tmp_path, functions="design")
+    assert result.manifest["functions"]["design"]["files"]["c"] is None
+    exp = load_exported(tmp_path)
+    want = solve(problem, verify=False, surrogate="linear")
+    x = [getattr(problem.disturbances, n).value for n in spinopt.DISTURBANCE_NAMES]
+    spin, _ = exp["design"](problem.design.pointing_tolerance, x)
+    assert float(spin) == pytest.approx(want.spin_rate, rel=1e-6)
+    with pytest.raises(RuntimeError, match="nlpsol process failed"):
+        exp["design"](1e-9, x)
