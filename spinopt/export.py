@@ -533,8 +533,14 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
             files.append(path)
         entry["files"] = {"casadi": serialized}
         if item.codegen:
-            source = _compile.generate_c([fn.function for fn in item.all_functions()], stem, real=real,
-                                         with_header=True, directory=out)
+            try:
+                source = _compile.generate_c([fn.function for fn in item.all_functions()], stem,
+                                             real=real, with_header=True, directory=out)
+            except RuntimeError as exc:  # a plugin without code generation (e.g. an integrator)
+                item.codegen = False
+                item.codegen_note = f"CasADi cannot generate C for it ({str(exc).splitlines()[-1][:200]})"
+                warnings.append(f"{item.key}: no C code: {item.codegen_note}; the .casadi file is written")
+        if item.codegen:
             entry["files"].update({"c": source.name, "h": source.with_suffix(".h").name})
             files += [source, source.with_suffix(".h")]
         else:
@@ -926,42 +932,60 @@ def _readme(manifest: dict) -> str:
 def _c_example(key: str, e: dict, prefix: str) -> list[str]:
     sym, c, h = e["symbol"], e["files"]["c"], e["files"]["h"]
     m = _macro(prefix)
+    helpers = [hh["symbol"] for hh in e.get("helpers", {}).values()]
+    sizes = [f"{sym}_work(&sz_arg, &sz_res, &sz_iw, &sz_w);"]
+    for hs in helpers:  # one set of work arrays serves both when sized for the larger
+        sizes += ["{", "    casadi_int a, r, i, n;", f"    {hs}_work(&a, &r, &i, &n);",
+                  "    if (a > sz_arg) sz_arg = a; if (r > sz_res) sz_res = r;",
+                  "    if (i > sz_iw) sz_iw = i; if (n > sz_w) sz_w = n;", "}"]
     body = {
         "rhs": [f"casadi_real t = 1.0, x[{m}_N_STATES] = {{0}}, params[{m}_N_PARAMS] = {{0}}, xdot[{m}_N_STATES];",
                 f"x[{m}_STATE_QW] = 1.0; x[{m}_STATE_VX] = 4850.0; params[{m}_PARAM_SPIN_RATE] = 12.566;",
-                "const casadi_real *arg[3] = {&t, x, params};", "casadi_real *res[1] = {xdot};",
-                f"{sym}(arg, res, iw, w, mem);"],
+                "arg[0] = &t; arg[1] = x; arg[2] = params; res[0] = xdot;",
+                f"int status = {sym}(arg, res, iw, w, mem);"],
         "burn": [f"casadi_real params[{m}_N_PARAMS] = {{0}}, x0[{m}_N_STATES], xf[{m}_N_STATES], sigma;",
-                 f"params[{m}_PARAM_SPIN_RATE] = 12.566;  /* rad/s, <= {m}_BURN_MAX_SPIN_RATE */",
+                 f"params[{m}_PARAM_SPIN_RATE] = 12.566;  /* rad/s, at most {m}_BURN_MAX_SPIN_RATE */",
                  f"params[{m}_PARAM_THRUST_MISALIGNMENT] = 1.745e-3;  /* rad */",
-                 "const casadi_real *a0[1] = {params}; casadi_real *r0[1] = {x0};",
-                 f"{prefix}initial_state(a0, r0, iw, w, 0);  /* its work sizes fit in the burn's */",
-                 "const casadi_real *arg[2] = {x0, params};", "casadi_real *res[2] = {xf, &sigma};",
-                 f"{sym}(arg, res, iw, w, mem);"],
+                 "arg[0] = params; res[0] = x0;",
+                 f"{prefix}initial_state(arg, res, iw, w, 0);",
+                 "arg[0] = x0; arg[1] = params; res[0] = xf; res[1] = &sigma;",
+                 f"int status = {sym}(arg, res, iw, w, mem);  /* sigma: [rad] */"],
         "sigma": [f"casadi_real params[{m}_N_PARAMS] = {{0}}, sigma, grad[{m}_N_PARAMS];",
-                  "const casadi_real *arg[1] = {params};", "casadi_real *res[2] = {&sigma, grad};",
-                  f"{sym}(arg, res, iw, w, mem);"],
-    }.get(key, [f"/* see {h} for the signature */"])
+                  f"params[{m}_PARAM_SPIN_RATE] = 12.566; params[{m}_PARAM_THRUST_MISALIGNMENT] = 1.745e-3;",
+                  "arg[0] = params; res[0] = &sigma; res[1] = grad;",
+                  f"int status = {sym}(arg, res, iw, w, mem);"],
+    }.get(key, [f"/* fill arg[] and res[] as declared in {h} */",
+                f"int status = {sym}(arg, res, iw, w, mem);"])
     return [
-        "From C (build: `cc -O2 -c " + c + "`, then link your program with it and `-lm`):", "",
-        "```c", f'#include "{h}"', f'#include "{prefix}layout.h"', "", "/* once: work arrays */",
-        "casadi_int sz_arg, sz_res, sz_iw, sz_w;",
-        f"{sym}_work(&sz_arg, &sz_res, &sz_iw, &sz_w);",
-        "casadi_int *iw = malloc(sizeof(casadi_int) * sz_iw);",
-        "casadi_real *w = malloc(sizeof(casadi_real) * sz_w);",
+        f"From C (build: `cc -O2 -c {c}`, then link your program with `{c[:-2]}.o -lm`; the "
+        "generated code needs only the C maths library):", "",
+        "```c", "#include <stdlib.h>", f'#include "{h}"', f'#include "{prefix}layout.h"', "",
+        "/* Once: work arrays, sized by the generated _work functions. arg and res must have",
+        " * sz_arg and sz_res entries (the function uses the ones past its inputs as scratch). */",
+        "casadi_int sz_arg, sz_res, sz_iw, sz_w;", *sizes,
+        "const casadi_real **arg = malloc(sizeof(casadi_real *) * sz_arg);",
+        "casadi_real **res = malloc(sizeof(casadi_real *) * sz_res);",
+        "casadi_int *iw = malloc(sizeof(casadi_int) * (sz_iw ? sz_iw : 1));",
+        "casadi_real *w = malloc(sizeof(casadi_real) * (sz_w ? sz_w : 1));",
         f"int mem = {sym}_checkout();", "",
-        *body, "", f"{sym}_release(mem);", "```", "",
-        "Each call returns 0 on success. Arrays are dense, matrices column-major.", ""]
+        *body, "/* status 0: success */", "", f"{sym}_release(mem);", "```", "",
+        "Arrays are dense; matrices column-major. Several threads need their own work arrays "
+        "and `_checkout` memory.", ""]
 
 
 def _python_example(key: str, e: dict) -> list[str]:
     casadi_file = e["files"]["casadi"][key]
     call = {
-        "rhs": "xdot = f(1.0, x, params)",
-        "burn": "x0 = casadi.Function.load('" + e["files"]["casadi"].get("initial_state", "") +
-                "')(params)\nxf, sigma_final = f(x0, params)",
-        "sigma": "sigma, dsigma_dparams = f(params)",
-        "design": "out = f(tolerance, disturbances)  # raises if the solve fails (error_on_fail)",
+        "rhs": ["xdot = f(1.0, x, params)  # x: 13 states, e.g. from initial_state"],
+        "burn": [f"init = casadi.Function.load('{e['files']['casadi'].get('initial_state', '')}')",
+                 "xf, sigma_final = f(init(params), params)"],
+        "sigma": ["sigma, dsigma_dparams = f(params)"],
+        "design": ["tolerance = 0.5 * math.pi / 180  # rad",
+                   "disturbances = [0.1 * math.pi / 180, 0.0, 0.0, 0.0]  # magnitudes, SI",
+                   "spin_rate, sigma = f(tolerance, disturbances)  # raises when infeasible (error_on_fail)"],
     }[key]
-    return ["From Python:", "", "```python", "import casadi", "",
-            f"f = casadi.Function.load('{casadi_file}')", call, "```", ""]
+    setup = ["import math", "", "import casadi", ""]
+    if key != "design":
+        setup += ["params = [12.566, 1.745e-3, 0, 0, 0, 0, 0, 0, 0]  # rad/s, rad, rad, m, ... (table above)"]
+    return ["From Python:", "", "```python", *setup, f"f = casadi.Function.load('{casadi_file}')",
+            *call, "```", ""]
