@@ -40,17 +40,24 @@ HAS_LINEAR = _module_exists("sigma")
 HAS_DESIGN = _module_exists("design")
 
 
-def _functions():
-    return [k for k in FUNCTION_CHOICES if k in ("rhs", "burn") or
-            (k == "sigma" and HAS_LINEAR) or (k == "design" and HAS_DESIGN)]
+HAS_COMPILER = compile_mod.find_compiler() is not None
 
 
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory, scout):
-    """The Scout-like stage exported with every available function, compiled and checked."""
+    """The Scout-like stage's dynamics (rhs, burn), exported, compiled and checked."""
     out = tmp_path_factory.mktemp("export") / "scout"
-    result = export(scout, out, functions=_functions(), compile=compile_mod.find_compiler() is not None)
-    return result
+    return export(scout, out, functions="rhs,burn", compile=HAS_COMPILER)
+
+
+@pytest.fixture(scope="module")
+def exported_surrogate(tmp_path_factory, scout):
+    """The Scout-like stage's surrogate functions (sigma, and design when present), compiled."""
+    if not HAS_LINEAR:
+        pytest.skip("spinopt/linear.py not in this tree")
+    out = tmp_path_factory.mktemp("export") / "surrogate"
+    return export(scout, out, functions=["sigma"] + (["design"] if HAS_DESIGN else []),
+                  compile=HAS_COMPILER)
 
 
 @pytest.fixture(scope="module")
@@ -62,20 +69,31 @@ def scout_sigma(scout):
 # -- compile and compare -------------------------------------------------------------------------
 
 
-@needs_compiler
-def test_every_function_compiles_and_matches_in_memory(exported):
-    """Each generated C file, built and loaded with casadi.external, reproduces the in-memory
-    function on random inputs to CHECK_RTOL (1e-12 relative)."""
-    assert exported.success, exported.message
-    checked = {c["function"] for c in exported.checks if "skipped" not in c}
-    codegen = {k for k, e in exported.manifest["functions"].items() if e["files"]["c"]}
+def _assert_checked(result, expected):
+    assert result.success, result.message
+    checked = {c["function"] for c in result.checks if "skipped" not in c}
+    codegen = {k for k, e in result.manifest["functions"].items() if e["files"]["c"]}
     assert codegen <= checked
-    assert {"rhs", "burn", "initial_state"} <= checked
-    for c in exported.checks:
+    assert set(expected) <= checked
+    for c in result.checks:
         if "skipped" in c:
             continue
         assert c["ok"] and c["max_relative_difference"] <= CHECK_RTOL, c
-        assert (exported.out_dir / c["library"]).is_file()
+        assert (result.out_dir / c["library"]).is_file()
+
+
+@needs_compiler
+def test_dynamics_compile_and_match_in_memory(exported):
+    """Each generated C file, built and loaded with casadi.external, reproduces the in-memory
+    function on random inputs to CHECK_RTOL (1e-12 relative)."""
+    _assert_checked(exported, {"rhs", "burn", "initial_state"})
+
+
+@needs_compiler
+def test_surrogate_compiles_and_matches_in_memory(exported_surrogate):
+    _assert_checked(exported_surrogate, {"sigma"})
+    if HAS_DESIGN:
+        assert any(c["function"] == "design" and "skipped" in c for c in exported_surrogate.checks)
 
 
 @needs_compiler
@@ -278,10 +296,9 @@ def test_problem_from_dict_hashes_its_content(tmp_path, problems_dir):
 # -- surrogate functions -------------------------------------------------------------------------
 
 
-@pytest.mark.skipif(not HAS_LINEAR, reason="spinopt/linear.py not in this tree")
-def test_sigma_gradient_matches_finite_differences(exported, scout):
+def test_sigma_gradient_matches_finite_differences(exported_surrogate, scout):
     """Oracle: central finite differences of the exported sigma itself."""
-    exp = load_exported(exported.out_dir)
+    exp = load_exported(exported_surrogate.out_dir)
     params = np.array(scout.disturbances.params(scout.spin_rate), dtype=float)
     sigma, grad = exp["sigma"](params)
     grad = np.array(grad).ravel()
