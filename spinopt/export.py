@@ -290,12 +290,12 @@ def _is_sx(f: ca.Function) -> bool:
     return f.is_a("SXFunction")
 
 
-def design_function(model, grid, combine: str = "worst_case", name: str = "spinopt_design",
-                    ipopt_options: dict | None = None) -> ca.Function:
+def design_function(gain_magnitudes: ca.Function, grid, combine: str = "worst_case",
+                    name: str = "spinopt_design", ipopt_options: dict | None = None) -> ca.Function:
     """The robust minimum-spin solve as one CasADi function ``(tolerance, disturbances) -> spin``.
 
-    model: a ``spinopt.design.GainModel`` (``spin_rate -> |G_i|``, DISTURBANCE_NAMES order);
-    grid: increasing, evenly spaced spin rates [rad/s] that resolve the ripple of sigma(p)
+    gain_magnitudes: CasADi ``spin_rate [rad/s] -> |G_i|`` (4, DISTURBANCE_NAMES order, rad per SI
+    unit of disturbance), used both on the grid and in the NLP so the two agree; grid: increasing, evenly spaced spin rates [rad/s] that resolve the ripple of sigma(p)
     (``design.scan_grid``). The method is ``design.solve``'s for ``min_spin_rate``, written as one
     symbolic graph: the gains on the grid are constants, so sigma on the grid is linear in the
     disturbances; the top grid point that breaks the tolerance and the next one bracket the
@@ -318,7 +318,7 @@ def design_function(model, grid, combine: str = "worst_case", name: str = "spino
     if np.max(np.abs(step - step.mean())) > 1e-9 * grid[-1]:
         raise SpinoptError("design grid: spin rates must be evenly spaced (numpy.linspace)")
     n_dist = len(DISTURBANCE_NAMES)
-    gains = np.asarray(model(grid), dtype=float).reshape(len(grid), n_dist)
+    gains = np.array(gain_magnitudes.map(len(grid))(grid[None, :])).T.reshape(len(grid), n_dist)
     p_top = float(grid[-1])
 
     def combined(contrib):
@@ -335,7 +335,7 @@ def design_function(model, grid, combine: str = "worst_case", name: str = "spino
     p_hi = ca.fmin(p_lo + float(step.mean()), p_top)
     # NLP in s = log(p / p_top) (style.md practice 9); parameters: tolerance and disturbances.
     s, par = ca.MX.sym("log_spin"), ca.MX.sym("par", 1 + n_dist)
-    contrib = model.function(p_top * ca.exp(s)) * par[1:]
+    contrib = gain_magnitudes(p_top * ca.exp(s)) * par[1:]
     g = ca.sum1(contrib) / par[0] if combine == "worst_case" else ca.sum1(contrib * contrib) / par[0] ** 2
     opts = dict(ipopt_options or IPOPT_OPTIONS)
     opts["error_on_fail"] = True
@@ -344,9 +344,27 @@ def design_function(model, grid, combine: str = "worst_case", name: str = "spino
     sol = solver(x0=ubx, lbx=lbx, ubx=ubx, lbg=-ca.inf, ubg=1.0, p=ca.vertcat(tol, dist))
     # Clamped into the bracket: IPOPT relaxes bounds by ~1e-8 relative.
     spin = ca.fmin(ca.fmax(p_top * ca.exp(sol["x"]), p_lo), p_hi)
-    sigma = combined(model.function(spin) * dist)
+    sigma = combined(gain_magnitudes(spin) * dist)
     return ca.Function(name, [tol, dist], [spin, sigma], ["tolerance", "disturbances"],
                        ["spin_rate", "sigma"])
+
+
+# |G| = sqrt(re^2 + im^2 + GAIN_GUARD^2): smooth where G = 0 (as spinopt.design), negligible
+# against real gains, which are 1e-2 to 1e3 in SI units.
+GAIN_GUARD = 1e-12
+
+
+def linear_gain_magnitudes(vehicle, max_spin_rate: float) -> ca.Function:
+    """``spin_rate -> |G_i|`` (4) from ``linear.gains_function``, split by ``linear.GAIN_NAMES``."""
+    linear = _surrogate_module("linear", "design")
+    f = linear.gains_function(vehicle, max_spin_rate=max(max_spin_rate, linear.DEFAULT_MAX_SPIN_RATE))
+    names = list(linear.GAIN_NAMES)
+    p = ca.MX.sym("spin_rate")
+    g = f(p)
+    re = ca.vertcat(*[g[names.index(n + "_re")] for n in DISTURBANCE_NAMES])
+    im = ca.vertcat(*[g[names.index(n + "_im")] for n in DISTURBANCE_NAMES])
+    return ca.Function("spinopt_linear_gain_magnitudes", [p], [ca.sqrt(re * re + im * im + GAIN_GUARD**2)],
+                       ["spin_rate"], ["gain_magnitudes"])
 
 
 def _design_exportable(problem: Problem, prefix: str) -> _Exportable:
@@ -358,8 +376,7 @@ def _design_exportable(problem: Problem, prefix: str) -> _Exportable:
     lo, hi = spec.spin_rate_range if spec is not None else DEFAULT_SPIN_RATE_RANGE
     combine = spec.combine if spec is not None else "worst_case"
     grid = design.scan_grid(problem.vehicle, lo, hi)
-    model = design.linear_gain_model(problem.vehicle)
-    f = design_function(model, grid, combine, prefix + "design")
+    f = design_function(linear_gain_magnitudes(problem.vehicle, hi), grid, combine, prefix + "design")
     nominal = np.array([getattr(problem.disturbances, n).value for n in DISTURBANCE_NAMES])
     tol = spec.pointing_tolerance if spec is not None else math.radians(0.5)
 

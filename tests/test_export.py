@@ -374,7 +374,7 @@ def test_design_function_matches_design_solve_and_raises_when_infeasible(tmp_pat
     table = np.linspace(1.0, 60.0, 6000)
     model = tabulated_gain_model(table, _rippled_gains(table), "rippled")
     grid = np.linspace(5.0, 55.0, 400)
-    f = design_function(model, grid)
+    f = design_function(model.function, grid)
     f.save(str(tmp_path / "design.casadi"))
     loaded = ca.Function.load(str(tmp_path / "design.casadi"))
     base = spinopt.load_problem(problems_dir / "scout_min_spin.yaml")
@@ -406,6 +406,7 @@ def test_exported_design_matches_solve(problems_dir, tmp_path):
     """Independent method: design.solve on the linear surrogate (no 6-DOF verification) gives the
     spin the exported (serialized) design function returns for the same tolerance and
     disturbances; an unreachable tolerance raises."""
+    from spinopt import linear
     from spinopt.design import solve
 
     problem = spinopt.load_problem(problems_dir / "scout_min_spin.yaml")
@@ -414,7 +415,11 @@ def test_exported_design_matches_solve(problems_dir, tmp_path):
     exp = load_exported(tmp_path)
     want = solve(problem, verify=False, surrogate="linear")
     x = [getattr(problem.disturbances, n).value for n in spinopt.DISTURBANCE_NAMES]
-    spin, _ = exp["design"](problem.design.pointing_tolerance, x)
+    spin, sigma = exp["design"](problem.design.pointing_tolerance, x)
     assert float(spin) == pytest.approx(want.spin_rate, rel=1e-6)
+    # At the exported spin the linear model's own complex gains (NumPy) meet the tolerance.
+    worst = float(np.sum(np.abs(linear.gains(problem.vehicle, [float(spin)]))[0] * np.array(x)))
+    assert worst == pytest.approx(problem.design.pointing_tolerance, rel=1e-6)
+    assert float(sigma) == pytest.approx(worst, rel=1e-9)
     with pytest.raises(RuntimeError, match="nlpsol process failed"):
         exp["design"](1e-9, x)
