@@ -66,9 +66,10 @@ CHECK_SAMPLES = 3  # random inputs per function in the compile check
 CHECK_SEED = 20240605
 # Float C code against the double function. Single precision rounds at 6e-8 relative per
 # operation; over the 2400 RK4 steps of the Scout-like burn the errors (in the quaternion, whose
-# transverse part is of the order of the body tilt, and in the time counter) random-walk to a few
-# 1e-6 in sigma (measured: up to 1.5e-5 on random inputs). 1e-4 leaves room for longer burns and
-# still catches a double/float mix-up or a wrong layout, which are off by order one.
+# transverse part is of the order of the body tilt, and in the time counter) random-walk to about
+# 1e-5 in sigma (measured: 1.2e-5 on the three random check inputs, 1.6e-6 in the state). 1e-4
+# leaves room for longer burns and still catches a double/float mix-up or a wrong layout, which
+# are off by order one.
 FLOAT_RTOL = 1e-4
 ACCURACY_TARGET = ("sigma_final within 1e-4 relative of a tight adaptive (CVODES) solution, "
                    f"at {DEFAULT_STEPS_PER_REVOLUTION} RK4 steps per revolution of the fastest "
