@@ -71,11 +71,18 @@ AZIMUTH_RTOL = 1e-3
 # |G| = sqrt(re^2 + im^2 + GAIN_GUARD^2): smooth where G = 0; negligible against real gains, which
 # are O(1e-2 .. 1e3) in SI units.
 GAIN_GUARD = 1e-12
-# The scan resolves the ripple of sigma(p): the nutation phase (I_x/I) p t_b and the spin phase
-# p t_b at burnout each get this many points a cycle (physics.md, Traps; ripples of sigma(p)).
+# The scan resolves the ripple of sigma(p), whose period in spin is that of the nutation phase at
+# burnout, (I_x/I) p t_b (measured on the 6-DOF of the scout stage: 18 rpm; no ripple at the
+# spin-phase period 2 pi / t_b was found at 0.1 rpm resolution): this many points a period.
 SCAN_POINTS_PER_RIPPLE = 8
-SCAN_POINTS_PER_SPIN_CYCLE = 2
-SCAN_MIN_POINTS = 200
+SCAN_MIN_POINTS = 32
+# The minimum-spin scan runs from the top of the range down in chunks of this many spins and stops
+# at the first chunk that breaks the tolerance.
+SCAN_CHUNK = 24
+# The refined minimum spin may break the target by this fraction (IPOPT's constraint tolerance).
+NLP_RTOL = 1e-8
+# Spins between p* and 0.98 p* at which the surrogate is checked for where the tolerance breaks.
+BROKEN_BELOW_POINTS = 12
 SCAN_MAX_POINTS = 4000
 # Reference magnitudes for gains from a sigma-only surrogate (R-110): small, so sin(x) ~ x holds
 # to 1e-7, and exact for the linear closed form.
@@ -122,28 +129,26 @@ def _magnitude_function(name: str, components: Callable) -> ca.Function:
     return ca.Function(name, [p], [mags], ["spin_rate"], ["gain_magnitudes"])
 
 
-def linear_gain_model(vehicle: Vehicle) -> GainModel:
-    """Gains of the linear small-angle model (``spinopt.linear``; physics.md, Model 2)."""
+def linear_gain_model(vehicle: Vehicle, max_spin_rate: float | None = None) -> GainModel:
+    """Gains of the linear small-angle model (``spinopt.linear``; physics.md, Model 2).
+
+    ``linear.gains_function`` gives the 8 real components in ``linear.GAIN_NAMES`` order, (re, im)
+    per disturbance; ``max_spin_rate`` [rad/s] is the top of the spins it must cover.
+    """
     from . import linear
 
-    f = linear.gains_function(vehicle)
+    opts = {} if max_spin_rate is None else {"max_spin_rate": float(max_spin_rate)}
+    f = linear.gains_function(vehicle, **opts)
+    index = {name: k for k, name in enumerate(linear.GAIN_NAMES)}
+    re_idx = [index[f"{n}_re"] for n in DISTURBANCE_NAMES]
+    im_idx = [index[f"{n}_im"] for n in DISTURBANCE_NAMES]
 
     def components(p):
         g = f(p)
-        g = ca.vec(g[0] if isinstance(g, (list, tuple)) else g)
-        return _split_components(g, f)
+        return g[re_idx], g[im_idx]
 
     return GainModel("linear", _magnitude_function("spinopt_linear_gain_magnitudes", components),
                      lambda p: np.abs(np.asarray(linear.gains(vehicle, p))))
-
-
-def _split_components(g, f: ca.Function):
-    """(re, im) of the 8 real gain components, interleaved ``[re0, im0, re1, ...]`` or blocked
-    ``[re0..re3, im0..im3]`` as ``linear.gains_function`` names its output."""
-    names = " ".join(f.name_out()).lower() + " " + f.name().lower()
-    if "interleaved" in names:
-        return g[0::2], g[1::2]
-    return g[:N_DIST], g[N_DIST:]
 
 
 def r110_gain_model(vehicle: Vehicle, **options) -> GainModel:
@@ -183,8 +188,12 @@ def tabulated_gain_model(spin_rates, gains, name: str = "table") -> GainModel:
 
 
 def gain_model(problem: Problem, surrogate: str = "linear") -> GainModel:
+    """The gain magnitudes of the named surrogate for ``problem``'s vehicle and spin range."""
     if surrogate == "linear":
-        return linear_gain_model(problem.vehicle)
+        top = problem.spin_rate
+        if problem.design is not None:
+            top = max(top, problem.design.spin_rate_range[1])
+        return linear_gain_model(problem.vehicle, top if top > 0 else None)
     if surrogate == "r110":
         return r110_gain_model(problem.vehicle)
     raise SpinoptError(f"surrogate must be one of linear, r110; got {surrogate!r}")
@@ -304,16 +313,14 @@ def _combine(contributions, mode: str):
 def scan_grid(vehicle: Vehicle, low: float, high: float, points: int | None = None) -> np.ndarray:
     """Spin rates [rad/s] over [low, high] that resolve the ripple of sigma(p).
 
-    The ripple comes from the phases at burnout of the nutation, ``(I_x/I) p t_b``, and of the
-    spin, ``p t_b`` (physics.md, Model 2); each cycle gets ``SCAN_POINTS_PER_*`` points.
+    The ripple comes from the phase at burnout of the nutation, ``(I_x/I) p t_b`` (physics.md,
+    Model 2: the ``-c + i n`` mode); each period gets ``SCAN_POINTS_PER_RIPPLE`` points, taking
+    the largest ``I_x/I`` of the burn (the shortest period).
     """
     if points is None:
-        ratio = max(vehicle.inertia_ratio_range()[0], 1e-3)
-        tb = vehicle.burn_time
-        ripple = 2 * math.pi / (ratio * tb)  # spin change for one nutation-phase cycle [rad/s]
-        spin_cycle = 2 * math.pi / tb
-        points = max(SCAN_MIN_POINTS, math.ceil(SCAN_POINTS_PER_RIPPLE * (high - low) / ripple),
-                     math.ceil(SCAN_POINTS_PER_SPIN_CYCLE * (high - low) / spin_cycle))
+        ratio = max(vehicle.inertia_ratio_range()[1], 1e-3)
+        ripple = 2 * math.pi / (ratio * vehicle.burn_time)  # spin change per nutation cycle [rad/s]
+        points = max(SCAN_MIN_POINTS, math.ceil(SCAN_POINTS_PER_RIPPLE * (high - low) / ripple) + 1)
         points = min(points, SCAN_MAX_POINTS)
     return np.linspace(low, high, int(points))
 
@@ -330,7 +337,7 @@ def _qty(name: str, x: float, digits: int = 4) -> str:
     return format_quantity(x, DISPLAY_UNITS[name], digits)
 
 
-def _solver(nx: int, f, g, x) -> ca.Function:
+def _solver(f, g, x) -> ca.Function:
     return ca.nlpsol("spinopt_design", "ipopt", {"x": x, "f": f, "g": g}, IPOPT_OPTIONS)
 
 
@@ -398,55 +405,83 @@ def _constraint_ca(contrib, mode: str, target: float):
     return ca.sum1(contrib * contrib) / target**2
 
 
+def _top_down_scan(model: GainModel, grid: np.ndarray, weights: np.ndarray, combine: str,
+                   target: float) -> np.ndarray:
+    """Gain magnitudes (n, 4) on ``grid``, evaluated in chunks from the top of the range down and
+    stopping at the first chunk that breaks ``target``: the robust minimum depends only on the
+    spins above its bracket. Rows not evaluated are NaN."""
+    mags = np.full((len(grid), N_DIST), np.nan)
+    end = len(grid)
+    while end > 0:
+        start = max(0, end - SCAN_CHUNK)
+        mags[start:end] = model(grid[start:end])
+        if np.any(_combine(mags[start:end] * weights, combine) > target):
+            break
+        end = start
+    return mags
+
+
 def _min_spin(setup: _Setup, model: GainModel, corr: np.ndarray, target: float,
               grid: np.ndarray) -> _Point:
-    """The robust minimum spin: scan, bracket the top crossing, refine with IPOPT in log(spin)."""
-    contrib = model(grid) * corr * setup.x
-    sigma = _combine(contrib, setup.combine)
-    viol = sigma > target
+    """The robust minimum spin: scan from the top down, bracket the top crossing, refine with IPOPT
+    in log(spin)."""
+    weights = corr * setup.x
+    mags = _top_down_scan(model, grid, weights, setup.combine, target)
+    sigma = _combine(mags * weights, setup.combine)
+    viol = sigma > target  # NaN (not evaluated) compares False, and lies below the bracket
+    robust = {"scan_points_evaluated": int(np.sum(np.isfinite(sigma)))}
     if viol[-1]:
-        return _Point(False, reason="top")
-    robust = {"scan_points": len(grid)}
+        return _Point(False, reason="top", robustness=robust)
     if not viol.any():
         p = float(grid[0])
-        robust.update(dips_rpm=[], broken_below_rpm=None)
+        robust.update(broken_below_rpm=None)
         return _Point(True, p, setup.x.copy(), False, float(sigma[0]), {"iterations": 0}, robust)
     k = int(np.nonzero(viol)[0][-1])
     p_lo, p_hi = float(grid[k]), float(grid[k + 1])
     # IPOPT: minimise s = log(p / p_hi) s.t. sigma(p) <= target, p in the bracket.
     s = ca.MX.sym("log_spin")
-    g = _constraint_ca(ca.DM(corr * setup.x) * model.function(p_hi * ca.exp(s)), setup.combine, target)
-    solver = _solver(1, s, g, s)
+    g = _constraint_ca(ca.DM(weights) * model.function(p_hi * ca.exp(s)), setup.combine, target)
+    solver = _solver(s, g, s)
     sol = solver(x0=0.0, lbx=math.log(p_lo / p_hi), ubx=0.0, lbg=-ca.inf, ubg=1.0)
     stats = _stats(solver)
     p = p_hi * math.exp(float(sol["x"]))
-    sig_p = float(_combine(model([p])[0] * corr * setup.x, setup.combine))
-    # Dips below the bracket that meet the tolerance: where a naive bottom-up root find stops.
-    dips, start = [], None
-    for j in range(k):
-        if not viol[j] and start is None:
-            start = j
-        if viol[j] and start is not None:
-            dips.append([float(grid[start] / RPM), float(grid[j - 1] / RPM)])
-            start = None
-    # How far below p* the tolerance is first broken (on the surrogate).
-    offs = p * (1.0 - np.geomspace(1e-5, 0.05, 60))
-    offs = offs[offs >= grid[0]]
-    broken = None
-    if len(offs):
-        sig_off = _combine(model(offs) * corr * setup.x, setup.combine)
-        hit = np.nonzero(sig_off > target)[0]
-        broken = float((p - offs[hit[0]]) / RPM) if len(hit) else None
-    p98 = 0.98 * p
+    sig_p = float(_combine(model([p])[0] * weights, setup.combine))
+    if not stats["success"] or sig_p > target * (1 + NLP_RTOL) or not p_lo <= p <= p_hi:
+        # The bracket holds a sign change of sigma - target: bisection cannot miss it.
+        from scipy.optimize import brentq
+
+        fb = lambda q: float(_combine(model([q])[0] * weights, setup.combine)) - target
+        p = brentq(fb, p_lo, p_hi, xtol=1e-12 * p_hi)
+        stats = dict(stats, fallback="brentq: IPOPT " + stats["status"])
+        if fb(p) > target * NLP_RTOL:
+            p = p_hi
+    # sigma at p*, at 2 % below, and how far below p* the tolerance is first broken.
+    below = np.geomspace(1e-5, 0.02, BROKEN_BELOW_POINTS)
+    pts = np.concatenate([[p], p * (1.0 - below)])
+    pts = pts[pts >= grid[0]]
+    sig = _combine(model(pts) * weights, setup.combine)
+    hit = np.nonzero(sig[1:] > target)[0]
     robust.update(
-        dips_rpm=dips,
-        broken_below_rpm=broken,
+        broken_below_rpm=float(p * below[hit[0]] / RPM) if len(hit) else None,
         bracket_rpm=[p_lo / RPM, p_hi / RPM],
-        surrogate_sigma_2pct_below_deg=(
-            math.degrees(float(_combine(model([p98])[0] * corr * setup.x, setup.combine)))
-            if p98 >= grid[0] else None),
+        surrogate_sigma_2pct_below_deg=math.degrees(float(sig[-1])) if len(pts) == len(below) + 1 else None,
     )
-    return _Point(True, p, setup.x.copy(), True, sig_p, stats, robust)
+    return _Point(True, p, setup.x.copy(), True, float(sig[0]), stats, robust)
+
+
+def _dips(grid: np.ndarray, sigma: np.ndarray, spin: float, target: float) -> list[list[float]]:
+    """Spin intervals [rpm] below ``spin`` that meet ``target`` but are followed, higher up, by
+    spins that break it: where a naive bottom-up root find would stop."""
+    out, start = [], None
+    below = grid < spin
+    for j in range(int(below.sum())):
+        ok = sigma[j] <= target
+        if ok and start is None:
+            start = j
+        if not ok and start is not None:
+            out.append([float(grid[start] / RPM), float(grid[j - 1] / RPM)])
+            start = None
+    return out
 
 
 def _budget_start(setup: _Setup, mags: np.ndarray, corr: np.ndarray, target: float):
@@ -489,7 +524,7 @@ def _budget(setup: _Setup, model: GainModel, corr: np.ndarray, target: float, sp
     ubx = setup.upper[idx] / nominal[idx]
     # A strictly feasible, deliberately non-optimal start: half the nominal share, inside the bounds.
     x0 = np.clip(0.5, lbx, np.minimum(ubx, 1e300))
-    solver = _solver(len(idx), f, g, y)
+    solver = _solver(f, g, y)
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=-ca.inf, ubg=1.0)
     stats = _stats(solver)
     x = setup.x.copy()
@@ -566,7 +601,7 @@ def _spin_and_budget(setup: _Setup, model: GainModel, corr: np.ndarray, target: 
     ubx = np.concatenate([[math.log(p_hi / p_ref)], uby])
     x0 = np.concatenate([[0.0], np.clip(0.999, lby, uby)])
     gg = ca.vertcat(*g)
-    solver = _solver(len(idx) + 1, f, gg, z)
+    solver = _solver(f, gg, z)
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=-ca.inf, ubg=1.0)
     stats = _stats(solver)
     zsol = np.array(sol["x"]).ravel()
@@ -795,7 +830,8 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
                         sigma=sixdof, iterations=it + 1, history=history,
                         solver={"ipopt_iterations": nlp_iters, "nlp_solves": it + 1,
                                 "sixdof_burns": check.burns if check else 0, "scan_points": len(grid)},
-                        timings={"surrogate_seconds": t_sur + setup_seconds, "sixdof_seconds": t_six,
+                        timings={"surrogate_seconds": t_sur, "surrogate_setup_seconds": setup_seconds,
+                                 "sixdof_seconds": t_six,
                                  "total_seconds": _time.perf_counter() - start_all},
                         scan={"spin_rates": grid, "contributions": contrib},
                         corrections=dict(zip(DISTURBANCE_NAMES, map(float, corr))))
@@ -845,7 +881,12 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
             robust["sixdof_sigma_2pct_below_deg"] = math.degrees(float(_combine(s98, setup.combine)))
             t_six += _time.perf_counter() - t0
     designed = tuple(n for i, n in enumerate(DISTURBANCE_NAMES) if setup.free[i])
+    # The report scan (whole range, final corrections): the plot, and the dips below p*.
+    t0 = _time.perf_counter()
     scan_contrib = model(grid) * corr * x
+    if spec.find == "min_spin_rate":
+        robust["dips_rpm"] = _dips(grid, _combine(scan_contrib, setup.combine), p, target) if point.active else []
+    t_report = _time.perf_counter() - t0
     success = converged
     msg = _success_message(spec, setup, point, sigma, robust, lo, designed)
     if not converged:
@@ -860,7 +901,8 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
                 designed=designed, sigma=sigma, contributions=contributions,
                 corrections=dict(zip(DISTURBANCE_NAMES, map(float, corr))), active=point.active,
                 iterations=len(history), history=history, solver=stats,
-                timings={"surrogate_seconds": t_sur + setup_seconds, "sixdof_seconds": t_six,
+                timings={"surrogate_seconds": t_sur, "surrogate_setup_seconds": setup_seconds,
+                         "sixdof_seconds": t_six, "report_scan_seconds": t_report,
                          "total_seconds": _time.perf_counter() - start_all},
                 robustness=robust, scan={"spin_rates": grid, "contributions": scan_contrib})
 
