@@ -211,15 +211,17 @@ def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "
 
 
 def _simulate_surrogate(problem: Problem, p0: float, model: str, **options) -> Trajectory:
-    from . import linear, r110
-
     start = _time.perf_counter()
     if model == "linear":
+        from .linear import simulate_linear
+
         if options:
             raise SpinoptError(f"options {sorted(options)} apply to the r110 model only")
-        res = linear.simulate_linear(problem.vehicle, problem.disturbances, p0)
+        res = simulate_linear(problem.vehicle, problem.disturbances, p0)
     else:
-        res = r110.simulate_r110(problem.vehicle, problem.disturbances, p0, **options)
+        from .r110 import simulate_r110
+
+        res = simulate_r110(problem.vehicle, problem.disturbances, p0, **options)
     info = dict(res.get("info", {}))
     info["seconds"] = _time.perf_counter() - start
     outputs = {k: np.asarray(v) for k, v in res["outputs"].items()}
@@ -278,10 +280,12 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
 
 def _sweep_surrogate(problem: Problem, spin_rates: np.ndarray, model: str, **options):
     """Vectorised surrogate sigma; returns (sigma, warnings, gains or None)."""
-    from . import linear, r110
-
     if model == "linear":
-        res = linear.sweep_linear(problem.vehicle, problem.disturbances, spin_rates)
+        from .linear import sweep_linear
+
+        res = sweep_linear(problem.vehicle, problem.disturbances, spin_rates)
     else:
-        res = r110.sweep_r110(problem.vehicle, problem.disturbances, spin_rates, **options)
+        from .r110 import sweep_r110
+
+        res = sweep_r110(problem.vehicle, problem.disturbances, spin_rates, **options)
     return np.asarray(res["sigma"]), list(res.get("warnings", [])), res.get("gains")
