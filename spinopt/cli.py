@@ -198,6 +198,35 @@ def cmd_export(args) -> int:
     return 0 if result.success else 1
 
 
+def cmd_study(args) -> int:
+    from .problem import load_problem
+    from .study import run_study
+
+    if len(args.problems) > 2:
+        raise SpinoptError("command line: study takes one or two problem files (the stage for "
+                           f"figs. 3-15, then a stage whose I_x/I varies for fig. 16); got {len(args.problems)}")
+    problems = [load_problem(p) for p in args.problems]
+    if args.points < 5:
+        raise SpinoptError(f"command line: --points: need at least 5 spin rates; got {args.points}")
+    quiet = args.json or not sys.stderr.isatty()
+    numbers = run_study(problems[0], problems[1] if len(problems) > 1 else None, args.out,
+                        points=args.points, log=(lambda *_: None) if quiet else
+                        (lambda msg: print(msg, file=sys.stderr)))
+    if args.json:
+        from .study import conclusions
+
+        names = (problems[0].name, problems[1].name if len(problems) > 1 else None)
+        print(json.dumps({
+            "out": str(args.out), "figures": numbers["figures"], "seconds": numbers["seconds"],
+            "conclusions": [{"claim": c, "holds": ok, "evidence": e}
+                            for c, ok, e in conclusions(*names, numbers)],
+        }, indent=2))
+    else:
+        print(numbers["report"].split("## Figures")[0].rstrip())
+        print(f"\nreport and {len(numbers['figures'])} figures in {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="spinopt",
@@ -232,6 +261,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gains", action="store_true",
                    help="with --json and the linear model: per-disturbance complex gains")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("study", help="the R-110 study: figs. 3-16 and a Markdown report",
+                       description="Reproduce the study of NASA TR R-110 on the given stages: "
+                                   "counterparts of its figs. 3 to 16 with the three models, and "
+                                   "report.md checking its conclusions against the numbers.")
+    p.add_argument("problems", nargs="+", metavar="PROBLEM",
+                   help="the stage for figs. 3-15, then optionally a stage whose I_x/I varies (fig. 16)")
+    p.add_argument("--out", required=True, metavar="DIR", help="directory for the figures and report.md")
+    p.add_argument("--points", type=int, default=57, help="spin rates from 60 to 400 rpm (default %(default)s)")
+    p.add_argument("--json", action="store_true", help="print the conclusions as one JSON object")
+    p.set_defaults(func=cmd_study)
 
     p = sub.add_parser("solve", help="design: minimum spin rate and misalignment budget",
                        description="Solve the problem's design block (minimum spin rate, misalignment "

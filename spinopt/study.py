@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import SpinoptError
 from .problem import Problem
 from .simulate import RPM, Sweep, simulate, sweep
 from .vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances
@@ -64,7 +65,14 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
 
     start = time.perf_counter()
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise SpinoptError(f"--out {out}: is a file, not a directory; give a directory for the "
+                           "figures and report.md")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SpinoptError(f"--out {out}: cannot create the directory ({exc.strerror}); choose "
+                           "a writable place") from None
     figures: list[tuple[str, str]] = []
     rates = np.linspace(spin_range_rpm[0], spin_range_rpm[1], points) * RPM
     numbers: dict = {"sweeps": {}, "linearity": {}, "attitude": {}}
