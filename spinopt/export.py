@@ -267,14 +267,15 @@ def _surrogate_module(name: str, key: str):
             f"(--functions rhs,burn) or update spinopt") from None
 
 
-def _sigma_exportable(problem: Problem, prefix: str) -> _Exportable:
+def _sigma_exportable(problem: Problem, prefix: str, spin_rate: float | None = None) -> _Exportable:
     linear = _surrogate_module("linear", "sigma")
-    base = linear.sigma_function(problem.vehicle)
+    # The linear model's segment grid is built for spins up to max_spin_rate (linear.py).
+    max_spin = max(linear.DEFAULT_MAX_SPIN_RATE, spin_rate or 0.0, problem.spin_rate)
+    base = linear.sigma_function(problem.vehicle, max_spin_rate=max_spin)
     p = ca.SX.sym("params", N_PARAMS) if _is_sx(base) else ca.MX.sym("params", N_PARAMS)
     sigma = base(p)
     grad = ca.jacobian(sigma, p)
     f = _dense_function(prefix + "sigma", [p], [sigma, grad], ["params"], ["sigma", "dsigma_dparams"])
-    spin = max(problem.spin_rate, 1.0)
     grad_units = tuple(f"rad/({u})" if u != "rad" else "rad/rad" for u in PARAM_UNITS)
     return _Exportable(
         "sigma", f, [_params_port()],
@@ -283,8 +284,10 @@ def _sigma_exportable(problem: Problem, prefix: str) -> _Exportable:
          _Port("dsigma_dparams", (1, N_PARAMS), grad_units, PARAM_NAMES,
                "gradient of sigma with respect to the spin rate and each disturbance and azimuth")],
         "linear-surrogate sigma at burnout and its gradient",
-        lambda rng: [_random_params(rng, 2 * spin)],
-        extra={"surrogate": "linear", "source_function": "spinopt.linear.sigma_function"})
+        lambda rng: [_random_params(rng, max_spin)],
+        extra={"surrogate": "linear", "source_function": "spinopt.linear.sigma_function",
+               "spin_rate_range": [0.0, max_spin], "spin_rate_range_units": "rad/s",
+               "validity": "small angles: check the peak body tilt with the 6-DOF (physics.md, Model 2)"})
 
 
 def _is_sx(f: ca.Function) -> bool:
@@ -339,6 +342,9 @@ def design_function(gain_magnitudes: ca.Function, grid, combine: str = "worst_ca
     contrib = gain_magnitudes(p_top * ca.exp(s)) * par[1:]
     g = ca.sum1(contrib) / par[0] if combine == "worst_case" else ca.sum1(contrib * contrib) / par[0] ** 2
     opts = dict(ipopt_options or IPOPT_OPTIONS)
+    # One variable: a quasi-Newton Hessian converges as well and skips second derivatives of the
+    # gain function, which cost most of the call (measured 0.4 s against 3 s on scout_min_spin).
+    opts.setdefault("ipopt.hessian_approximation", "limited-memory")
     opts["error_on_fail"] = True
     solver = ca.nlpsol(name + "_nlp", "ipopt", {"x": s, "p": par, "f": s, "g": g}, opts)
     lbx, ubx = ca.log(p_lo / p_top), ca.log(p_hi / p_top)
@@ -494,7 +500,7 @@ def _versions() -> dict:
 def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, compile: bool = False,
            real: str = "double", spin_rate: float | None = None,
            steps_per_revolution: int = DEFAULT_STEPS_PER_REVOLUTION, prefix: str = DEFAULT_PREFIX,
-           log: Callable[[str], None] | None = None) -> ExportResult:
+           flags: Sequence[str] | None = None, log: Callable[[str], None] | None = None) -> ExportResult:
     """Write C code, headers, serialized functions, ``manifest.json`` and ``README.md`` to ``out_dir``.
 
     problem: a ``Problem`` or a path to a problem file. functions: any of ``FUNCTION_CHOICES``
@@ -502,8 +508,9 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
     only; serialized functions are double). spin_rate [rad/s]: the highest spin the burn must
     resolve (default the problem's); steps_per_revolution: RK4 steps a turn at that spin.
     prefix: C symbol and file prefix (sanitised to a C identifier). compile: build each C file with
-    the system compiler, load it and compare with the in-memory function. ``log`` gets progress
-    lines (the CLI prints them).
+    the system compiler, load it and compare with the in-memory function; ``flags`` replace
+    ``EXPORT_FLAGS`` (a list of arguments, never a shell string; keep ``-fPIC -shared``).
+    ``log`` gets progress lines (the CLI prints them).
     """
     say = log or (lambda _msg: None)
     if not isinstance(problem, Problem):
@@ -515,6 +522,12 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
     steps_per_revolution = int(steps_per_revolution)
     if spin_rate is not None and (not math.isfinite(spin_rate) or spin_rate < 0):
         raise SpinoptError(f"--spin-rate: must be a finite spin rate >= 0; got {spin_rate} rad/s")
+    if flags is None:
+        flags = EXPORT_FLAGS
+    elif isinstance(flags, str) or not all(isinstance(f, str) and f.startswith("-") for f in flags):
+        raise SpinoptError(f"flags: must be a list of compiler options such as ['-O2', '-fPIC', "
+                           f"'-shared'] (each starting with '-', no shell string); got {flags!r}")
+    flags = tuple(flags)
     clean_prefix = _compile.sanitize(prefix) if prefix else ""
     warnings: list[str] = []
     if prefix and clean_prefix != prefix:
@@ -533,6 +546,8 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
     for key in keys:
         if key == "burn":
             items.append(_burn_exportable(problem, clean_prefix, n_steps, steps_per_revolution))
+        elif key == "sigma":
+            items.append(_sigma_exportable(problem, clean_prefix, spin_rate))
         else:
             items.append(_BUILDERS[key](problem, clean_prefix))
 
@@ -579,7 +594,7 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
         "real": real,
         "real_note": "casadi_real of the C code; the .casadi files are always double",
         "prefix": clean_prefix,
-        "compile_flags": list(EXPORT_FLAGS),
+        "compile_flags": list(flags),
         "state_layout": [{"index": i, "name": n, "units": u} for i, (n, u) in
                          enumerate(zip(STATE_NAMES, STATE_UNITS))],
         "param_layout": [{"index": i, "name": n, "units": u} for i, (n, u) in
@@ -591,7 +606,7 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
     result = ExportResult(out, keys, files, manifest, warnings=warnings)
 
     if compile:
-        _compile_and_check(result, items, real, say)
+        _compile_and_check(result, items, real, flags, say)
 
     manifest["checks"] = result.checks
     (out / "manifest.json").write_text(json.dumps(manifest, indent=2, default=_json_default) + "\n")
@@ -635,7 +650,8 @@ def library_path(out: Path, stem: str) -> Path:
     return out / f"lib{stem}.so"
 
 
-def _compile_and_check(result: ExportResult, items: list[_Exportable], real: str, say) -> None:
+def _compile_and_check(result: ExportResult, items: list[_Exportable], real: str, flags: tuple,
+                       say) -> None:
     out = result.out_dir
     compiler = _compile.find_compiler()
     if compiler is None:
@@ -652,7 +668,7 @@ def _compile_and_check(result: ExportResult, items: list[_Exportable], real: str
         source = out / entry["files"]["c"]
         library = library_path(out, item.function.name())
         try:
-            _compile.build_shared_library(source, library, compiler, EXPORT_FLAGS)
+            _compile.build_shared_library(source, library, compiler, flags)
         except SpinoptError as exc:
             result.success = False
             result.message = f"compiling {source.name} failed: {exc}"

@@ -56,8 +56,10 @@ def exported_surrogate(tmp_path_factory, scout):
     if not HAS_LINEAR:
         pytest.skip("spinopt/linear.py not in this tree")
     out = tmp_path_factory.mktemp("export") / "surrogate"
+    # -O0: the linear model's sigma is 0.8 MB of C, 17 s to build at -O2 and 3 s at -O0; the check
+    # compares generated code with the VM, which optimisation must not change (no FMA contraction).
     return export(scout, out, functions=["sigma"] + (["design"] if HAS_DESIGN else []),
-                  compile=HAS_COMPILER)
+                  compile=HAS_COMPILER, flags=("-O0", "-fPIC", "-shared", "-ffp-contract=off"))
 
 
 @pytest.fixture(scope="module")
@@ -238,6 +240,8 @@ def test_unknown_function_and_options(scout, tmp_path):
         export(scout, tmp_path, functions="rhs", real="half")
     with pytest.raises(SpinoptError, match="--spin-rate"):
         export(scout, tmp_path, functions="burn", spin_rate=-1.0)
+    with pytest.raises(SpinoptError, match="flags: must be a list of compiler options"):
+        export(scout, tmp_path, functions="rhs", flags="-O2 -fPIC; rm -rf /")
     assert not any(tmp_path.iterdir())  # nothing written on bad input
 
 
