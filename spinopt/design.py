@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 import time as _time
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Callable
 
 import casadi as ca
@@ -79,6 +80,8 @@ SCAN_MIN_POINTS = 32
 # The minimum-spin scan runs from the top of the range down in chunks of this many spins and stops
 # at the first chunk that breaks the tolerance.
 SCAN_CHUNK = 24
+# Points in the scan bracket evaluated (one vectorised call) before the NLP refines the crossing.
+SUB_BRACKET_POINTS = 9
 # The refined minimum spin may break the target by this fraction (IPOPT's constraint tolerance).
 NLP_RTOL = 1e-8
 # Spins between p* and 0.98 p* at which the surrogate is checked for where the tolerance breaks.
@@ -187,15 +190,21 @@ def tabulated_gain_model(spin_rates, gains, name: str = "table") -> GainModel:
     return GainModel(name, func)
 
 
-def gain_model(problem: Problem, surrogate: str = "linear") -> GainModel:
-    """The gain magnitudes of the named surrogate for ``problem``'s vehicle and spin range."""
+@lru_cache(maxsize=8)
+def _cached_gain_model(vehicle: Vehicle, surrogate: str, top: float | None) -> GainModel:
     if surrogate == "linear":
+        return linear_gain_model(vehicle, top)
+    return r110_gain_model(vehicle)
+
+
+def gain_model(problem: Problem, surrogate: str = "linear") -> GainModel:
+    """The gain magnitudes of the named surrogate for ``problem``'s vehicle and spin range, built
+    once per process (vehicles are frozen and hashable)."""
+    if surrogate in ("linear", "r110"):
         top = problem.spin_rate
         if problem.design is not None:
             top = max(top, problem.design.spin_rate_range[1])
-        return linear_gain_model(problem.vehicle, top if top > 0 else None)
-    if surrogate == "r110":
-        return r110_gain_model(problem.vehicle)
+        return _cached_gain_model(problem.vehicle, surrogate, top if top > 0 else None)
     raise SpinoptError(f"surrogate must be one of linear, r110; got {surrogate!r}")
 
 
@@ -337,8 +346,15 @@ def _qty(name: str, x: float, digits: int = 4) -> str:
     return format_quantity(x, DISPLAY_UNITS[name], digits)
 
 
-def _solver(f, g, x) -> ca.Function:
-    return ca.nlpsol("spinopt_design", "ipopt", {"x": x, "f": f, "g": g}, IPOPT_OPTIONS)
+def _solver(f, g, x, spin_variable: bool = False) -> ca.Function:
+    """IPOPT with exact first derivatives. Where the spin rate is a variable the constraint goes
+    through the surrogate's gain function, whose exact Hessian costs seconds to build and tens of
+    ms to evaluate (linear model: a mapaccum over ~200 segments); IPOPT then builds the Hessian
+    from exact gradients (L-BFGS), still with no finite differences."""
+    opts = dict(IPOPT_OPTIONS)
+    if spin_variable:
+        opts["ipopt.hessian_approximation"] = "limited-memory"
+    return ca.nlpsol("spinopt_design", "ipopt", {"x": x, "f": f, "g": g}, opts)
 
 
 def _stats(solver: ca.Function) -> dict:
@@ -438,11 +454,19 @@ def _min_spin(setup: _Setup, model: GainModel, corr: np.ndarray, target: float,
         return _Point(True, p, setup.x.copy(), False, float(sigma[0]), {"iterations": 0}, robust)
     k = int(np.nonzero(viol)[0][-1])
     p_lo, p_hi = float(grid[k]), float(grid[k + 1])
+    # Narrow the bracket with one vectorised surrogate call, and start IPOPT at the crossing of
+    # the chord: the NLP then needs a few iterations of the (costly) gain function.
+    sub = np.linspace(p_lo, p_hi, SUB_BRACKET_POINTS)
+    sig_sub = _combine(model(sub) * weights, setup.combine)
+    j = int(np.nonzero(sig_sub > target)[0][-1])
+    p_lo, p_hi = float(sub[j]), float(sub[j + 1])
+    a, b = float(sig_sub[j]) - target, float(sig_sub[j + 1]) - target
+    p_start = p_lo + (p_hi - p_lo) * a / (a - b) if a != b else p_hi
     # IPOPT: minimise s = log(p / p_hi) s.t. sigma(p) <= target, p in the bracket.
     s = ca.MX.sym("log_spin")
     g = _constraint_ca(ca.DM(weights) * model.function(p_hi * ca.exp(s)), setup.combine, target)
-    solver = _solver(s, g, s)
-    sol = solver(x0=0.0, lbx=math.log(p_lo / p_hi), ubx=0.0, lbg=-ca.inf, ubg=1.0)
+    solver = _solver(s, g, s, spin_variable=True)
+    sol = solver(x0=math.log(p_start / p_hi), lbx=math.log(p_lo / p_hi), ubx=0.0, lbg=-ca.inf, ubg=1.0)
     stats = _stats(solver)
     p = p_hi * math.exp(float(sol["x"]))
     sig_p = float(_combine(model([p])[0] * weights, setup.combine))
@@ -601,7 +625,7 @@ def _spin_and_budget(setup: _Setup, model: GainModel, corr: np.ndarray, target: 
     ubx = np.concatenate([[math.log(p_hi / p_ref)], uby])
     x0 = np.concatenate([[0.0], np.clip(0.999, lby, uby)])
     gg = ca.vertcat(*g)
-    solver = _solver(f, gg, z)
+    solver = _solver(f, gg, z, spin_variable=True)
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=-ca.inf, ubg=1.0)
     stats = _stats(solver)
     zsol = np.array(sol["x"]).ravel()

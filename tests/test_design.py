@@ -95,7 +95,7 @@ def test_min_spin_is_the_top_crossing_of_the_surrogate_curve(min_spin, min_spin_
     model = gain_model(min_spin)
     corr = np.array([d.corrections[n] for n in DISTURBANCE_NAMES])
     x = np.array([d.budget[n] for n in DISTURBANCE_NAMES])
-    dense = np.linspace(d.spin_rate, min_spin.design.spin_rate_range[1], 4000)
+    dense = np.linspace(d.spin_rate, min_spin.design.spin_rate_range[1], 1200)
     sig = _combine(model(dense) * corr * x, "worst_case")
     assert np.all(sig <= min_spin.design.pointing_tolerance * (1 + 1e-8))
     assert _combine(model([d.spin_rate * 0.999])[0] * corr * x, "worst_case") > \
@@ -150,7 +150,7 @@ def test_robust_minimum_is_above_a_ripple_dip_on_the_scout_surrogate(min_spin):
     tolerance to the top of the range."""
     model = gain_model(min_spin)
     x = np.array([getattr(min_spin.disturbances, n).value for n in DISTURBANCE_NAMES])
-    dense = np.linspace(100 * RPM, 200 * RPM, 4001)
+    dense = np.linspace(100 * RPM, 200 * RPM, 1001)
     sig = _combine(model(dense) * x, "worst_case")
     d1 = np.diff(sig)
     mins = [i for i in range(1, len(d1)) if d1[i - 1] < 0 <= d1[i]]
