@@ -116,6 +116,7 @@ class GainModel:
     name: str
     function: ca.Function
     magnitudes: Callable[[np.ndarray], np.ndarray] | None = None
+    warning: str | None = None  # e.g. no C compiler: the function runs in CasADi's VM
 
     def __call__(self, spin_rates) -> np.ndarray:
         """``(n, 4)`` gain magnitudes at ``spin_rates`` [rad/s]."""
@@ -132,11 +133,15 @@ def _magnitude_function(name: str, components: Callable) -> ca.Function:
     return ca.Function(name, [p], [mags], ["spin_rate"], ["gain_magnitudes"])
 
 
-def linear_gain_model(vehicle: Vehicle, max_spin_rate: float | None = None) -> GainModel:
+def linear_gain_model(vehicle: Vehicle, max_spin_rate: float | None = None, *,
+                      compile: bool = True) -> GainModel:
     """Gains of the linear small-angle model (``spinopt.linear``; physics.md, Model 2).
 
     ``linear.gains_function`` gives the 8 real components in ``linear.GAIN_NAMES`` order, (re, im)
-    per disturbance; ``max_spin_rate`` [rad/s] is the top of the spins it must cover.
+    per disturbance; ``max_spin_rate`` [rad/s] is the top of the spins it must cover. With
+    ``compile`` the magnitude function and its exact Jacobian are compiled to native code (cached
+    on disk by ``spinopt.compile``; measured on the scout stage: ~17 s once, then an IPOPT solve in
+    log(spin) takes 0.05 s instead of 0.4 s in CasADi's virtual machine).
     """
     from . import linear
 
@@ -150,8 +155,14 @@ def linear_gain_model(vehicle: Vehicle, max_spin_rate: float | None = None) -> G
         g = f(p)
         return g[re_idx], g[im_idx]
 
-    return GainModel("linear", _magnitude_function("spinopt_linear_gain_magnitudes", components),
-                     lambda p: np.abs(np.asarray(linear.gains(vehicle, p))))
+    func = _magnitude_function("spinopt_linear_gain_magnitudes", components)
+    warning = None
+    if compile:
+        from .compile import compile_functions
+
+        funcs, warning = compile_functions([func, func.jacobian()], "spinopt_linear_gains")
+        func = funcs[func.name()]
+    return GainModel("linear", func, lambda p: np.abs(np.asarray(linear.gains(vehicle, p))), warning)
 
 
 def r110_gain_model(vehicle: Vehicle, **options) -> GainModel:
@@ -191,20 +202,20 @@ def tabulated_gain_model(spin_rates, gains, name: str = "table") -> GainModel:
 
 
 @lru_cache(maxsize=8)
-def _cached_gain_model(vehicle: Vehicle, surrogate: str, top: float | None) -> GainModel:
+def _cached_gain_model(vehicle: Vehicle, surrogate: str, top: float | None, compile: bool) -> GainModel:
     if surrogate == "linear":
-        return linear_gain_model(vehicle, top)
+        return linear_gain_model(vehicle, top, compile=compile)
     return r110_gain_model(vehicle)
 
 
-def gain_model(problem: Problem, surrogate: str = "linear") -> GainModel:
+def gain_model(problem: Problem, surrogate: str = "linear", *, compile: bool = True) -> GainModel:
     """The gain magnitudes of the named surrogate for ``problem``'s vehicle and spin range, built
     once per process (vehicles are frozen and hashable)."""
     if surrogate in ("linear", "r110"):
         top = problem.spin_rate
         if problem.design is not None:
             top = max(top, problem.design.spin_rate_range[1])
-        return _cached_gain_model(problem.vehicle, surrogate, top if top > 0 else None)
+        return _cached_gain_model(problem.vehicle, surrogate, top if top > 0 else None, bool(compile))
     raise SpinoptError(f"surrogate must be one of linear, r110; got {surrogate!r}")
 
 
@@ -422,27 +433,36 @@ def _constraint_ca(contrib, mode: str, target: float):
 
 
 def _top_down_scan(model: GainModel, grid: np.ndarray, weights: np.ndarray, combine: str,
-                   target: float) -> np.ndarray:
+                   target: float, mags: np.ndarray) -> np.ndarray:
     """Gain magnitudes (n, 4) on ``grid``, evaluated in chunks from the top of the range down and
     stopping at the first chunk that breaks ``target``: the robust minimum depends only on the
-    spins above its bracket. Rows not evaluated are NaN."""
-    mags = np.full((len(grid), N_DIST), np.nan)
+    spins above its bracket. ``mags`` caches rows already known (NaN where not); it is filled in
+    place, and the gains do not depend on the corrections, so later solves reuse it."""
     end = len(grid)
     while end > 0:
         start = max(0, end - SCAN_CHUNK)
-        mags[start:end] = model(grid[start:end])
+        _fill(model, grid, mags, start, end)
         if np.any(_combine(mags[start:end] * weights, combine) > target):
             break
         end = start
     return mags
 
 
+def _fill(model: GainModel, grid: np.ndarray, mags: np.ndarray, start: int = 0, end: int | None = None):
+    """Evaluate the rows of ``mags`` in [start, end) that are still NaN (one vectorised call)."""
+    end = len(grid) if end is None else end
+    rows = np.arange(start, end)[np.isnan(mags[start:end, 0])]
+    if len(rows):
+        mags[rows] = model(grid[rows])
+    return mags
+
+
 def _min_spin(setup: _Setup, model: GainModel, corr: np.ndarray, target: float,
-              grid: np.ndarray) -> _Point:
+              grid: np.ndarray, mags: np.ndarray) -> _Point:
     """The robust minimum spin: scan from the top down, bracket the top crossing, refine with IPOPT
     in log(spin)."""
     weights = corr * setup.x
-    mags = _top_down_scan(model, grid, weights, setup.combine, target)
+    mags = _top_down_scan(model, grid, weights, setup.combine, target, mags)
     sigma = _combine(mags * weights, setup.combine)
     viol = sigma > target  # NaN (not evaluated) compares False, and lies below the bracket
     robust = {"scan_points_evaluated": int(np.sum(np.isfinite(sigma)))}
@@ -584,12 +604,12 @@ def _waterfill(a: np.ndarray, setup: _Setup, target: float) -> tuple[np.ndarray,
 
 
 def _spin_and_budget(setup: _Setup, model: GainModel, corr: np.ndarray, target: float,
-                     grid: np.ndarray, spin_cost: float) -> _Point:
+                     grid: np.ndarray, spin_cost: float, mags: np.ndarray) -> _Point:
     """Minimise spin_cost log p - sum w log x. Scan: at each grid spin the optimal budget that
     also holds at every grid spin above it (running maximum of the gains from the top, which is
     conservative); refine with IPOPT in (log p, x / nominal) with the constraint at p and at every
     grid spin above the bracket (robust, to the grid)."""
-    a_grid = model(grid) * corr
+    a_grid = _fill(model, grid, mags) * corr
     env = np.maximum.accumulate(a_grid[::-1], axis=0)[::-1]
     x_scan, feas = _waterfill(env, setup, target)
     if not feas.any():
@@ -775,13 +795,16 @@ def _diagnose_budget(setup: _Setup, a: np.ndarray, spin: float | None, where: st
 
 def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None = None,
           gains: GainModel | None = None, scan_points: int | None = None,
-          azimuth_search: bool = True, max_corrections: int = MAX_CORRECTIONS) -> Design:
+          azimuth_search: bool = True, max_corrections: int = MAX_CORRECTIONS,
+          compile: bool = True) -> Design:
     """Solve ``problem.design`` on the surrogate, then verify and correct it on the 6-DOF.
 
     verify, surrogate: override the problem file's ``design.verify`` and ``design.surrogate``.
     gains: a ``GainModel`` to use instead of the named surrogate (tests, tabulated 6-DOF gains).
     scan_points: number of spins in the ripple scan (default from ``scan_grid``).
     azimuth_search: also search the relative azimuths on the full 6-DOF (worst case only).
+    compile: compile the surrogate's gain function (and its Jacobian) to native code, cached on
+    disk; without it the NLPs run in CasADi's virtual machine (same answer, ~10x slower).
     Returns a ``Design``; an infeasible problem is ``success=False`` with the reason.
     """
     start_all = _time.perf_counter()
@@ -797,7 +820,7 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
     if int(max_corrections) != max_corrections or max_corrections < 0:
         raise SpinoptError(f"max_corrections must be a whole number >= 0; got {max_corrections}")
     t0 = _time.perf_counter()
-    model = gains if gains is not None else gain_model(problem, surrogate)
+    model = gains if gains is not None else gain_model(problem, surrogate, compile=compile)
     setup_seconds = _time.perf_counter() - t0
     setup = _Setup.from_problem(problem)
     tol = setup.tol
@@ -806,10 +829,11 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
     check = _SixDofCheck(problem) if verify else None
     corr = np.ones(N_DIST)
     target = tol
+    grid_mags = np.full((len(grid), N_DIST), np.nan)  # |G_i| on the scan grid, filled on demand
     history: list[dict] = []
     t_sur = t_six = 0.0
     nlp_iters = 0
-    warnings: list[str] = []
+    warnings: list[str] = [model.warning] if model.warning else []
     point = None
     sig6 = sig_search = None
     ys = sig_alone = None
@@ -823,17 +847,17 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
     for it in range(max_corrections + 1):
         t0 = _time.perf_counter()
         if spec.find == "min_spin_rate":
-            point = _min_spin(setup, model, corr, target, grid)
+            point = _min_spin(setup, model, corr, target, grid, grid_mags)
         elif spec.find == "budget":
             point = _budget(setup, model, corr, target, problem.spin_rate)
         else:
-            point = _spin_and_budget(setup, model, corr, target, grid, spec.spin_cost)
+            point = _spin_and_budget(setup, model, corr, target, grid, spec.spin_cost, grid_mags)
         t_sur += _time.perf_counter() - t0
         nlp_iters += point.nlp.get("iterations", 0)
         if point.nlp and point.nlp.get("status") and not point.nlp.get("success", True):
             warnings.append(f"IPOPT: {point.nlp['status']} (solve {it + 1})")
         if not point.feasible:
-            contrib = model(grid) * corr * setup.x
+            contrib = _fill(model, grid, grid_mags) * corr * setup.x
             if spec.find == "min_spin_rate":
                 msg = _diagnose_min_spin(setup, grid, contrib, lo, hi)
             elif spec.find == "budget":
@@ -907,7 +931,7 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
     designed = tuple(n for i, n in enumerate(DISTURBANCE_NAMES) if setup.free[i])
     # The report scan (whole range, final corrections): the plot, and the dips below p*.
     t0 = _time.perf_counter()
-    scan_contrib = model(grid) * corr * x
+    scan_contrib = _fill(model, grid, grid_mags) * corr * x
     if spec.find == "min_spin_rate":
         robust["dips_rpm"] = _dips(grid, _combine(scan_contrib, setup.combine), p, target) if point.active else []
     t_report = _time.perf_counter() - t0

@@ -386,8 +386,10 @@ def test_results_do_not_depend_on_the_unit_system(problems_dir, name):
     data = yaml.safe_load(path.read_text())
     us = to_us(data)
     assert us != data
-    a = solve(load_problem(path), verify=False)
-    b = solve(problem_from_dict(us, f"{name}_us.yaml"), verify=False)
+    # compile=False: the US-unit vehicle differs in the last bits, so its compiled gain function
+    # would be a new library (~15 s to build once); the virtual machine gives the same numbers.
+    a = solve(load_problem(path), verify=False, compile=False)
+    b = solve(problem_from_dict(us, f"{name}_us.yaml"), verify=False, compile=False)
     assert b.spin_rate == pytest.approx(a.spin_rate, rel=1e-9)
     for n in DISTURBANCE_NAMES:
         assert b.budget[n] == pytest.approx(a.budget[n], rel=1e-9, abs=1e-15)
