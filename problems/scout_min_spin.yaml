@@ -21,7 +21,7 @@ spin_rate: 120 rpm                      # note: the spin used by simulate; the d
 gravity: off
 design:
   find: min_spin_rate
-  pointing_tolerance: 0.5 deg           # note: plausible target (sigma from 0.1 deg misalignment is ~0.15-2 deg at 80-200 rpm); tune it
+  pointing_tolerance: 0.5 deg           # note: active at about 126 rpm, inside the range (spinopt solve); sigma from 0.1 deg misalignment is ~0.15-2 deg at 80-200 rpm
   combine: worst_case                   # note: the disturbances may line up at any azimuths
   spin_rate_range: [20 rpm, 400 rpm]    # note: sigma is not monotone in spin: the search covers the whole range
   surrogate: linear

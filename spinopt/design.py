@@ -751,7 +751,7 @@ def _diagnose_min_spin(setup: _Setup, grid: np.ndarray, contrib: np.ndarray, lo:
         room = tol - others_top if setup.combine == "worst_case" else math.sqrt(max(tol**2 - others_top**2, 0))
         flat = ci.max() / ci.min() < FLAT_RATIO
         what = (f"{LABELS[n]} of {_qty(n, setup.x[i], 3)} alone gives sigma of "
-                + (f"about {_deg(float(np.median(ci)), 2)} at every spin in {span}: spin cannot reduce it"
+                + (f"about {_deg(float(np.median(ci)), 3)} at every spin in {span}: spin cannot reduce it"
                    + (" (R-110)" if n == "principal_axis_misalignment" else "")
                    if flat else
                    f"at least {_deg(float(ci.min()), 2)} at every spin in {span}"))
