@@ -1,0 +1,339 @@
+"""Tests of the small-angle linear model (spinopt.linear; physics.md, Model 2).
+
+Each test names its oracle: an independent method (SciPy integration of the same complex ODE, the
+6-DOF), exact results (zero disturbance, mpmath divided differences, the geometry of r x F), or
+invariants (linearity, azimuth symmetry). The vehicles are built here, not read from files.
+"""
+
+import math
+
+import casadi as ca
+import mpmath
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from spinopt import linear
+from spinopt.errors import SpinoptError
+from spinopt.vehicle import (
+    DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, Disturbance, Disturbances, Profile, Vehicle,
+)
+
+RPM = 2 * math.pi / 60
+DEG = math.pi / 180
+# SciPy reference tolerance (rtol) and the agreement the brief asks of the linear model.
+REFERENCE_RTOL = 1e-10
+AGREEMENT = 1e-4
+# Divided differences: 7 nodes spread over |z| ~ 5 keep about 10 digits (1e-13 on low orders).
+DD_AGREEMENT = 1e-9
+# R-110's figure magnitudes (reference-data.md), and a 0.5 mm offset.
+MAGNITUDES = {"thrust_misalignment": 0.1 * DEG, "thrust_offset": 0.5e-3,
+              "principal_axis_misalignment": 0.1 * DEG, "initial_pitch_rate": 0.5 * DEG}
+
+
+def scout(jet_damping="none"):
+    """The Scout-like stage of the brief: 30 s, 17.3 kN, 304.3 -> 97.5 kg, I_x 8.8 -> 2.8,
+    I 79 -> 25 kg m^2, l = 0.9 m, r_n = 0.15 m, V0 = 4850 m/s."""
+    tb = 30.0
+    return Vehicle(burn_time=tb, thrust=Profile.constant(17.3e3), mass=Profile.linear(304.3, 97.5, tb),
+                   roll_inertia=Profile.linear(8.8, 2.8, tb),
+                   transverse_inertia=Profile.linear(79.0, 25.0, tb),
+                   nozzle_distance=Profile.constant(0.9), initial_speed=4850.0,
+                   nozzle_exit_radius=0.15, jet_damping=jet_damping)
+
+
+def spherical():
+    """problems/spherical_motor.yaml's numbers: I_x/I from 0.82 to 0.32 (tables)."""
+    tb = 30.0
+    return Vehicle(burn_time=tb, thrust=Profile.constant(18.7e3), mass=Profile.linear(248.2, 48.3, tb),
+                   roll_inertia=Profile((0.0, 15.0, 30.0), (9.0, 5.2, 0.96)),
+                   transverse_inertia=Profile((0.0, 15.0, 30.0), (11.0, 7.6, 3.0)),
+                   nozzle_distance=Profile.linear(0.35, 0.42, tb), initial_speed=4000.0,
+                   nozzle_exit_radius=0.1)
+
+
+def reference_y(vehicle, p0, amplitudes):
+    """Y(t_b) by SciPy DOP853 (rtol 1e-10) on the model's complex ODE, written independently:
+    dw/dt = (-c + i I_x p0 / I) w + (M_b/I) e^{i p0 t}, dX/dt = -i w, d(VY)/dt = (T/m)(X + u e^{i p0 t}).
+    ``amplitudes``: complex x e^{i phi} per disturbance (DISTURBANCE_NAMES order)."""
+    zd, zo, ze, zq = amplitudes
+    jxe = (vehicle.roll_inertia.initial - vehicle.transverse_inertia.initial) * ze
+
+    def rhs(t, y):
+        w, X = y[0] + 1j * y[1], y[2] + 1j * y[3]
+        T, m = vehicle.thrust.sample(t), vehicle.mass.sample(t)
+        I, Ix = vehicle.transverse_inertia.sample(t), vehicle.roll_inertia.sample(t)
+        l = vehicle.nozzle_distance.sample(t)
+        c = vehicle.sample_damping_coefficient(np.array([t]))[0] / I
+        P = np.exp(1j * p0 * t)
+        moment = -1j * (l * T * zd + T * zo + p0**2 * jxe)  # r x F and -p0^2 J_xe (x cross e)
+        dw = (-c + 1j * Ix * p0 / I) * w + moment / I * P
+        dX = -1j * w
+        dZ = T / m * (X + zd * P)
+        return [dw.real, dw.imag, dX.real, dX.imag, dZ.real, dZ.imag, T / m]
+
+    knots = sorted({0.0, vehicle.burn_time, *[t for p in (vehicle.roll_inertia, vehicle.transverse_inertia)
+                                              for t in p.times if 0 < t < vehicle.burn_time]})
+    y = np.array([zq.real, zq.imag, 0, 0, 0, 0, vehicle.initial_speed])
+    for a, b in zip(knots[:-1], knots[1:]):
+        y = solve_ivp(rhs, (a, b), y, method="DOP853", rtol=REFERENCE_RTOL, atol=1e-15).y[:, -1]
+    return (y[4] + 1j * y[5]) / y[6]
+
+
+def amplitudes_of(disturbances):
+    return np.array([getattr(disturbances, n).value * np.exp(1j * getattr(disturbances, n).azimuth)
+                     for n in DISTURBANCE_NAMES])
+
+
+ALL = Disturbances(**{n: Disturbance(MAGNITUDES[n], az) for n, az in
+                      zip(DISTURBANCE_NAMES, (0.3, 1.9, -2.2, 4.0))})
+
+
+@pytest.mark.parametrize("vehicle, rpm", [
+    (scout(), 60.0), (scout(), 400.0), (scout("mass_flow"), 120.0), (spherical(), 150.0),
+    (spherical(), 400.0),
+])
+def test_sigma_matches_tight_scipy_integration(vehicle, rpm):
+    """Oracle: independent method, SciPy DOP853 at rtol 1e-10 on the same complex ODE.
+    All four disturbances at different azimuths; sigma within 1e-4 relative."""
+    p0 = rpm * RPM
+    ref = reference_y(vehicle, p0, amplitudes_of(ALL))
+    got = linear.simulate_linear(vehicle, ALL, p0)["complex"]["Y"][-1]
+    assert abs(abs(got) - abs(ref)) / abs(ref) < AGREEMENT
+    assert abs(got - ref) / abs(ref) < AGREEMENT  # the direction too
+
+
+def test_gains_match_scipy_per_disturbance():
+    """Oracle: SciPy integration; each unit gain (damped Scout, 90 rpm) within 1e-6: the segment
+    scheme is fourth order, far inside the 1e-4 asked."""
+    veh, p0 = scout("mass_flow"), 90 * RPM
+    G = linear.gains(veh, [p0])[0]
+    for i in range(4):
+        unit = np.zeros(4, dtype=complex)
+        unit[i] = 1.0
+        ref = reference_y(veh, p0, unit)
+        assert abs(G[i] - ref) / abs(ref) < 1e-6
+
+
+def test_exp_divided_differences_match_mpmath_in_confluences():
+    """Oracle: exact, mpmath (40 digits) exp of the bidiagonal matrix, whose corner is the divided
+    difference; nodes coincide (p0 = 0, c = 0, resonance) or nearly coincide."""
+    mpmath.mp.dps = 40
+
+    def exact(nodes):
+        n = len(nodes)
+        M = mpmath.zeros(n, n)
+        for i, z in enumerate(nodes):
+            M[i, i] = mpmath.mpc(z)
+            if i + 1 < n:
+                M[i, i + 1] = 1
+        return complex(mpmath.expm(M)[0, n - 1])
+
+    cases = [(0j, 0j), (1e-12j, 0j), (2j, 2j), (2j + 1e-9, 2j), (-0.1 + 5j, 5j), (0.29j, 0.31j),
+             (-0.05 + 0.2j, 3j), (1e-7 - 1e-7j, 1e-8j)]
+    for A, B in cases:
+        dd = linear.ExpDividedDifferences([0.0, A, B])
+        for cnt in [(0, 1, 1), (1, 1, 1), (2, 1, 2), (3, 2, 1), (4, 1, 2), (1, 2, 3), (2, 0, 2)]:
+            nodes = [0.0] * cnt[0] + [A] * cnt[1] + [B] * cnt[2]
+            ref = exact(nodes)
+            # the recurrence loses a few digits on high-order differences over spread nodes
+            assert abs(complex(dd(*cnt)) - ref) <= DD_AGREEMENT * abs(ref)
+
+
+def test_zero_disturbance_gives_zero_sigma():
+    """Oracle: exact; no disturbance, no deviation, at any spin including 0."""
+    for p0 in (0.0, 120 * RPM):
+        res = linear.simulate_linear(scout(), Disturbances(), p0, n_points=101)
+        assert res["sigma_final"] == 0.0
+        assert np.all(res["outputs"]["body_tilt"] == 0.0)
+    f = linear.sigma_function(scout())
+    assert float(f(np.r_[1.0, np.zeros(8)])) == 0.0
+
+
+def test_linearity_and_superposition():
+    """Oracle: invariant; sigma is linear in each disturbance and the combination is the sum of the
+    gains with their azimuths (Y = sum G_i x_i e^{i phi_i})."""
+    veh, p0 = scout("mass_flow"), 150 * RPM
+    res = linear.simulate_linear(veh, ALL, p0, n_points=201)
+    y_all, G = res["complex"]["Y"][-1], res["info"]["gains"]  # gains on the same grid
+    assert abs(y_all - G @ amplitudes_of(ALL)) < 1e-12 * abs(y_all)
+    for name in DISTURBANCE_NAMES:
+        s1 = linear.simulate_linear(veh, ALL.only(name), p0, n_points=101)["sigma_final"]
+        s3 = linear.simulate_linear(veh, ALL.only(name, value=3 * MAGNITUDES[name]), p0,
+                                    n_points=101)["sigma_final"]
+        assert s3 == pytest.approx(3 * s1, rel=1e-12)
+
+
+def test_azimuth_rotates_y_without_changing_sigma():
+    """Oracle: invariant (axial symmetry); turning a disturbance's azimuth by phi turns Y by phi."""
+    veh, p0 = scout(), 100 * RPM
+    for name in DISTURBANCE_NAMES:
+        y0 = linear.simulate_linear(veh, ALL.only(name, azimuth=0.0), p0, n_points=101)["complex"]["Y"]
+        y1 = linear.simulate_linear(veh, ALL.only(name, azimuth=1.234), p0, n_points=101)["complex"]["Y"]
+        np.testing.assert_allclose(y1, y0 * np.exp(1.234j), rtol=1e-12, atol=1e-18)
+
+
+def test_removable_singularities_give_the_limit():
+    """Oracle: continuity; p0 -> 0 (all exponents vanish undamped) and c -> 0 give finite limits
+    equal to the nearby values."""
+    veh = scout()
+    g = linear.gains(veh, [0.0, 1e-9, 1e-6])
+    assert np.all(np.isfinite(g))
+    # (the principal-axis gain is p0^2 times a finite limit, so 0 at p0 = 0)
+    np.testing.assert_allclose(np.abs(g[1]), np.abs(g[0]), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(np.abs(g[2]), np.abs(g[0]), rtol=1e-5, atol=1e-10)
+    tiny = Vehicle(**{**veh.__dict__, "jet_damping": "coefficient",
+                      "jet_damping_coefficient": Profile.constant(1e-9)})
+    np.testing.assert_allclose(linear.gains(tiny, [0.0, 50 * RPM]), linear.gains(veh, [0.0, 50 * RPM]),
+                               rtol=1e-8)
+
+
+def test_thrust_forcing_follows_r_cross_f():
+    """Oracle: exact geometry; M = r x F with the conventions' nozzle point and thrust direction has
+    M_y + i M_z = -i l T delta e^{i phi} (misalignment) and -i T d e^{i phi} (offset) to first order,
+    as the model uses."""
+    l, T, delta, d, phi = 0.9, 17.3e3, 1e-6, 1e-6, 0.8
+    e = np.array([0.0, math.cos(phi), math.sin(phi)])
+    M = np.cross([-l, 0, 0], T * (np.array([math.cos(delta), 0, 0]) + math.sin(delta) * e))
+    assert M[1] + 1j * M[2] == pytest.approx(-1j * l * T * delta * np.exp(1j * phi), rel=1e-9)
+    M = np.cross(np.array([-l, 0, 0]) + d * e, [T, 0, 0])
+    assert M[1] + 1j * M[2] == pytest.approx(-1j * T * d * np.exp(1j * phi), rel=1e-12)
+
+
+def test_product_of_inertia_linearisation_of_euler_equations():
+    """Oracle: the full rigid-body equation J dw/dt = M - w x Jw - C w with
+    J = diag(Ix, I, I) + J_xe (x e^T + e x^T), solved by numpy, linearised numerically (tiny
+    J_xe, q, r): the transverse rate equation is dw_b/dt = -c w_b - i (1 - Ix/I) p w_b
+    - i p^2 J_xe e^{i phi} / I, including the coupling through J^-1, and dp/dt is second order."""
+    Ix, I, cp, p, phi = 8.8, 79.0, 3.0, 12.0, 0.6
+    e = np.array([0.0, math.cos(phi), math.sin(phi)])
+    x = np.array([1.0, 0, 0])
+    for jxe, q, r in ((1e-7, 0.0, 0.0), (0.0, 2e-7, -1e-7), (1e-7, 2e-7, 3e-7)):
+        J = np.diag([Ix, I, I]) + jxe * (np.outer(x, e) + np.outer(e, x))
+        om = np.array([p, q, r])
+        dom = np.linalg.solve(J, -np.cross(om, J @ om) - np.diag([0, cp, cp]) @ om)
+        wb = q + 1j * r
+        lin = -cp / I * wb - 1j * (1 - Ix / I) * p * wb - 1j * p**2 * jxe * np.exp(1j * phi) / I
+        assert abs(dom[1] + 1j * dom[2] - lin) < 1e-9 * max(abs(lin), 1e-12)
+        assert abs(dom[0]) < 1e-10
+
+
+def test_casadi_functions_match_numpy_and_differentiate():
+    """Oracle: the NumPy evaluation of the same map (same grid) and central finite differences."""
+    veh = scout("mass_flow")
+    gf = linear.gains_function(veh)
+    assert gf.name_in() == ["spin_rate"] and gf.name_out() == ["gains"]
+    grid_max = linear.DEFAULT_MAX_SPIN_RATE
+    for p0 in (0.0, 30 * RPM, 300 * RPM):
+        g = np.array(gf(p0)).ravel()
+        np.testing.assert_allclose(g[0::2] + 1j * g[1::2], linear.gains(veh, [p0, grid_max])[0],
+                                   rtol=1e-6)
+    sf = linear.sigma_function(veh, peaks=True)
+    assert sf.name_out() == ["sigma", "peak_body_tilt", "peak_angle_of_attack"]
+    x = np.array([120 * RPM, 1e-3, 0.3, 1e-3, 1.1, 2e-3, -0.5, 1e-2, 2.0])
+    G = linear.gains(veh, [x[0], grid_max])[0]
+    assert float(sf(x)[0]) == pytest.approx(float(linear.sigma_from_gains(G, x)), rel=1e-6)
+    p = ca.MX.sym("p", len(PARAM_NAMES))
+    jac = ca.Function("dsigma", [p], [ca.jacobian(sf(p)[0], p)])
+    j = np.array(jac(x)).ravel()
+    for i in range(len(x)):
+        h = 1e-6 * max(1.0, abs(x[i]))
+        e = np.zeros(len(x))
+        e[i] = h
+        fd = (float(sf(x + e)[0]) - float(sf(x - e)[0])) / (2 * h)
+        assert j[i] == pytest.approx(fd, rel=1e-5, abs=1e-7 * np.abs(j).max())
+    assert np.all(np.isfinite(np.array(jac(np.zeros(len(x))))))
+
+
+def test_simulate_result_layout():
+    """Oracle: invariants of the result; Y(0) = 0, sigma = |Y|, burnout sigma = |sum G_i x_i e^{i phi}|,
+    tilt and angle of attack from X and Y."""
+    veh, p0 = scout(), 120 * RPM
+    res = linear.simulate_linear(veh, ALL, p0, n_points=301)
+    o = res["outputs"]
+    for key in ("time", "sigma", "gamma", "lambda", "pitch", "yaw", "body_tilt", "angle_of_attack",
+                "transverse_rate", "spin", "speed"):
+        assert o[key].shape == o["time"].shape
+    assert o["time"][0] == 0.0 and o["time"][-1] == veh.burn_time
+    Y, X = res["complex"]["Y"], res["complex"]["X"]
+    assert Y[0] == 0 and X[0] == 0
+    np.testing.assert_allclose(o["sigma"], np.abs(Y))
+    np.testing.assert_allclose(o["angle_of_attack"], np.abs(X - Y))
+    G = res["info"]["gains"]
+    assert res["sigma_final"] == pytest.approx(abs(G @ amplitudes_of(ALL)), rel=1e-12)
+    assert res["peak_body_tilt"] == pytest.approx(o["body_tilt"].max())
+    sw = linear.sweep_linear(veh, ALL, [p0])
+    assert sw["sigma"][0] == pytest.approx(res["sigma_final"], rel=1e-6)
+
+
+def test_sigma_bounds_from_gains():
+    """Oracle: exact; the worst case over azimuths is attained by aligning the phases, and the RSS
+    bound lies between the largest term and the worst case."""
+    G = linear.gains(scout(), [80 * RPM])[0]
+    mags = np.array([MAGNITUDES[n] for n in DISTURBANCE_NAMES])
+    worst = linear.sigma_worst_case(G, mags)
+    params = np.zeros(len(PARAM_NAMES))
+    params[0] = 80 * RPM
+    for i, n in enumerate(DISTURBANCE_NAMES):
+        params[PARAM_INDEX[n]] = mags[i]
+        params[PARAM_INDEX[n + "_azimuth"]] = -np.angle(G[i])
+    assert float(linear.sigma_from_gains(G, params)) == pytest.approx(worst, rel=1e-12)
+    rss = linear.sigma_rss(G, mags)
+    assert np.max(np.abs(G) * mags) <= rss <= worst
+
+
+def test_warnings_when_small_angles_fail():
+    """Oracle: the validity rules; a slow spin cones the body beyond 5 deg, the spherical motor starts
+    near resonance, a well-spun Scout is clean."""
+    slow = linear.simulate_linear(scout(), ALL.only("thrust_misalignment"), 20 * RPM, n_points=201)
+    assert any("peak body tilt" in w for w in slow["warnings"])
+    ok = linear.simulate_linear(scout(), ALL.only("thrust_misalignment"), 120 * RPM, n_points=201)
+    assert ok["warnings"] == []
+    sph = linear.simulate_linear(spherical(), ALL.only("thrust_misalignment"), 300 * RPM, n_points=201)
+    assert any("near resonance" in w for w in sph["warnings"])
+    sw = linear.sweep_linear(scout(), ALL.only("thrust_misalignment"), np.linspace(10, 300, 30) * RPM)
+    assert sum("peak body tilt" in w for w in sw["warnings"]) == 1
+
+
+def test_bad_input_is_an_error():
+    """Oracle: the contract; negative or non-finite spin rates and wrong parameter shapes raise
+    SpinoptError (a ValueError)."""
+    with pytest.raises(SpinoptError):
+        linear.gains(scout(), [-1.0])
+    with pytest.raises(SpinoptError):
+        linear.simulate_linear(scout(), ALL, float("nan"))
+    with pytest.raises(SpinoptError):
+        linear.sigma_from_gains(np.zeros(4), np.zeros(5))
+
+
+# ------------------------------------------------------------------------------------------------
+# Against the 6-DOF (spinopt.sixdof): the independent truth model
+# ------------------------------------------------------------------------------------------------
+SIXDOF_TOLERANCE = 0.01  # the brief: within 1 % where the peak body tilt stays under 3 deg
+TILT_FOR_COMPARISON = 3 * DEG
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("make", [scout, spherical], ids=["scout", "spherical"])
+@pytest.mark.parametrize("damping", ["none", "mass_flow"])
+def test_linear_agrees_with_sixdof(make, damping):
+    """Oracle: independent method, the nonlinear 6-DOF (RK4 tied to the spin). Each disturbance alone
+    at R-110's magnitudes, 60 to 400 rpm: within 1 % wherever the linear model's peak body tilt is
+    under 3 deg (and at least some points of each sweep qualify)."""
+    sixdof = pytest.importorskip("spinopt.sixdof")
+    veh = Vehicle(**{**make().__dict__, "jet_damping": damping})
+    sim = sixdof.SixDof.build(veh, compile=True)
+    compared = 0
+    for name in DISTURBANCE_NAMES:
+        dist = ALL.only(name, azimuth=0.7)
+        for rpm in (60.0, 120.0, 240.0, 400.0):
+            p0 = rpm * RPM
+            lin = linear.simulate_linear(veh, dist, p0, n_points=401)
+            if lin["peak_body_tilt"] >= TILT_FOR_COMPARISON:
+                continue
+            params = dist.params(p0)
+            n = sixdof.steps_for(veh, p0, params[PARAM_INDEX["initial_pitch_rate"]])
+            truth = sim.sigma_final(params, n)
+            assert lin["sigma_final"] == pytest.approx(truth, rel=SIXDOF_TOLERANCE), (name, rpm)
+            compared += 1
+    assert compared >= 8
