@@ -415,3 +415,17 @@ def test_scan_grid_resolves_the_nutation_ripple(min_spin):
     grid = scan_grid(v, 20 * RPM, 400 * RPM)
     period = 2 * math.pi / (v.inertia_ratio_range()[0] * v.burn_time)
     assert period / np.diff(grid).max() >= 8
+
+
+def test_r110_surrogate_is_corrected_to_the_same_sixdof_answer(min_spin, min_spin_design):
+    """Independent method: R-110's closed form is several per cent off the 6-DOF (its fits), so the
+    verification corrects its gains; the corrected design lands on the 6-DOF tolerance band at the
+    same minimum spin as the linear surrogate's (to the 0.5 % band's worth of spin)."""
+    d = solve(min_spin, surrogate="r110", azimuth_search=False)
+    tol = min_spin.design.pointing_tolerance
+    assert d.success, d.message
+    assert d.surrogate == "r110"
+    assert abs(d.corrections["thrust_misalignment"] - 1) > 0.01
+    assert d.iterations >= 2
+    assert tol * (1 - ACTIVE_RTOL) <= d.sigma["sixdof"] <= tol
+    assert d.spin_rate == pytest.approx(min_spin_design.spin_rate, rel=5e-3)
