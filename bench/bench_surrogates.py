@@ -1,0 +1,104 @@
+"""Benchmark of the surrogates: linear-model gains for 400 spin rates, R-110 sigma evaluations/s.
+
+Run: ``python bench/bench_surrogates.py``. Prints a table (times are the best of a few repeats on
+this machine). ``run(sixdof_time_per_burn=...)`` returns the numbers as a dict; given the 6-DOF's
+time per burn [s] it adds the speed-up of each surrogate over it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from spinopt import linear, r110
+from spinopt.vehicle import Profile, Vehicle
+
+RPM = 2 * math.pi / 60
+SPIN_RANGE_RPM = (60.0, 400.0)
+N_SPINS = 400
+N_R110 = 200_000
+REPEATS = 3
+
+
+def scout() -> Vehicle:
+    """The Scout-like stage (problems/scout_like.yaml's numbers), undamped."""
+    tb = 30.0
+    return Vehicle(burn_time=tb, thrust=Profile.constant(17.3e3), mass=Profile.linear(304.3, 97.5, tb),
+                   roll_inertia=Profile.linear(8.8, 2.8, tb),
+                   transverse_inertia=Profile.linear(79.0, 25.0, tb),
+                   nozzle_distance=Profile.constant(0.9), initial_speed=4850.0,
+                   nozzle_exit_radius=0.15)
+
+
+def spherical() -> Vehicle:
+    """The spherical motor (problems/spherical_motor.yaml's numbers): I_x/I from 0.82 to 0.32."""
+    tb = 30.0
+    return Vehicle(burn_time=tb, thrust=Profile.constant(18.7e3), mass=Profile.linear(248.2, 48.3, tb),
+                   roll_inertia=Profile((0.0, 15.0, 30.0), (9.0, 5.2, 0.96)),
+                   transverse_inertia=Profile((0.0, 15.0, 30.0), (11.0, 7.6, 3.0)),
+                   nozzle_distance=Profile.linear(0.35, 0.42, tb), initial_speed=4000.0,
+                   nozzle_exit_radius=0.1)
+
+
+def _best(fn, repeats=REPEATS):
+    fn()  # warm-up
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def run(sixdof_time_per_burn: float | None = None) -> dict:
+    """Time the surrogates; ``sixdof_time_per_burn`` [s] adds the speed-ups over the 6-DOF."""
+    spins = np.linspace(*SPIN_RANGE_RPM, N_SPINS) * RPM
+    rng = np.random.default_rng(0)
+    params = np.zeros((N_R110, 9))
+    params[:, 0] = rng.uniform(*SPIN_RANGE_RPM, N_R110) * RPM
+    params[:, 1::2] = rng.uniform(0, 1e-3, (N_R110, 4))
+    params[:, 2::2] = rng.uniform(0, 2 * math.pi, (N_R110, 4))
+    out = {}
+    for label, vehicle in (("scout", scout()), ("spherical", spherical())):
+        grid = linear.segment_grid(vehicle, spins.max())
+        t_gains = _best(lambda: linear.gains(vehicle, spins))
+        gf = linear.gains_function(vehicle)
+        t_gf = _best(lambda: gf(spins[N_SPINS // 2]), repeats=10)
+        sf = linear.sigma_function(vehicle)
+        t_sf = _best(lambda: sf(params[0]), repeats=10)
+        fitted = r110.fit(vehicle)
+        t_r110 = _best(lambda: r110.sigma_batch(vehicle, params, fitted=fitted))
+        row = {
+            "linear_segments": grid.n_segments,
+            "linear_gains_400_spins_s": t_gains,
+            "linear_gains_function_eval_s": t_gf,
+            "linear_sigma_function_eval_s": t_sf,
+            "r110_sigma_evals_per_s": N_R110 / t_r110,
+        }
+        if sixdof_time_per_burn:
+            row["linear_speedup_per_spin"] = sixdof_time_per_burn / (t_gains / N_SPINS)
+            row["r110_speedup"] = sixdof_time_per_burn * N_R110 / t_r110
+        out[label] = row
+    return out
+
+
+def main() -> None:
+    res = run()
+    print(f"{'':34s}" + "".join(f"{k:>14s}" for k in res))
+    rows = [
+        ("linear: segments", "linear_segments", "{:14d}"),
+        (f"linear: gains, {N_SPINS} spins [s]", "linear_gains_400_spins_s", "{:14.3f}"),
+        ("linear: gains_function eval [ms]", "linear_gains_function_eval_s", "{:14.2f}"),
+        ("linear: sigma_function eval [ms]", "linear_sigma_function_eval_s", "{:14.2f}"),
+        ("r110: sigma_batch [evals/s]", "r110_sigma_evals_per_s", "{:14.3g}"),
+    ]
+    for label, key, fmt in rows:
+        scale = 1e3 if key.endswith("eval_s") else 1
+        print(f"{label:34s}" + "".join(fmt.format(v[key] * scale if scale != 1 else v[key])
+                                         for v in res.values()))
+
+
+if __name__ == "__main__":
+    main()
