@@ -38,8 +38,8 @@ solved *in closed form*: every integral is an exponential divided difference on 
 ``{0, A, B}`` with ``A = (-c + i n) h`` and ``B = i p0 h`` (``ExpDividedDifferences``, stable in
 every confluence), so the spin enters only through exact exponentials and the step does not have to
 resolve the revolutions. The error is fourth order in the segment length and, for a constant
-``I_x/I``, independent of the spin rate: against a SciPy DOP853 solution at rtol 1e-11, a few 1e-7 of
-the gains on the Scout-like stage and below 1e-6 on the spherical motor (60 to 400 rpm). The velocity
+``I_x/I``, independent of the spin rate: against a SciPy DOP853 solution at rtol 1e-11, within 6e-7
+of the gains on the Scout-like stage and 1e-6 on the spherical motor (0 to 400 rpm). The velocity
 direction uses ``int (T/m) X = (V - V0) X + i int (V - V0) w`` (by parts, ``dX/dt = -i w``).
 The same segment map is written once and evaluated on NumPy complex arrays (``gains``: vectorised
 over spin rates and segments) or on CasADi (re, im) pairs (``gains_function``, ``sigma_function``:
@@ -374,10 +374,6 @@ def _breakpoints(vehicle: Vehicle) -> list[float]:
         profiles.append(vehicle.jet_damping_coefficient)
     tb = vehicle.burn_time
     return sorted({0.0, tb, *[t for p in profiles for t in p.times if 0.0 < t < tb]})
-
-
-def _ratio(vehicle: Vehicle, t):
-    return vehicle.roll_inertia.sample(t) / vehicle.transverse_inertia.sample(t)
 
 
 def _segments_needed(vehicle: Vehicle, a: float, b: float, max_spin_rate: float, base: int) -> int:

@@ -59,7 +59,7 @@ import numpy as np
 
 from .errors import SpinoptError
 from .linear import (
-    RPM, SMALL_ANGLE_LIMIT, Cx, ExpDividedDifferences, cabs, cexp, resonance_warnings,
+    SMALL_ANGLE_LIMIT, Cx, ExpDividedDifferences, cabs, cexp, resonance_warnings,
     sweep_warnings,
 )
 from .vehicle import DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, Disturbances, Vehicle

@@ -145,12 +145,6 @@ def test_zero_disturbance_linearity_and_azimuth():
         assert s2["sigma_final"] == pytest.approx(2 * abs(y0[-1]), rel=1e-12)
 
 
-def _near(vehicle_a, vehicle_b, spins, **options):
-    ga = r110.gains(vehicle_a, spins, **options)
-    gb = r110.gains(vehicle_b, spins, **options)
-    return ga, gb
-
-
 def test_removable_singularities_give_the_limit():
     """Oracle: continuity; k = 0 (constant M/I), c = 0, p0 = 0 and C2bar + lambda = 0 give finite
     values equal to those of nearby, non-singular cases."""
