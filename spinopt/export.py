@@ -29,8 +29,6 @@ from __future__ import annotations
 import ctypes
 import dataclasses
 import hashlib
-import importlib
-import importlib.util
 import json
 import math
 import os
@@ -43,6 +41,7 @@ import casadi as ca
 import numpy as np
 
 from . import compile as _compile
+from . import design, linear
 from .errors import SpinoptError
 from .problem import Problem, load_problem
 from .sixdof import (
@@ -254,21 +253,7 @@ def _burn_exportable(problem: Problem, prefix: str, n_steps: int, steps_per_revo
                "burn_time": vehicle.burn_time, "validity": validity})
 
 
-def _surrogate_module(name: str, key: str):
-    """``spinopt.<name>``, or a SpinoptError saying the function needs it."""
-    try:
-        return importlib.import_module(f"spinopt.{name}")
-    except ModuleNotFoundError as exc:
-        if exc.name != f"spinopt.{name}":
-            raise
-        raise SpinoptError(
-            f"function '{key}' needs spinopt/{name}.py ({'the linear surrogate' if name == 'linear' else 'the design solver'}), "
-            f"which this installation does not have; export the other functions "
-            f"(--functions rhs,burn) or update spinopt") from None
-
-
 def _sigma_exportable(problem: Problem, prefix: str, spin_rate: float | None = None) -> _Exportable:
-    linear = _surrogate_module("linear", "sigma")
     # The linear model's segment grid is built for spins up to max_spin_rate (linear.py).
     max_spin = max(linear.DEFAULT_MAX_SPIN_RATE, spin_rate or 0.0, problem.spin_rate)
     base = linear.sigma_function(problem.vehicle, max_spin_rate=max_spin)
@@ -363,7 +348,6 @@ GAIN_GUARD = 1e-12
 
 def linear_gain_magnitudes(vehicle, max_spin_rate: float) -> ca.Function:
     """``spin_rate -> |G_i|`` (4) from ``linear.gains_function``, split by ``linear.GAIN_NAMES``."""
-    linear = _surrogate_module("linear", "design")
     f = linear.gains_function(vehicle, max_spin_rate=max(max_spin_rate, linear.DEFAULT_MAX_SPIN_RATE))
     names = list(linear.GAIN_NAMES)
     p = ca.MX.sym("spin_rate")
@@ -375,8 +359,6 @@ def linear_gain_magnitudes(vehicle, max_spin_rate: float) -> ca.Function:
 
 
 def _design_exportable(problem: Problem, prefix: str) -> _Exportable:
-    _surrogate_module("linear", "design")
-    design = _surrogate_module("design", "design")
     from .problem import DEFAULT_SPIN_RATE_RANGE
 
     spec = problem.design
@@ -460,9 +442,9 @@ def _check_out_dir(out_dir) -> Path:
     return out
 
 
-def _choose_functions(functions, available_default: list[str]) -> tuple[str, ...]:
+def _choose_functions(functions) -> tuple[str, ...]:
     if functions is None:
-        return tuple(available_default)
+        return FUNCTION_CHOICES
     if isinstance(functions, str):
         functions = [f.strip() for f in functions.split(",") if f.strip()]
     functions = list(functions)
@@ -532,13 +514,7 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
     warnings: list[str] = []
     if prefix and clean_prefix != prefix:
         warnings.append(f"prefix {prefix!r} is not a C identifier; using {clean_prefix!r}")
-    available = [k for k in FUNCTION_CHOICES if k in ("rhs", "burn") or _module_exists(k)]
-    keys = _choose_functions(functions, available)
-    if functions is None and len(available) < len(FUNCTION_CHOICES):
-        missing = [k for k in FUNCTION_CHOICES if k not in available]
-        absent = [f"spinopt/{m}.py" for m in ("linear", "design") if not _spec(m)]
-        warnings.append(f"not exported: {', '.join(missing)} (needs {' and '.join(absent)}, "
-                        "not in this installation)")
+    keys = _choose_functions(functions)
     out = _check_out_dir(out_dir)
 
     items: list[_Exportable] = []
@@ -621,18 +597,6 @@ def _json_default(x):
     if isinstance(x, Path):
         return str(x)
     raise TypeError(f"not JSON serialisable: {type(x).__name__}")
-
-
-def _spec(module: str) -> bool:
-    try:
-        return importlib.util.find_spec(f"spinopt.{module}") is not None
-    except (ImportError, ValueError):
-        return False
-
-
-def _module_exists(key: str) -> bool:
-    """Whether the modules ``key`` needs are installed (sigma: linear; design: linear and design)."""
-    return _spec("linear") and (key == "sigma" or _spec("design"))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -886,7 +850,7 @@ def _layout_header(prefix: str, burn_entry: dict | None) -> str:
         v = burn_entry["validity"]
         lines += ["", f"#define {m}_BURN_STEPS {burn_entry['steps']}",
                   f"#define {m}_BURN_TIME {burn_entry['burn_time']!r}  /* [s] */",
-                  f"/* The burn meets its accuracy target for spin rates up to this value; above it",
+                  "/* The burn meets its accuracy target for spin rates up to this value; above it",
                   " * the fixed step count under-resolves the spin: re-export. */",
                   f"#define {m}_BURN_MAX_SPIN_RATE {v['spin_rate_range'][1]!r}  /* [rad/s] */"]
     lines += ["", f"#endif /* {m}_LAYOUT_H */", ""]
@@ -957,7 +921,7 @@ def _readme(manifest: dict) -> str:
     lines += [
         "## Loading back in Python", "",
         "```python", "import spinopt", "", "exp = spinopt.load_exported('.')  # checks the CasADi version",
-        f"print(list(exp.functions))", "```", "",
+        "print(list(exp.functions))", "```", "",
         "`spinopt.load_exported(dir, source='library')` loads the compiled double libraries with "
         "`casadi.external` instead.", ""]
     return "\n".join(lines)

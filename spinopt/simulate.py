@@ -18,10 +18,10 @@ import numpy as np
 from .errors import SpinoptError
 from .problem import Problem
 from .sixdof import (
-    DEFAULT_STEPS_PER_REVOLUTION, BLOCK_STEPS, SixDof, cvodes_integrator, initial_state,
+    DEFAULT_STEPS_PER_REVOLUTION, SixDof, cvodes_integrator, initial_state,
     steps_for, trajectory_outputs,
 )
-from .vehicle import PARAM_INDEX, Vehicle
+from .vehicle import Vehicle
 
 MODELS = ("sixdof", "linear", "r110")
 INTEGRATORS = ("rk", "cvodes")

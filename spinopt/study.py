@@ -18,7 +18,7 @@ import numpy as np
 from .errors import SpinoptError
 from .problem import Problem
 from .simulate import RPM, Sweep, simulate, sweep
-from .vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances
+from .vehicle import Disturbance, Disturbances
 
 DEG = math.pi / 180
 MODELS = ("sixdof", "linear", "r110")

@@ -18,7 +18,7 @@ from scipy.optimize import brentq
 from spinopt import load_problem, problem_from_dict
 from spinopt.cli import main
 from spinopt.design import (
-    ACTIVE_RTOL, Design, GainModel, _combine, gain_model, scan_grid, solve, tabulated_gain_model,
+    ACTIVE_RTOL, Design, _combine, gain_model, scan_grid, solve, tabulated_gain_model,
 )
 from spinopt.errors import SpinoptError
 from spinopt.problem import BudgetItem

@@ -23,7 +23,7 @@ import spinopt
 from spinopt import compile as compile_mod
 from spinopt.errors import SpinoptError
 from spinopt.export import (
-    CHECK_RTOL, FLOAT_RTOL, FUNCTION_CHOICES, CFunction, _module_exists, burn_validity, export,
+    CHECK_RTOL, FLOAT_RTOL, CFunction, burn_validity, export,
     load_exported,
 )
 from spinopt.sixdof import STATE_NAMES, initial_state, steps_for
@@ -36,8 +36,6 @@ C_DIR = Path(__file__).resolve().parent / "c"
 SAME_STEPS_RTOL = 1e-9
 
 needs_compiler = pytest.mark.skipif(compile_mod.find_compiler() is None, reason="no C compiler")
-HAS_LINEAR = _module_exists("sigma")
-HAS_DESIGN = _module_exists("design")
 
 
 HAS_COMPILER = compile_mod.find_compiler() is not None
@@ -52,13 +50,11 @@ def exported(tmp_path_factory, scout):
 
 @pytest.fixture(scope="module")
 def exported_surrogate(tmp_path_factory, scout):
-    """The Scout-like stage's surrogate functions (sigma, and design when present), compiled."""
-    if not HAS_LINEAR:
-        pytest.skip("spinopt/linear.py not in this tree")
+    """The Scout-like stage's surrogate functions (sigma and design), compiled."""
     out = tmp_path_factory.mktemp("export") / "surrogate"
     # -O0: the linear model's sigma is 0.8 MB of C, 17 s to build at -O2 and 3 s at -O0; the check
     # compares generated code with the VM, which optimisation must not change (no FMA contraction).
-    return export(scout, out, functions=["sigma"] + (["design"] if HAS_DESIGN else []),
+    return export(scout, out, functions=["sigma", "design"],
                   compile=HAS_COMPILER, flags=("-O0", "-fPIC", "-shared", "-ffp-contract=off"))
 
 
@@ -94,8 +90,7 @@ def test_dynamics_compile_and_match_in_memory(exported):
 @needs_compiler
 def test_surrogate_compiles_and_matches_in_memory(exported_surrogate):
     _assert_checked(exported_surrogate, {"sigma"})
-    if HAS_DESIGN:
-        assert any(c["function"] == "design" and "skipped" in c for c in exported_surrogate.checks)
+    assert any(c["function"] == "design" and "skipped" in c for c in exported_surrogate.checks)
 
 
 @needs_compiler
@@ -316,12 +311,6 @@ def test_sigma_gradient_matches_finite_differences(exported_surrogate, scout):
         assert grad[i] == pytest.approx(fd, rel=1e-5, abs=1e-12)
 
 
-@pytest.mark.skipif(HAS_LINEAR, reason="spinopt/linear.py is present")
-def test_sigma_without_linear_module_says_so(scout, tmp_path):
-    with pytest.raises(SpinoptError, match="function 'sigma' needs spinopt/linear.py"):
-        export(scout, tmp_path, functions="sigma")
-
-
 # -- command line --------------------------------------------------------------------------------
 
 
@@ -399,13 +388,6 @@ def test_design_function_matches_design_solve_and_raises_when_infeasible(tmp_pat
             fn(math.radians(0.001), [x, 0, 0, 0])
 
 
-@pytest.mark.skipif(HAS_DESIGN, reason="spinopt/linear.py and design.py are present")
-def test_design_without_surrogate_says_so(scout, tmp_path):
-    with pytest.raises(SpinoptError, match="function 'design' needs spinopt/linear.py"):
-        export(scout, tmp_path, functions="design")
-
-
-@pytest.mark.skipif(not HAS_DESIGN, reason="spinopt/linear.py not in this tree")
 def test_exported_design_matches_solve(problems_dir, tmp_path):
     """Independent method: design.solve on the linear surrogate (no 6-DOF verification) gives the
     spin the exported (serialized) design function returns for the same tolerance and

@@ -320,7 +320,7 @@ def test_linear_agrees_with_sixdof(make, damping):
     """Oracle: independent method, the nonlinear 6-DOF (RK4 tied to the spin). Each disturbance alone
     at R-110's magnitudes, 60 to 400 rpm: within 1 % wherever the linear model's peak body tilt is
     under 3 deg (and at least some points of each sweep qualify)."""
-    sixdof = pytest.importorskip("spinopt.sixdof")
+    from spinopt import sixdof
     veh = Vehicle(**{**make().__dict__, "jet_damping": damping})
     sim = sixdof.SixDof.build(veh, compile=True)
     compared = 0

@@ -306,7 +306,7 @@ def test_r110_close_to_sixdof_on_scout():
     """Oracle: independent method, the 6-DOF; on the Scout-like stage (I_x/I nearly constant) R-110's
     closed form is within 15 % of the truth for each disturbance at 120 and 240 rpm (its fits
     alone move sigma by several per cent)."""
-    sixdof = pytest.importorskip("spinopt.sixdof")
+    from spinopt import sixdof
     veh = scout()
     sim = sixdof.SixDof.build(veh, compile=True)
     for name in DISTURBANCE_NAMES:
