@@ -52,8 +52,22 @@ def _best(fn, repeats=REPEATS):
     return min(times)
 
 
+def sixdof_sweep_seconds(vehicle: Vehicle, spins: np.ndarray) -> float:
+    """Wall time of a 6-DOF sweep over ``spins`` (one burn each, thrust misalignment 0.1 deg),
+    after the one-time compile: the truth-model cost the surrogates replace."""
+    from spinopt.sixdof import SixDof, steps_for
+    from spinopt.vehicle import Disturbance, Disturbances
+
+    sim = SixDof.build(vehicle)
+    dist = Disturbances(thrust_misalignment=Disturbance(math.radians(0.1)))
+    return _best(lambda: [sim.sigma_final(dist.params(p), steps_for(vehicle, p)) for p in spins], repeats=1)
+
+
 def run(sixdof_time_per_burn: float | None = None) -> dict:
-    """Time the surrogates; ``sixdof_time_per_burn`` [s] adds the speed-ups over the 6-DOF."""
+    """Time the surrogates and the 6-DOF sweep of the same spin rates.
+
+    ``sixdof_time_per_burn`` [s], when given, replaces the measured 6-DOF time per burn.
+    """
     spins = np.linspace(*SPIN_RANGE_RPM, N_SPINS) * RPM
     rng = np.random.default_rng(0)
     params = np.zeros((N_R110, 9))
@@ -70,34 +84,44 @@ def run(sixdof_time_per_burn: float | None = None) -> dict:
         t_sf = _best(lambda: sf(params[0]), repeats=10)
         fitted = r110.fit(vehicle)
         t_r110 = _best(lambda: r110.sigma_batch(vehicle, params, fitted=fitted))
-        row = {
+        t_6dof = (sixdof_time_per_burn * N_SPINS if sixdof_time_per_burn
+                  else sixdof_sweep_seconds(vehicle, spins))
+        out[label] = {
             "linear_segments": grid.n_segments,
             "linear_gains_400_spins_s": t_gains,
             "linear_gains_function_eval_s": t_gf,
             "linear_sigma_function_eval_s": t_sf,
             "r110_sigma_evals_per_s": N_R110 / t_r110,
+            "sixdof_sweep_400_spins_s": t_6dof,
+            # the 400 linear gains give every disturbance at once; the 6-DOF sweep gives one
+            "linear_speedup_vs_sixdof_sweep": t_6dof / t_gains,
+            # complex gains from the 6-DOF: one burn per disturbance and spin, Y = (vy + i vz)/|v|
+            "linear_speedup_vs_sixdof_gains": 4 * t_6dof / t_gains,
+            "r110_speedup_vs_sixdof_per_eval": (t_6dof / N_SPINS) / (t_r110 / N_R110),
         }
-        if sixdof_time_per_burn:
-            row["linear_speedup_per_spin"] = sixdof_time_per_burn / (t_gains / N_SPINS)
-            row["r110_speedup"] = sixdof_time_per_burn * N_R110 / t_r110
-        out[label] = row
     return out
 
 
 def main() -> None:
     res = run()
-    print(f"{'':34s}" + "".join(f"{k:>14s}" for k in res))
+    print(f"Surrogates against the 6-DOF sweep of the same {N_SPINS} spin rates "
+          f"({SPIN_RANGE_RPM[0]:g} to {SPIN_RANGE_RPM[1]:g} rpm), same process\n")
+    print(f"| {'quantity':46s} |" + "".join(f" {k:>12s} |" for k in res))
+    print(f"|{'-' * 48}|" + "".join(f"{'-' * 14}|" for _ in res))
     rows = [
-        ("linear: segments", "linear_segments", "{:14d}"),
-        (f"linear: gains, {N_SPINS} spins [s]", "linear_gains_400_spins_s", "{:14.3f}"),
-        ("linear: gains_function eval [ms]", "linear_gains_function_eval_s", "{:14.2f}"),
-        ("linear: sigma_function eval [ms]", "linear_sigma_function_eval_s", "{:14.2f}"),
-        ("r110: sigma_batch [evals/s]", "r110_sigma_evals_per_s", "{:14.3g}"),
+        ("linear: segments", "linear_segments", "{:12d}", 1),
+        (f"linear: gains, {N_SPINS} spins [s]", "linear_gains_400_spins_s", "{:12.3f}", 1),
+        ("linear: gains_function eval [ms]", "linear_gains_function_eval_s", "{:12.2f}", 1e3),
+        ("linear: sigma_function eval [ms]", "linear_sigma_function_eval_s", "{:12.2f}", 1e3),
+        ("r110: sigma_batch [evals/s]", "r110_sigma_evals_per_s", "{:12.3g}", 1),
+        (f"6-DOF: sweep of {N_SPINS} spins [s]", "sixdof_sweep_400_spins_s", "{:12.3f}", 1),
+        ("linear gains vs 6-DOF sweep [x]", "linear_speedup_vs_sixdof_sweep", "{:12.1f}", 1),
+        ("linear gains vs 6-DOF gains, 4 burns/spin [x]", "linear_speedup_vs_sixdof_gains", "{:12.1f}", 1),
+        ("r110 per eval vs 6-DOF per burn [x]", "r110_speedup_vs_sixdof_per_eval", "{:12.0f}", 1),
     ]
-    for label, key, fmt in rows:
-        scale = 1e3 if key.endswith("eval_s") else 1
-        print(f"{label:34s}" + "".join(fmt.format(v[key] * scale if scale != 1 else v[key])
-                                         for v in res.values()))
+    for label, key, fmt, scale in rows:
+        print(f"| {label:46s} |" + "".join(f" {fmt.format(v[key] * scale if scale != 1 else v[key])} |"
+                                          for v in res.values()))
 
 
 if __name__ == "__main__":

@@ -109,6 +109,7 @@ class Sweep:
     info: dict = field(default_factory=dict)
     problem: Problem | None = None
     gains: np.ndarray | None = None  # (n, 4) complex, linear model only
+    peak_body_tilt: dict[str, np.ndarray] = field(default_factory=dict)  # surrogate -> [rad]
 
     @property
     def models(self) -> tuple[str, ...]:
@@ -247,6 +248,7 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     warnings: list[str] = []
     info: dict = {}
     gains = None
+    peaks: dict[str, np.ndarray] = {}
     total = len(spin_rates) * len(models)
     done = 0
     for m in models:
@@ -264,10 +266,13 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
                 if progress:
                     progress(done, total)
         else:
-            values, w, extra = _sweep_surrogate(problem, spin_rates, m, **surrogate_options)
-            warnings += [x for x in w if x not in warnings]
+            res = _sweep_surrogate(problem, spin_rates, m, **surrogate_options)
+            values = np.asarray(res["sigma"])
+            warnings += [x for x in res.get("warnings", []) if x not in warnings]
+            if res.get("peak_body_tilt") is not None:
+                peaks[m] = np.asarray(res["peak_body_tilt"])
             if m == "linear":
-                gains = extra
+                gains = res.get("gains")
             done += len(spin_rates)
             if progress:
                 progress(done, total)
@@ -275,17 +280,17 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
         info[f"{m}_seconds"] = _time.perf_counter() - start
     ok = all(np.all(np.isfinite(v)) for v in sigma.values())
     return Sweep(spin_rates, sigma, ok, "ok" if ok else "some points returned a non-finite sigma",
-                 warnings, info, problem, gains)
+                 warnings, info, problem, gains, peaks)
 
 
 def _sweep_surrogate(problem: Problem, spin_rates: np.ndarray, model: str, **options):
-    """Vectorised surrogate sigma; returns (sigma, warnings, gains or None)."""
+    """Vectorised surrogate sweep: a dict with sigma, warnings, and gains and peaks where known."""
     if model == "linear":
         from .linear import sweep_linear
 
-        res = sweep_linear(problem.vehicle, problem.disturbances, spin_rates)
-    else:
-        from .r110 import sweep_r110
+        if options:
+            raise SpinoptError(f"options {sorted(options)} apply to the r110 model only")
+        return sweep_linear(problem.vehicle, problem.disturbances, spin_rates)
+    from .r110 import sweep_r110
 
-        res = sweep_r110(problem.vehicle, problem.disturbances, spin_rates, **options)
-    return np.asarray(res["sigma"]), list(res.get("warnings", [])), res.get("gains")
+    return sweep_r110(problem.vehicle, problem.disturbances, spin_rates, **options)

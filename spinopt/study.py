@@ -38,8 +38,8 @@ LABELS = {
 # R-110's figure numbers: 7-9 initial pitch rate, 10-12 thrust misalignment, 13-15 principal axis
 # (undamped sweep, damped sweep, linearity); 16 the spherical motor.
 FIGURES = {"initial_pitch_rate": 7, "thrust_misalignment": 10, "principal_axis_misalignment": 13}
-# The surrogate accuracy the project promises for the linear model where tilt stays small.
-LINEAR_TOLERANCE = 0.01
+# The linear model promises 1 % of the 6-DOF wherever the peak body tilt stays under 3 deg.
+SMALL_TILT = 3 * DEG
 
 
 def _with(problem: Problem, name: str, damped: bool, scale: float = 1.0) -> Problem:
@@ -183,16 +183,24 @@ def _spherical_figure(spherical, rates, numbers, figures, out):
     figures.append(("fig16_spherical_motor.png", title))
 
 
+def _envelope(sigma: np.ndarray) -> np.ndarray:
+    """Worst sigma at each spin rate or above it (spin rates ascending)."""
+    return np.maximum.accumulate(sigma[::-1])[::-1]
+
+
 def error_table(numbers: dict) -> list[str]:
     """Markdown rows: surrogate against 6-DOF over each sweep (max and median relative error)."""
     rows = ["| problem | disturbance | jet damping | linear: max / median error | "
-            "R-110: max / median error | max 6-DOF sigma [deg] |",
-            "|---|---|---|---|---|---|"]
+            "linear: max error where tilt < 3 deg | R-110: max / median error | max 6-DOF sigma [deg] |",
+            "|---|---|---|---|---|---|---|"]
     for (pname, name, damped), res in numbers["sweeps"].items():
         err = _relative_errors(res)
+        small = res.peak_body_tilt["linear"] < SMALL_TILT
+        within = (f"{100 * err['linear'][small].max():.2f} % ({small.sum()} of {small.size} spins)"
+                  if small.any() else "no spin qualifies")
         rows.append(
             f"| {pname} | {LABELS[name][0]} | {'mass flow' if damped else 'none'} | "
-            f"{100 * err['linear'].max():.2f} % / {100 * np.median(err['linear']):.2f} % | "
+            f"{100 * err['linear'].max():.2f} % / {100 * np.median(err['linear']):.2f} % | {within} | "
             f"{100 * err['r110'].max():.1f} % / {100 * np.median(err['r110']):.1f} % | "
             f"{np.degrees(res.sigma['sixdof'].max()):.3g} |")
     return rows
@@ -223,13 +231,19 @@ def conclusions(scout_name: str, spherical_name: str | None, numbers: dict) -> l
     out.append(("sigma is linear in each disturbance", worst < 0.01,
                 f"largest departure from a straight line through zero: {100 * worst:.3f} % of sigma "
                 "(0 to 2 times the nominal magnitude, 80 to 320 rpm)"))
+    # What a designer needs is the envelope, the worst sigma at this spin or above (the ripple of
+    # sigma against spin is the undamped nutation left at burnout; damping takes it out first).
     for name in FIGURES:
         und = sw[(scout_name, name, False)].sigma["sixdof"]
         dam = sw[(scout_name, name, True)].sigma["sixdof"]
-        frac = float(np.mean(dam < und))
-        out.append((f"jet damping reduces sigma ({LABELS[name][0]})", frac > 0.9,
-                    f"damped sigma is below undamped at {100 * frac:.0f} % of the spin rates; "
-                    f"mean ratio {np.mean(dam / und):.3f}"))
+        env_u, env_d = _envelope(und), _envelope(dam)
+        ripple_u, ripple_d = np.mean(1 - und / env_u), np.mean(1 - dam / env_d)
+        ratio = float(np.mean(env_d / env_u))
+        out.append((f"jet damping reduces sigma ({LABELS[name][0]})", ratio < 1 and ripple_d < ripple_u,
+                    f"envelope (worst sigma at or above each spin) damped/undamped {ratio:.3f} on "
+                    f"average, below at {100 * np.mean(env_d < env_u):.0f} % of spins; ripple "
+                    f"below the envelope {100 * ripple_u:.1f} % undamped, {100 * ripple_d:.1f} % damped; "
+                    f"pointwise ratio {np.mean(dam / und):.3f}"))
     if spherical_name is None:
         return out
     r_scout = np.median(_relative_errors(sw[(scout_name, "thrust_misalignment", False)])["r110"])
@@ -262,6 +276,20 @@ def render_report(scout: Problem, spherical: Problem, numbers: dict, figures, ra
     ]
     for claim, ok, evidence in conclusions(scout.name, spherical.name if spherical else None, numbers):
         lines.append(f"| {claim} | {'yes' if ok else '**no**'} | {evidence} |")
+    veh = replace(scout.vehicle, jet_damping="mass_flow")
+    t = np.linspace(0.0, veh.burn_time, 301)
+    c = veh.sample_damping_coefficient(t) / veh.transverse_inertia.sample(t)
+    ratio = veh.roll_inertia.sample(t) / veh.transverse_inertia.sample(t)
+    worst = float(np.max(c / (ratio * rates[0])))
+    lines += [
+        "",
+        f"Jet damping from mass flow on {scout.name} gives c = c'/I from {c.min():.3f} to "
+        f"{c.max():.3f} 1/s, at most {100 * worst:.0f} % of the nutation frequency n = (I_x/I) p0 "
+        f"(at {rates[0] / RPM:g} rpm). The damping removes the nutation left at burnout, which "
+        "is what ripples sigma against spin, but the mean tilt that the thrust follows is set by "
+        "the disturbance and n, not by c; so where c is small against n, damping changes sigma "
+        "by per cents, and a 'no' above is a measured fact about this stage, not a defect.",
+    ]
     lines += ["", "## Figures", ""]
     for fname, title in figures:
         lines += [f"### {title}", "", f"![{title}]({fname})", ""]
