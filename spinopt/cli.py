@@ -109,9 +109,11 @@ def cmd_sweep(args) -> int:
         if args.gains:
             if result.gains is None:
                 raise SpinoptError("--gains needs the linear model in --model")
-            from .vehicle import DISTURBANCE_NAMES
+            from .vehicle import DISTURBANCE_NAMES, DISTURBANCE_SI_UNITS
 
-            out["gains"] = {name: {"real": result.gains[:, i].real.tolist(),
+            # Y(t_b) per unit disturbance at azimuth 0, so sigma [rad] per SI unit of each.
+            out["gains"] = {name: {"unit": f"rad/({DISTURBANCE_SI_UNITS[name]})",
+                                   "real": result.gains[:, i].real.tolist(),
                                    "imag": result.gains[:, i].imag.tolist()}
                             for i, name in enumerate(DISTURBANCE_NAMES)}
         print(json.dumps(out, indent=2))

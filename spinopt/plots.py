@@ -118,6 +118,9 @@ def plot_design(design, path=None):
     ax.set_yscale("log")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    status = "" if design.success else " (infeasible)"
-    ax.set_title(_title(design, f"design: {design.find.replace('_', ' ')}{status}"))
+    what = {"min_spin_rate": "minimum spin rate", "budget": "misalignment budget",
+            "spin_and_budget": "spin rate and budget"}.get(design.find, design.find)
+    status = "" if design.success else ", not met"
+    name = design.problem.name if design.problem is not None else "stage"
+    ax.set_title(f"{name}\n{what} for sigma <= {design.pointing_tolerance_deg:.4g} deg{status}")
     return _finish(fig, path)

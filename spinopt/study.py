@@ -245,13 +245,13 @@ def conclusions(scout_name: str, spherical_name: str | None, numbers: dict) -> l
                     f"below the envelope {100 * ripple_u:.1f} % undamped, {100 * ripple_d:.1f} % damped; "
                     f"pointwise ratio {np.mean(dam / und):.3f}"))
     if spherical_name is None:
-        return out
+        return [(c, bool(ok), e) for c, ok, e in out]
     r_scout = np.median(_relative_errors(sw[(scout_name, "thrust_misalignment", False)])["r110"])
     r_sph = np.median(_relative_errors(sw[(spherical_name, "thrust_misalignment", False)])["r110"])
     out.append(("the closed form degrades as I_x/I varies", r_sph > 2 * r_scout,
                 f"median R-110 error {100 * r_scout:.1f} % on the Scout-like stage (I_x/I nearly "
                 f"constant) against {100 * r_sph:.1f} % on the spherical motor (0.82 to 0.32)"))
-    return out
+    return [(c, bool(ok), e) for c, ok, e in out]
 
 
 def render_report(scout: Problem, spherical: Problem, numbers: dict, figures, rates) -> str:

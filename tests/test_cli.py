@@ -129,3 +129,24 @@ def test_same_stage_in_si_and_us_units_gives_same_sigma(tmp_path):
     us = simulate(load_problem(us_file))
     assert si.sigma_final > 0
     assert us.sigma_final == pytest.approx(si.sigma_final, rel=1e-10)
+
+
+def test_multi_model_sweep_with_gains(capsys):
+    """Independent method: in one multi-model sweep the linear gains reproduce the linear sigma
+    (|G| times the magnitude for a single disturbance), and the models agree within 1 % at 200 rpm."""
+    assert main(["sweep", SCOUT, "--spin-range", "150 rpm", "250 rpm", "--points", "3",
+                 "--model", "sixdof,linear,r110", "--json", "--gains"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["sigma_deg"]) == {"sixdof", "linear", "r110"}
+    g = out["gains"]["thrust_misalignment"]
+    assert g["unit"] == "rad/(rad)"
+    mag = math.radians(0.1)
+    for k in range(3):
+        sigma = math.degrees(math.hypot(g["real"][k], g["imag"][k]) * mag)
+        assert sigma == pytest.approx(out["sigma_deg"]["linear"][k], rel=1e-9)
+    assert out["sigma_deg"]["linear"][1] == pytest.approx(out["sigma_deg"]["sixdof"][1], rel=0.01)
+
+
+def test_gains_need_the_linear_model():
+    proc = run("sweep", SCOUT, "--spin-range", "150 rpm", "250 rpm", "--points", "2", "--json", "--gains")
+    assert proc.returncode == 2 and "--gains needs the linear model" in proc.stderr

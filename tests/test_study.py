@@ -1,0 +1,97 @@
+"""The R-110 study end to end: figures, report, and the report's conclusions checked on the numbers."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from spinopt.cli import main
+from spinopt.errors import SpinoptError
+from spinopt.study import conclusions, run_study
+
+
+@pytest.fixture(scope="module")
+def study(scout, spherical, tmp_path_factory):
+    out = tmp_path_factory.mktemp("study")
+    return out, run_study(scout, spherical, out, points=15, log=lambda *_: None)
+
+
+def test_study_writes_every_figure_and_the_report(study):
+    """Invariant: one PNG per R-110 figure 3 to 16, each referenced in report.md."""
+    out, numbers = study
+    numbers_in_names = sorted(int(f[3:5]) for f in numbers["figures"])
+    assert numbers_in_names == list(range(3, 17))
+    report = (out / "report.md").read_text()
+    for f in numbers["figures"]:
+        assert (out / f).read_bytes()[:4] == b"\x89PNG"
+        assert f"]({f})" in report
+    assert "## Surrogates against the 6-DOF" in report and "## R-110's conclusions, checked" in report
+
+
+def test_reproduces_r110_conclusions(study, scout, spherical):
+    """Published (R-110, Summary of results): spin averages out thrust misalignment and pitch rate,
+    not principal-axis misalignment; sigma is linear in each disturbance; the closed form is good
+    only while I_x/I is nearly constant. (Jet damping is judged in test_jet_damping_trend.)"""
+    _, numbers = study
+    held = {claim: ok for claim, ok, _ in conclusions(scout.name, spherical.name, numbers)}
+    for claim in ("spin is effective against thrust misalignment",
+                  "spin is effective against initial pitch rate",
+                  "spin is ineffective against principal-axis misalignment",
+                  "sigma is linear in each disturbance",
+                  "the closed form degrades as I_x/I varies"):
+        assert held[claim], claim
+
+
+def test_linear_surrogate_within_one_percent_where_tilt_is_small(study):
+    """Independent method: in every sweep of the study, the linear model is within 1 % of the 6-DOF
+    wherever its own peak body tilt is under 3 deg (the accuracy the surrogate promises)."""
+    _, numbers = study
+    for key, res in numbers["sweeps"].items():
+        small = res.peak_body_tilt["linear"] < math.radians(3)
+        err = np.abs(res.sigma["linear"] / res.sigma["sixdof"] - 1)
+        assert np.all(err[small] < 0.01), key
+
+
+def test_cli_study_json(scout, spherical, tmp_path, capsys, problems_dir):
+    """Invariant: the CLI runs the same study and reports its conclusions as JSON."""
+    code = main(["study", str(problems_dir / "scout_like.yaml"), str(problems_dir / "spherical_motor.yaml"),
+                 "--out", str(tmp_path), "--points", "7", "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert len(out["figures"]) == 14
+    assert {c["claim"] for c in out["conclusions"]} >= {"sigma is linear in each disturbance"}
+    assert (tmp_path / "report.md").exists()
+
+
+def test_study_rejects_a_file_as_output(scout, tmp_path):
+    """Invariant: a user error, named with the option and the fix."""
+    target = tmp_path / "afile"
+    target.write_text("x")
+    with pytest.raises(SpinoptError, match="--out .*afile: is a file, not a directory"):
+        run_study(scout, None, target, points=5)
+
+
+def test_cli_study_too_many_problems_exits_2(problems_dir, tmp_path, capsys):
+    p = str(problems_dir / "scout_like.yaml")
+    assert main(["study", p, p, p, "--out", str(tmp_path)]) == 2
+    assert "one or two problem files" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["thrust_misalignment", "initial_pitch_rate"])
+def test_jet_damping_trend(scout, name):
+    """Published (R-110 figs. 8 and 11): jet damping reduces sigma. It shows where c = c'/I is a
+    fair fraction of the nutation frequency n = (I_x/I) p0: with c' = 60 N m s (c from 0.8 to 2.4
+    1/s against n = 0.7 to 1.4 rad/s at 60 to 120 rpm) the 6-DOF sigma falls at every spin."""
+    from dataclasses import replace
+
+    from spinopt.simulate import sweep
+    from spinopt.study import STUDY_MAGNITUDES
+    from spinopt.vehicle import Disturbance, Disturbances, Profile
+
+    dist = replace(Disturbances(), **{name: Disturbance(STUDY_MAGNITUDES[name])})
+    rates = np.linspace(60, 120, 7) * 2 * math.pi / 60
+    undamped = sweep(replace(scout, disturbances=dist), rates).sigma["sixdof"]
+    veh = replace(scout.vehicle, jet_damping="coefficient", jet_damping_coefficient=Profile.constant(60.0))
+    damped = sweep(replace(scout, vehicle=veh, disturbances=dist), rates).sigma["sixdof"]
+    assert np.all(damped < undamped)
