@@ -30,6 +30,18 @@ def _models(text: str) -> list[str]:
     return [check_choice(m.strip(), MODELS, "--model") for m in text.split(",") if m.strip()]
 
 
+def _r110_options(args) -> dict:
+    """R-110 fit options from the command line; only the r110 model takes them."""
+    opts = {}
+    if args.r110_fit is not None:
+        opts["fit"] = args.r110_fit
+    if args.r110_inertia_ratio is not None:
+        opts["inertia_ratio"] = args.r110_inertia_ratio
+    if opts and "r110" not in _models(args.model):
+        raise SpinoptError("command line: --r110-fit and --r110-inertia-ratio apply to --model r110 only")
+    return opts
+
+
 def _print_warnings(warnings) -> None:
     for w in warnings:
         print(f"warning: {w}", file=sys.stderr)
@@ -58,7 +70,7 @@ def cmd_simulate(args) -> int:
     if len(models) != 1:
         raise SpinoptError("simulate takes one --model (use sweep to compare models)")
     traj = simulate(problem, spin, model=models[0], integrator=args.integrator,
-                    steps_per_revolution=args.steps_per_revolution)
+                    steps_per_revolution=args.steps_per_revolution, **_r110_options(args))
     if args.plot:
         traj.plot(args.plot)
     if args.json:
@@ -78,6 +90,15 @@ def cmd_simulate(args) -> int:
             ("speed at burnout", f"{fin['speed']:.6g} m/s"),
             ("run time", f"{traj.info.get('seconds', float('nan')) * 1e3:.3g} ms"),
         ]
+        if traj.model == "r110":  # R-110's tables listed exactly these fitted constants
+            i = traj.info
+            rows += [("R-110 fit", f"{i['fit']}, I_x/I at {i['inertia_ratio_option']} = {i['inertia_ratio']:.4g}"),
+                     ("  T/(mV) = k1 e^(k2 t)", f"k1 = {i['k1']:.5g} 1/s, k2 = {i['k2']:.5g} 1/s"),
+                     ("  eq. 24", f"C1bar = {i['C1bar']:.5g}, C2bar = {i['C2bar']:.5g} 1/s"),
+                     ("  n, c", f"{i['n']:.5g} rad/s, {i['damping']:.5g} 1/s")]
+            rows += [(f"  M/I, {name}", f"M0 = {i['M0_' + name]:.5g}, k = {i['k_' + name]:.5g} 1/s")
+                     for name in ("thrust_misalignment", "thrust_offset", "principal_axis_misalignment")
+                     if "M0_" + name in i]
         width = max(len(k) for k, _ in rows)
         for k, v in rows:
             print(f"{k:<{width}}  {v}")
@@ -101,7 +122,8 @@ def cmd_sweep(args) -> int:
         raise SpinoptError(f"command line: --points: need at least 2 points; got {args.points}")
     rates = np.linspace(lo, hi, args.points)
     result = sweep(problem, rates, models=_models(args.model),
-                   steps_per_revolution=args.steps_per_revolution, progress=_Progress("sweep"))
+                   steps_per_revolution=args.steps_per_revolution, progress=_Progress("sweep"),
+                   **_r110_options(args))
     if args.plot:
         result.plot(args.plot)
     if args.json:
@@ -245,6 +267,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help="RK4 steps per revolution of the fastest rotation (default %(default)s)")
         p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
         p.add_argument("--plot", metavar="FILE.png", help="write the plot to this file")
+        p.add_argument("--r110-fit", choices=("least_squares", "ignition"),
+                       help="R-110 exponential fits: least squares in log space over the burn "
+                            "(default) or exact value and slope at ignition")
+        p.add_argument("--r110-inertia-ratio", choices=("ignition", "mean"),
+                       help="R-110's constant I_x/I and c: at ignition (default) or the burn mean")
 
     p = sub.add_parser("simulate", help="simulate one burn and report sigma at burnout",
                        description="Simulate one burn and report sigma at burnout.")

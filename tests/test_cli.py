@@ -150,3 +150,17 @@ def test_multi_model_sweep_with_gains(capsys):
 def test_gains_need_the_linear_model():
     proc = run("sweep", SCOUT, "--spin-range", "150 rpm", "250 rpm", "--points", "2", "--json", "--gains")
     assert proc.returncode == 2 and "--gains needs the linear model" in proc.stderr
+
+
+def test_r110_fit_options_are_applied_and_reported(capsys):
+    """Invariant: each R-110 fit option reaches the model and is reported with its constants; the
+    ignition fit's M/I exponent is exactly -dI/dt / I at t = 0 (54/30/79 1/s for this stage)."""
+    out = {}
+    for fit in ("least_squares", "ignition"):
+        assert main(["simulate", SCOUT, "--model", "r110", "--r110-fit", fit, "--json"]) == 0
+        out[fit] = json.loads(capsys.readouterr().out)
+        assert out[fit]["info"]["fit"] == fit
+    assert out["ignition"]["info"]["k_thrust_misalignment"] == pytest.approx(54 / 30 / 79, rel=1e-9)
+    assert out["ignition"]["sigma_deg"] != out["least_squares"]["sigma_deg"]
+    assert main(["simulate", SCOUT, "--r110-inertia-ratio", "mean"]) == 2
+    assert "apply to --model r110 only" in capsys.readouterr().err

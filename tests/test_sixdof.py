@@ -226,3 +226,19 @@ def test_batched_burn_matches_single_calls():
     for k in range(4):
         assert float(sig[k]) == pytest.approx(sim.sigma_final(params[:, k], n), rel=1e-14)
     assert xf.shape == (N_STATES, 4)
+
+
+def test_without_a_compiler_the_virtual_machine_gives_the_same_sigma(monkeypatch):
+    """Independent method (same equations, interpreted): with no C compiler the 6-DOF falls back to
+    CasADi's virtual machine with a warning that says what to install, and the same sigma."""
+    import spinopt.compile
+
+    monkeypatch.setattr(spinopt.compile, "find_compiler", lambda: None)
+    vm = SixDof.build(SCOUT)
+    assert not vm.compiled
+    assert "no C compiler found" in vm.warning and "install gcc" in vm.warning
+    compiled = sixdof_model(SCOUT, (0.0, 0.0, 0.0))
+    assert compiled.compiled
+    n = steps_for(SCOUT, 120 * RPM, ALL_DISTURBANCES.initial_pitch_rate.value)
+    params = ALL_DISTURBANCES.params(120 * RPM)
+    assert vm.sigma_final(params, n) == pytest.approx(compiled.sigma_final(params, n), rel=1e-12)
