@@ -18,13 +18,12 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from bench_sixdof import TARGET, best_time, numpy_rhs, sigma_of  # noqa: E402
+from bench_sixdof import best_time, scipy_baseline, sigma_of  # noqa: E402
 
 from spinopt import load_problem  # noqa: E402
 from spinopt.export import CFunction, export, load_exported  # noqa: E402
@@ -72,17 +71,7 @@ def main():
     rows.append(("spinopt SixDof, compiled blocks", best_time(lambda: [internal(x0, params) for _ in range(reps)], 3) / reps,
                  abs(sig_i / reference - 1), "runtime-compiled 16-step blocks in an MX fold (VM)"))
 
-    f = numpy_rhs(veh, params)
-    chosen = None
-    for rtol in (1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 3e-9, 1e-9, 1e-10):
-        sol = solve_ivp(f, (0.0, veh.burn_time), x0, method="DOP853", rtol=rtol, atol=rtol * 1e-3)
-        err = abs(sigma_of(sol.y[:, -1]) / reference - 1)
-        if err < TARGET:
-            chosen = (rtol, err, sol.nfev)
-            break
-    rtol, scipy_err, nfev = chosen
-    scipy_s = best_time(lambda: solve_ivp(f, (0.0, veh.burn_time), x0, method="DOP853", rtol=rtol,
-                                          atol=rtol * 1e-3), 2)
+    scipy_s, scipy_err, rtol, nfev = scipy_baseline(veh, params, x0, reference)
     rows.append(("SciPy DOP853, NumPy RHS", scipy_s, scipy_err, f"rtol {rtol:g}, {nfev} RHS evaluations"))
 
     print(f"exported burn, {problem.name}, 120 rpm, thrust misalignment 0.1 deg")

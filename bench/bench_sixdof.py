@@ -82,6 +82,22 @@ def best_time(fn, repeat):
     return best
 
 
+def scipy_baseline(veh, params, x0, reference):
+    """SciPy DOP853 on the NumPy RHS with the loosest rtol that meets TARGET.
+
+    Returns (seconds per burn, sigma relative error, rtol, RHS evaluations).
+    """
+    f = numpy_rhs(veh, params)
+    for rtol in (1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 3e-9, 1e-9, 1e-10):
+        sol = solve_ivp(f, (0.0, veh.burn_time), x0, method="DOP853", rtol=rtol, atol=rtol * 1e-3)
+        err = abs(sigma_of(sol.y[:, -1]) / reference - 1)
+        if err < TARGET:
+            break
+    seconds = best_time(lambda: solve_ivp(f, (0.0, veh.burn_time), x0, method="DOP853", rtol=rtol,
+                                          atol=rtol * 1e-3), 2)
+    return seconds, err, rtol, sol.nfev
+
+
 def main():
     problem = load_problem(ROOT / "problems" / "scout_like.yaml")
     veh = problem.vehicle
@@ -110,18 +126,7 @@ def main():
     vm = SixDof.build(veh, problem.gravity, compile=False).burn(n)
     vm_s = best_time(lambda: vm(x0, params), 3)
 
-    # SciPy DOP853: loosen rtol until just inside the target accuracy.
-    f = numpy_rhs(veh, params)
-    chosen = None
-    for rtol in (1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 3e-9, 1e-9, 1e-10):
-        sol = solve_ivp(f, (0.0, veh.burn_time), x0, method="DOP853", rtol=rtol, atol=rtol * 1e-3)
-        err = abs(sigma_of(sol.y[:, -1]) / reference - 1)
-        if err < TARGET:
-            chosen = (rtol, err, sol.nfev)
-            break
-    rtol, scipy_err, nfev = chosen
-    scipy_s = best_time(lambda: solve_ivp(f, (0.0, veh.burn_time), x0, method="DOP853", rtol=rtol,
-                                          atol=rtol * 1e-3), 2)
+    scipy_s, scipy_err, rtol, nfev = scipy_baseline(veh, params, x0, reference)
 
     rows = [
         ("spinopt RK4, compiled", rk_s, spin_err, f"{n} steps ({n / (p0 * veh.burn_time / (2 * math.pi)):.0f}/rev)"),

@@ -31,7 +31,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import os
 import warnings as _warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,7 +42,7 @@ import numpy as np
 from . import compile as _compile
 from . import design, linear
 from .errors import SpinoptError
-from .problem import Problem, load_problem
+from .problem import Problem, load_problem, output_directory
 from .sixdof import (
     BLOCK_STEPS, DEFAULT_STEPS_PER_REVOLUTION, N_PARAMS, N_STATES, STATE_NAMES, STATE_UNITS,
     initial_state, rhs_function, rk4_block_function, sigma_of_velocity, steps_for,
@@ -420,28 +419,6 @@ class ExportResult:
 # Export
 
 
-def _check_out_dir(out_dir) -> Path:
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise SpinoptError(f"{out}: --out: the output directory is an existing file, not a "
-                           "directory; give a directory path (it is created if missing)")
-    parent = out
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise SpinoptError(f"{out}: --out: cannot create the output directory because {parent} is "
-                           "a file; give a path whose parents are directories")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise SpinoptError(f"{out}: --out: cannot create the output directory "
-                           f"({exc.strerror or exc}); choose a writable location") from None
-    if not os.access(out, os.W_OK | os.X_OK):
-        raise SpinoptError(f"{out}: --out: the output directory is not writable; choose a writable "
-                           "location or fix its permissions")
-    return out
-
-
 def _choose_functions(functions) -> tuple[str, ...]:
     if functions is None:
         return FUNCTION_CHOICES
@@ -515,7 +492,7 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
     if prefix and clean_prefix != prefix:
         warnings.append(f"prefix {prefix!r} is not a C identifier; using {clean_prefix!r}")
     keys = _choose_functions(functions)
-    out = _check_out_dir(out_dir)
+    out = output_directory(out_dir)
 
     items: list[_Exportable] = []
     n_steps = burn_steps(problem, spin_rate, steps_per_revolution)

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from .errors import ProblemError
+from .errors import ProblemError, SpinoptError
 from .units import DIMENSIONS, display_unit, format_quantity, parse_quantity, to_si
 from .vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances, Profile, Vehicle
 
@@ -479,3 +480,27 @@ def _grid(tb: float, *profiles: Profile) -> np.ndarray:
     for p in profiles:
         pts.update(t for t in p.times if 0.0 < t < tb)
     return np.array(sorted(pts))
+
+
+def output_directory(out_dir) -> Path:
+    """``out_dir`` as an existing writable directory (created if missing), or a SpinoptError that
+    says what is in the way: the one check for every command that writes files (export, study)."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise SpinoptError(f"{out}: --out: the output directory is an existing file, not a "
+                           "directory; give a directory path (it is created if missing)")
+    parent = out
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise SpinoptError(f"{out}: --out: cannot create the output directory because {parent} is "
+                           "a file; give a path whose parents are directories")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SpinoptError(f"{out}: --out: cannot create the output directory "
+                           f"({exc.strerror or exc}); choose a writable location") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise SpinoptError(f"{out}: --out: the output directory is not writable; choose a writable "
+                           "location or fix its permissions")
+    return out

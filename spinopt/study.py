@@ -11,12 +11,10 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
-from .errors import SpinoptError
-from .problem import Problem
+from .problem import Problem, output_directory
 from .simulate import RPM, Sweep, simulate, sweep
 from .vehicle import Disturbance, Disturbances
 
@@ -64,15 +62,7 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
     from .plots import MODEL_LABELS, MODEL_STYLES, plot_sweep
 
     start = time.perf_counter()
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise SpinoptError(f"--out {out}: is a file, not a directory; give a directory for the "
-                           "figures and report.md")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise SpinoptError(f"--out {out}: cannot create the directory ({exc.strerror}); choose "
-                           "a writable place") from None
+    out = output_directory(out_dir)
     figures: list[tuple[str, str]] = []
     rates = np.linspace(spin_range_rpm[0], spin_range_rpm[1], points) * RPM
     numbers: dict = {"sweeps": {}, "linearity": {}, "attitude": {}}

@@ -68,7 +68,7 @@ def test_study_rejects_a_file_as_output(scout, tmp_path):
     """Invariant: a user error, named with the option and the fix."""
     target = tmp_path / "afile"
     target.write_text("x")
-    with pytest.raises(SpinoptError, match="--out .*afile: is a file, not a directory"):
+    with pytest.raises(SpinoptError, match="afile: --out: the output directory is an existing file"):
         run_study(scout, None, target, points=5)
 
 
