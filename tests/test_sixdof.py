@@ -242,3 +242,20 @@ def test_without_a_compiler_the_virtual_machine_gives_the_same_sigma(monkeypatch
     n = steps_for(SCOUT, 120 * RPM, ALL_DISTURBANCES.initial_pitch_rate.value)
     params = ALL_DISTURBANCES.params(120 * RPM)
     assert vm.sigma_final(params, n) == pytest.approx(compiled.sigma_final(params, n), rel=1e-12)
+
+
+@pytest.mark.parametrize("azimuth", [0.0, 1.0, -2.5])
+def test_principal_roll_axis_lies_at_epsilon_toward_e_phi(azimuth):
+    """Exact (physics.md, Conventions): with J = diag(Ix, I, I) + J_xe (x e^T + e x^T) and
+    J_xe = (Ix - I) tan(2 eps) / 2 (R-110 eq. 31), the principal roll axis at ignition is
+    (cos eps, sin eps e(phi))."""
+    eps = 0.3 * DEG
+    a = SCOUT.product_of_inertia(eps)
+    e = np.array([0.0, math.cos(azimuth), math.sin(azimuth)])
+    x = np.array([1.0, 0.0, 0.0])
+    J = np.diag([SCOUT.roll_inertia.initial, SCOUT.transverse_inertia.initial,
+                 SCOUT.transverse_inertia.initial]) + a * (np.outer(x, e) + np.outer(e, x))
+    w, v = np.linalg.eigh(J)
+    axis = v[:, np.argmin(w)]
+    axis *= np.sign(axis[0])
+    assert axis == pytest.approx(math.cos(eps) * x + math.sin(eps) * e, abs=1e-12)
