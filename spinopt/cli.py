@@ -322,7 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("problem", metavar="PROBLEM", help="problem file (YAML)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if missing)")
     p.add_argument("--functions", default=None, metavar="LIST",
-                   help="comma list of rhs, burn, sigma, design (default: all available)")
+                   help="comma list of rhs, burn, sigma, design (default: all)")
     p.add_argument("--compile", action="store_true",
                    help="build shared libraries with the system C compiler and check them")
     p.add_argument("--real", default="double", metavar="TYPE",
