@@ -10,10 +10,16 @@ from __future__ import annotations
 import math
 import time
 
+import sys
+from pathlib import Path
+
 import numpy as np
 
-from spinopt import linear, r110
-from spinopt.vehicle import Profile, Vehicle
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from spinopt import linear, load_problem, r110  # noqa: E402
+from spinopt.vehicle import Vehicle  # noqa: E402
 
 RPM = 2 * math.pi / 60
 SPIN_RANGE_RPM = (60.0, 400.0)
@@ -22,24 +28,9 @@ N_R110 = 200_000
 REPEATS = 3
 
 
-def scout() -> Vehicle:
-    """The Scout-like stage (problems/scout_like.yaml's numbers), undamped."""
-    tb = 30.0
-    return Vehicle(burn_time=tb, thrust=Profile.constant(17.3e3), mass=Profile.linear(304.3, 97.5, tb),
-                   roll_inertia=Profile.linear(8.8, 2.8, tb),
-                   transverse_inertia=Profile.linear(79.0, 25.0, tb),
-                   nozzle_distance=Profile.constant(0.9), initial_speed=4850.0,
-                   nozzle_exit_radius=0.15)
-
-
-def spherical() -> Vehicle:
-    """The spherical motor (problems/spherical_motor.yaml's numbers): I_x/I from 0.82 to 0.32."""
-    tb = 30.0
-    return Vehicle(burn_time=tb, thrust=Profile.constant(18.7e3), mass=Profile.linear(248.2, 48.3, tb),
-                   roll_inertia=Profile((0.0, 15.0, 30.0), (9.0, 5.2, 0.96)),
-                   transverse_inertia=Profile((0.0, 15.0, 30.0), (11.0, 7.6, 3.0)),
-                   nozzle_distance=Profile.linear(0.35, 0.42, tb), initial_speed=4000.0,
-                   nozzle_exit_radius=0.1)
+def example(name: str) -> Vehicle:
+    """The vehicle of an example problem file (problems/NAME.yaml)."""
+    return load_problem(ROOT / "problems" / f"{name}.yaml").vehicle
 
 
 def _best(fn, repeats=REPEATS):
@@ -75,7 +66,7 @@ def run(sixdof_time_per_burn: float | None = None) -> dict:
     params[:, 1::2] = rng.uniform(0, 1e-3, (N_R110, 4))
     params[:, 2::2] = rng.uniform(0, 2 * math.pi, (N_R110, 4))
     out = {}
-    for label, vehicle in (("scout", scout()), ("spherical", spherical())):
+    for label, vehicle in (("scout", example("scout_like")), ("spherical", example("spherical_motor"))):
         grid = linear.segment_grid(vehicle, spins.max())
         t_gains = _best(lambda: linear.gains(vehicle, spins))
         gf = linear.gains_function(vehicle)
