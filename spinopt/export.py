@@ -340,23 +340,6 @@ def design_function(gain_magnitudes: ca.Function, grid, combine: str = "worst_ca
                        ["spin_rate", "sigma"])
 
 
-# |G| = sqrt(re^2 + im^2 + GAIN_GUARD^2): smooth where G = 0 (as spinopt.design), negligible
-# against real gains, which are 1e-2 to 1e3 in SI units.
-GAIN_GUARD = 1e-12
-
-
-def linear_gain_magnitudes(vehicle, max_spin_rate: float) -> ca.Function:
-    """``spin_rate -> |G_i|`` (4) from ``linear.gains_function``, split by ``linear.GAIN_NAMES``."""
-    f = linear.gains_function(vehicle, max_spin_rate=max(max_spin_rate, linear.DEFAULT_MAX_SPIN_RATE))
-    names = list(linear.GAIN_NAMES)
-    p = ca.MX.sym("spin_rate")
-    g = f(p)
-    re = ca.vertcat(*[g[names.index(n + "_re")] for n in DISTURBANCE_NAMES])
-    im = ca.vertcat(*[g[names.index(n + "_im")] for n in DISTURBANCE_NAMES])
-    return ca.Function("spinopt_linear_gain_magnitudes", [p], [ca.sqrt(re * re + im * im + GAIN_GUARD**2)],
-                       ["spin_rate"], ["gain_magnitudes"])
-
-
 def _design_exportable(problem: Problem, prefix: str) -> _Exportable:
     from .problem import DEFAULT_SPIN_RATE_RANGE
 
@@ -364,7 +347,9 @@ def _design_exportable(problem: Problem, prefix: str) -> _Exportable:
     lo, hi = spec.spin_rate_range if spec is not None else DEFAULT_SPIN_RATE_RANGE
     combine = spec.combine if spec is not None else "worst_case"
     grid = design.scan_grid(problem.vehicle, lo, hi)
-    f = design_function(linear_gain_magnitudes(problem.vehicle, hi), grid, combine, prefix + "design")
+    # Uncompiled: the exported function must serialize as CasADi expressions, not a local library.
+    gains = design.linear_gain_model(problem.vehicle, max(hi, linear.DEFAULT_MAX_SPIN_RATE), compile=False)
+    f = design_function(gains.function, grid, combine, prefix + "design")
     nominal = np.array([getattr(problem.disturbances, n).value for n in DISTURBANCE_NAMES])
     tol = spec.pointing_tolerance if spec is not None else math.radians(0.5)
 
