@@ -65,6 +65,9 @@ RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
 # off at a 17 degree coning). Above this body tilt or angle of attack the small-angle
 # linearisation is not to be trusted.
 SMALL_ANGLE_LIMIT = 5.0 * DEG  # [rad]
+# Nutation phase the small-angle model may lose over the burn before it warns [rad]
+# (nutation_phase_drift: about 1 % error in sigma at 0.1 rad).
+PHASE_DRIFT_LIMIT = 0.1
 # |1 - I_x/I| below this: the body is near resonance (p0 - n = p0 (1 - I_x/I) small), the coning is
 # large and slowly averaged (the spherical motor starts at I_x/I = 0.82).
 RESONANCE_MARGIN = 0.2
@@ -833,8 +836,41 @@ def validity_warnings(vehicle: Vehicle, spin_rate: float, *, peak_body_tilt: flo
     if sigma is not None and sigma > SMALL_ANGLE_LIMIT:
         out.append(f"linear: sigma {math.degrees(sigma):.3g} deg exceeds "
                    f"{math.degrees(SMALL_ANGLE_LIMIT):.3g} deg: outside the small-angle model")
+    out += phase_drift_warnings(vehicle, spin_rate, peak_body_tilt, "linear")
     out += resonance_warnings(vehicle, spin_rate, "linear")
     return out
+
+
+def nutation_phase_drift(vehicle: Vehicle, spin_rates, peak_body_tilt) -> np.ndarray:
+    """Estimated nutation phase the small-angle model loses over the burn [rad].
+
+    At a coning angle theta the nutation runs at about n / cos(theta), faster than the linear
+    model's n = (I_x/I) p0 by theta^2 / 2; over the burn that is theta^2 / 2 times the nutation
+    phase p0 int I_x/I dt. A drift of 0.1 rad shifts the ripple of sigma against spin enough for
+    errors of about 1 % (measured on the spherical example against the 6-DOF, where the drift
+    reaches 0.5 rad at 3 deg of tilt and the error 3 %).
+    """
+    grid = np.linspace(0.0, vehicle.burn_time, 257)
+    ratio = vehicle.roll_inertia.sample(grid) / vehicle.transverse_inertia.sample(grid)
+    phase = np.abs(np.asarray(spin_rates, dtype=float)) * np.trapezoid(ratio, grid)
+    return 0.5 * np.asarray(peak_body_tilt, dtype=float) ** 2 * phase
+
+
+def phase_drift_warnings(vehicle: Vehicle, spin_rates, peak_body_tilt, model: str) -> list[str]:
+    """A warning where the lost nutation phase exceeds ``PHASE_DRIFT_LIMIT``."""
+    spin_rates = np.atleast_1d(np.asarray(spin_rates, dtype=float))
+    drift = np.atleast_1d(nutation_phase_drift(vehicle, spin_rates, peak_body_tilt))
+    bad = drift > PHASE_DRIFT_LIMIT
+    if not np.any(bad):
+        return []
+    rpm = spin_rates[bad] / RPM
+    where = (f"at {rpm[0]:.4g} rpm" if len(spin_rates) == 1 else
+             f"at {int(bad.sum())} of {len(bad)} spin rates ({rpm.min():.4g} to {rpm.max():.4g} rpm)")
+    return [f"{model}: {where} the coning (peak tilt up to "
+            f"{math.degrees(float(np.max(np.atleast_1d(peak_body_tilt)[bad]))):.3g} deg) runs faster "
+            f"than the small-angle nutation, losing up to {float(drift.max()):.2g} rad of nutation "
+            "phase over the burn: the ripple of sigma against spin shifts, errors of a few per cent; "
+            "check with model sixdof"]
 
 
 def sweep_warnings(vehicle: Vehicle, spin_rates: np.ndarray, angles: dict, model: str) -> list[str]:
@@ -851,6 +887,8 @@ def sweep_warnings(vehicle: Vehicle, spin_rates: np.ndarray, angles: dict, model
                        f"{int(bad.sum())} of {len(bad)} spin rates ({rpm.min():.4g} to {rpm.max():.4g} "
                        f"rpm, up to {math.degrees(float(np.max(values))):.3g} deg): outside the "
                        "small-angle model there; check with model sixdof")
+    if "peak body tilt" in angles:
+        out += phase_drift_warnings(vehicle, spin_rates, angles["peak body tilt"], model)
     seen = set()
     for p0 in spin_rates:
         for msg in resonance_warnings(vehicle, float(p0), model):

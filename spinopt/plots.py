@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 RPM = 2 * math.pi / 60
+SMALL_ANGLE_DEG = 5.0  # the surrogates' validity limit on peak body tilt (spinopt.linear)
 MODEL_LABELS = {"sixdof": "6-DOF (truth)", "linear": "linear small-angle", "r110": "R-110 closed form"}
 MODEL_STYLES = {"sixdof": dict(color="k", lw=1.8), "linear": dict(color="tab:blue", ls="--", lw=1.4),
                 "r110": dict(color="tab:red", ls=":", lw=1.6)}
@@ -75,6 +76,14 @@ def plot_sweep(sweep, path=None, *, title: str | None = None, tolerance_deg: flo
     rpm = sweep.spin_rate_rpm
     for model, sig in sweep.sigma_deg.items():
         ax.plot(rpm, sig, label=MODEL_LABELS.get(model, model), **MODEL_STYLES.get(model, {}))
+    # Where a surrogate's own small-angle check fails, say so on the figure, not only in warnings.
+    peaks = getattr(sweep, "peak_body_tilt", {}) or {}
+    if "linear" in peaks and "linear" in sweep.sigma:
+        outside = np.degrees(peaks["linear"]) > SMALL_ANGLE_DEG
+        if np.any(outside):
+            ax.fill_between(rpm, 0, 1, where=outside, color="tab:orange", alpha=0.12, step="mid",
+                            transform=ax.get_xaxis_transform(),
+                            label=f"linear model: body tilt > {SMALL_ANGLE_DEG:g} deg (outside its validity)")
     if tolerance_deg is not None:
         ax.axhline(tolerance_deg, color="tab:green", ls="-.", label=f"tolerance {tolerance_deg:g} deg")
     ax.set_xlabel("spin rate p0 [rpm]")

@@ -59,8 +59,8 @@ import numpy as np
 
 from .errors import SpinoptError
 from .linear import (
-    SMALL_ANGLE_LIMIT, Cx, ExpDividedDifferences, cabs, cexp, resonance_warnings,
-    sweep_warnings,
+    SMALL_ANGLE_LIMIT, Cx, ExpDividedDifferences, cabs, cexp, phase_drift_warnings,
+    resonance_warnings, sweep_warnings,
 )
 from .vehicle import DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, Disturbances, Vehicle
 
@@ -573,7 +573,8 @@ def _point_warnings(vehicle, f, p0, tilt, aoa, sigma, sources) -> list[str]:
             out.append(f"r110: {name} {math.degrees(value):.3g} deg exceeds "
                        f"{math.degrees(SMALL_ANGLE_LIMIT):.3g} deg: outside the small-angle closed "
                        "form; check with model sixdof")
-    return out + fit_warnings(f, sources) + resonance_warnings(vehicle, p0, "r110")
+    return (out + fit_warnings(f, sources) + phase_drift_warnings(vehicle, p0, tilt, "r110")
+            + resonance_warnings(vehicle, p0, "r110"))
 
 
 def sweep_r110(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,

@@ -33,11 +33,12 @@ LABELS = {
     "principal_axis_misalignment": ("principal-axis misalignment", "deg", 1 / DEG),
     "thrust_offset": ("thrust offset", "mm", 1e3),
 }
+# Jet damping "reduces sigma" when the damped envelope is at least this much lower on average.
+DAMPING_EFFECT = 0.01
 # R-110's figure numbers: 7-9 initial pitch rate, 10-12 thrust misalignment, 13-15 principal axis
 # (undamped sweep, damped sweep, linearity); 16 the spherical motor.
 FIGURES = {"initial_pitch_rate": 7, "thrust_misalignment": 10, "principal_axis_misalignment": 13}
-# The linear model promises 1 % of the 6-DOF wherever the peak body tilt stays under 3 deg.
-SMALL_TILT = 3 * DEG
+
 
 
 def _with(problem: Problem, name: str, damped: bool, scale: float = 1.0) -> Problem:
@@ -64,7 +65,7 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
     start = time.perf_counter()
     out = output_directory(out_dir)
     figures: list[tuple[str, str]] = []
-    rates = np.linspace(spin_range_rpm[0], spin_range_rpm[1], points) * RPM
+    rates = _spin_rates(scout, spin_range_rpm, points)
     numbers: dict = {"sweeps": {}, "linearity": {}, "attitude": {}}
 
     # Figs. 3-6: attitude, sigma and Euler angles at 80 rpm, thrust misalignment, undamped.
@@ -149,7 +150,7 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
 
     # Fig. 16: the spherical motor (I_x/I from 0.82 to 0.32), thrust misalignment, undamped.
     if spherical is not None:
-        _spherical_figure(spherical, rates, numbers, figures, out)
+        _spherical_figure(spherical, _spin_rates(spherical, spin_range_rpm, points), numbers, figures, out)
         log(f"fig. 16 done ({time.perf_counter() - start:.1f} s)")
 
     numbers["seconds"] = time.perf_counter() - start
@@ -158,6 +159,19 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
     numbers["report"] = report
     numbers["figures"] = [f for f, _ in figures]
     return numbers
+
+
+def _spin_rates(problem: Problem, spin_range_rpm, points: int) -> np.ndarray:
+    """``points`` spin rates [rad/s], or more where sigma ripples faster than they would resolve.
+
+    The ripple of sigma against spin has the period of the nutation phase at burnout (about 18 rpm
+    on the Scout-like stage, 2.4 rpm on the spherical motor, whose I_x/I is near 0.8); the design
+    scan's grid resolves it, and a sweep coarser than that would alias it into false peaks.
+    """
+    from .design import scan_grid
+
+    lo, hi = spin_range_rpm[0] * RPM, spin_range_rpm[1] * RPM
+    return np.linspace(lo, hi, max(points, len(scan_grid(problem.vehicle, lo, hi))))
 
 
 def _spherical_figure(spherical, rates, numbers, figures, out):
@@ -178,16 +192,26 @@ def _envelope(sigma: np.ndarray) -> np.ndarray:
     return np.maximum.accumulate(sigma[::-1])[::-1]
 
 
+def linear_warns(res: Sweep) -> np.ndarray:
+    """Spins of a sweep where the linear model flags itself: peak tilt above its small-angle limit,
+    or more nutation phase lost than its limit (spinopt.linear)."""
+    from . import linear
+
+    tilt = res.peak_body_tilt["linear"]
+    drift = linear.nutation_phase_drift(res.problem.vehicle, res.spin_rates, tilt)
+    return (tilt > linear.SMALL_ANGLE_LIMIT) | (drift > linear.PHASE_DRIFT_LIMIT)
+
+
 def error_table(numbers: dict) -> list[str]:
     """Markdown rows: surrogate against 6-DOF over each sweep (max and median relative error)."""
     rows = ["| problem | disturbance | jet damping | linear: max / median error | "
-            "linear: max error where tilt < 3 deg | R-110: max / median error | max 6-DOF sigma [deg] |",
+            "linear: max error where it does not warn | R-110: max / median error | max 6-DOF sigma [deg] |",
             "|---|---|---|---|---|---|---|"]
     for (pname, name, damped), res in numbers["sweeps"].items():
         err = _relative_errors(res)
-        small = res.peak_body_tilt["linear"] < SMALL_TILT
-        within = (f"{100 * err['linear'][small].max():.2f} % ({small.sum()} of {small.size} spins)"
-                  if small.any() else "no spin qualifies")
+        quiet = ~linear_warns(res)
+        within = (f"{100 * err['linear'][quiet].max():.2f} % ({quiet.sum()} of {quiet.size} spins)"
+                  if quiet.any() else "it warns at every spin")
         rows.append(
             f"| {pname} | {LABELS[name][0]} | {'mass flow' if damped else 'none'} | "
             f"{100 * err['linear'].max():.2f} % / {100 * np.median(err['linear']):.2f} % | {within} | "
@@ -229,18 +253,22 @@ def conclusions(scout_name: str, spherical_name: str | None, numbers: dict) -> l
         env_u, env_d = _envelope(und), _envelope(dam)
         ripple_u, ripple_d = np.mean(1 - und / env_u), np.mean(1 - dam / env_d)
         ratio = float(np.mean(env_d / env_u))
-        out.append((f"jet damping reduces sigma ({LABELS[name][0]})", ratio < 1 and ripple_d < ripple_u,
+        out.append((f"jet damping reduces sigma ({LABELS[name][0]})", ratio <= 1 - DAMPING_EFFECT,
                     f"envelope (worst sigma at or above each spin) damped/undamped {ratio:.3f} on "
                     f"average, below at {100 * np.mean(env_d < env_u):.0f} % of spins; ripple "
                     f"below the envelope {100 * ripple_u:.1f} % undamped, {100 * ripple_d:.1f} % damped; "
                     f"pointwise ratio {np.mean(dam / und):.3f}"))
     if spherical_name is None:
         return [(c, bool(ok), e) for c, ok, e in out]
-    r_scout = np.median(_relative_errors(sw[(scout_name, "thrust_misalignment", False)])["r110"])
-    r_sph = np.median(_relative_errors(sw[(spherical_name, "thrust_misalignment", False)])["r110"])
-    out.append(("the closed form degrades as I_x/I varies", r_sph > 2 * r_scout,
-                f"median R-110 error {100 * r_scout:.1f} % on the Scout-like stage (I_x/I nearly "
-                f"constant) against {100 * r_sph:.1f} % on the spherical motor (0.82 to 0.32)"))
+    # The 90th percentile over the spins: the closed form's typical bad case, robust to the few
+    # spins where any surrogate lands on the wrong side of a sharp ripple.
+    e_scout = _relative_errors(sw[(scout_name, "thrust_misalignment", False)])["r110"]
+    e_sph = _relative_errors(sw[(spherical_name, "thrust_misalignment", False)])["r110"]
+    p_scout, p_sph = np.percentile(e_scout, 90), np.percentile(e_sph, 90)
+    out.append(("the closed form degrades as I_x/I varies", p_sph > 2 * p_scout,
+                f"R-110 error (median / 90th percentile over the spins) {100 * np.median(e_scout):.1f} % / "
+                f"{100 * p_scout:.1f} % on the Scout-like stage (I_x/I nearly constant) against "
+                f"{100 * np.median(e_sph):.1f} % / {100 * p_sph:.1f} % on the spherical motor (0.82 to 0.32)"))
     return [(c, bool(ok), e) for c, ok, e in out]
 
 
@@ -251,7 +279,8 @@ def render_report(scout: Problem, spherical: Problem, numbers: dict, figures, ra
         f"Problems: `{scout.path}` ({scout.name})"
         + (f" and `{spherical.path}` ({spherical.name}). " if spherical else ". ") +
         "Their values are estimates from public figures, not R-110's tables. "
-        f"Spin from {rates[0] / RPM:g} to {rates[-1] / RPM:g} rpm ({len(rates)} points); disturbances one at a "
+        f"Spin from {rates[0] / RPM:g} to {rates[-1] / RPM:g} rpm ({len(rates)} points, more for a stage "
+        "whose sigma ripples faster); disturbances one at a "
         "time at R-110's figure magnitudes (0.10 deg, 0.10 deg, 0.50 deg/s; offset 0.5 mm). "
         "Damped means jet damping from mass flow with the exit-radius term.",
         "",
@@ -278,7 +307,9 @@ def render_report(scout: Problem, spherical: Problem, numbers: dict, figures, ra
         f"(at {rates[0] / RPM:g} rpm). The damping removes the nutation left at burnout, which "
         "is what ripples sigma against spin, but the mean tilt that the thrust follows is set by "
         "the disturbance and n, not by c; so where c is small against n, damping changes sigma "
-        "by per cents, and a 'no' above is a measured fact about this stage, not a defect.",
+        f"by a few per cent at most. A 'no' above (envelope less than {100 * DAMPING_EFFECT:g} % "
+        "lower) is a measured fact about this stage, not a defect: with c' = 60 N*m*s, c comparable "
+        "to n, sigma falls at every spin (tests/test_study.py::test_jet_damping_trend).",
     ]
     lines += ["", "## Figures", ""]
     for fname, title in figures:

@@ -6,6 +6,7 @@ invariants (linearity, azimuth symmetry). The vehicles are built here, not read 
 """
 
 import math
+from pathlib import Path
 
 import casadi as ca
 import mpmath
@@ -337,3 +338,28 @@ def test_linear_agrees_with_sixdof(make, damping):
             assert lin["sigma_final"] == pytest.approx(truth, rel=SIXDOF_TOLERANCE), (name, rpm)
             compared += 1
     assert compared >= 8
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("damping", ["none", "mass_flow"])
+@pytest.mark.parametrize("example", ["scout_like", "spherical_motor"])
+def test_linear_is_within_one_percent_wherever_it_does_not_warn(example, damping):
+    """Oracle: independent method, the 6-DOF, on sweeps dense enough to resolve sigma's ripple
+    (2.4 rpm period on the spherical motor). Wherever the linear model raises neither its tilt
+    warning (> 5 deg) nor its nutation-phase warning (> 0.1 rad lost), it is within 1 % of the
+    6-DOF, each disturbance alone at R-110's magnitudes, 60 to 400 rpm; where it is more than
+    1 % off, one of the two warnings fires (the sweep's warnings say so too)."""
+    from spinopt import load_problem
+    from spinopt.simulate import sweep
+    from spinopt.study import STUDY_MAGNITUDES, _spin_rates, _with, linear_warns
+
+    problem = load_problem(Path(__file__).resolve().parent.parent / "problems" / f"{example}.yaml")
+    rates = _spin_rates(problem, (60, 400), 57)
+    for name in STUDY_MAGNITUDES:
+        prob = _with(problem, name, damped=(damping == "mass_flow"))
+        res = sweep(prob, rates, models=("sixdof", "linear"))
+        err = np.abs(res.sigma["linear"] / res.sigma["sixdof"] - 1)
+        warned = linear_warns(res)
+        assert np.all(err[~warned] < 0.01), (name, float(err[~warned].max()))
+        if np.any(err > 0.01):
+            assert any("nutation phase" in w or "exceeds 5 deg" in w for w in res.warnings)

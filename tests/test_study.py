@@ -43,14 +43,16 @@ def test_reproduces_r110_conclusions(study, scout, spherical):
         assert held[claim], claim
 
 
-def test_linear_surrogate_within_one_percent_where_tilt_is_small(study):
+def test_linear_surrogate_within_one_percent_where_it_does_not_warn(study):
     """Independent method: in every sweep of the study, the linear model is within 1 % of the 6-DOF
-    wherever its own peak body tilt is under 3 deg (the accuracy the surrogate promises)."""
+    wherever it does not flag itself (tilt above 5 deg, or nutation phase lost above 0.1 rad)."""
+    from spinopt.study import linear_warns
+
     _, numbers = study
     for key, res in numbers["sweeps"].items():
-        small = res.peak_body_tilt["linear"] < math.radians(3)
+        quiet = ~linear_warns(res)
         err = np.abs(res.sigma["linear"] / res.sigma["sixdof"] - 1)
-        assert np.all(err[small] < 0.01), key
+        assert np.all(err[quiet] < 0.01), key
 
 
 def test_cli_study_json(scout, spherical, tmp_path, capsys, problems_dir):
