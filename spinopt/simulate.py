@@ -244,6 +244,8 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
         raise SpinoptError(f"give at least one model of {', '.join(MODELS)}")
     for m in models:
         check_choice(m, MODELS, "model")
+    if surrogate_options and "r110" not in models:
+        raise SpinoptError(f"options {sorted(surrogate_options)} apply to the r110 model only")
     sigma: dict[str, np.ndarray] = {}
     warnings: list[str] = []
     info: dict = {}
@@ -266,7 +268,7 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
                 if progress:
                     progress(done, total)
         else:
-            res = _sweep_surrogate(problem, spin_rates, m, **surrogate_options)
+            res = _sweep_surrogate(problem, spin_rates, m, **(surrogate_options if m == "r110" else {}))
             values = np.asarray(res["sigma"])
             warnings += [x for x in res.get("warnings", []) if x not in warnings]
             if res.get("peak_body_tilt") is not None:
@@ -288,8 +290,6 @@ def _sweep_surrogate(problem: Problem, spin_rates: np.ndarray, model: str, **opt
     if model == "linear":
         from .linear import sweep_linear
 
-        if options:
-            raise SpinoptError(f"options {sorted(options)} apply to the r110 model only")
         return sweep_linear(problem.vehicle, problem.disturbances, spin_rates)
     from .r110 import sweep_r110
 

@@ -164,3 +164,15 @@ def test_r110_fit_options_are_applied_and_reported(capsys):
     assert out["ignition"]["sigma_deg"] != out["least_squares"]["sigma_deg"]
     assert main(["simulate", SCOUT, "--r110-inertia-ratio", "mean"]) == 2
     assert "apply to --model r110 only" in capsys.readouterr().err
+
+
+def test_r110_options_in_a_multi_model_sweep(capsys):
+    """Invariant: R-110 options reach only the r110 curve; the other models are unchanged."""
+    args = ["sweep", SCOUT, "--spin-range", "100 rpm", "200 rpm", "--points", "3",
+            "--model", "sixdof,linear,r110", "--json"]
+    assert main(args) == 0
+    base = json.loads(capsys.readouterr().out)["sigma_deg"]
+    assert main(args + ["--r110-fit", "ignition"]) == 0
+    fitted = json.loads(capsys.readouterr().out)["sigma_deg"]
+    assert fitted["sixdof"] == base["sixdof"] and fitted["linear"] == base["linear"]
+    assert fitted["r110"] != base["r110"]
