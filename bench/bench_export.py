@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from bench_sixdof import best_time, scipy_baseline, sigma_of  # noqa: E402
+from bench_sixdof import best_time, print_burn_table, scipy_baseline, sigma_of  # noqa: E402
 
 from spinopt import load_problem  # noqa: E402
 from spinopt.export import CFunction, export, load_exported  # noqa: E402
@@ -77,10 +77,7 @@ def main():
     print(f"exported burn, {problem.name}, 120 rpm, thrust misalignment 0.1 deg")
     print(f"reference sigma (CVODES rtol 1e-12): {math.degrees(reference):.8f} deg")
     print(f"export with --compile (generate, build, check): {export_s:.2f} s\n")
-    print(f"| {'method':<31} | {'time per burn':>14} | {'sigma rel. error':>16} | {'vs SciPy':>9} | notes")
-    print(f"|{'-' * 33}|{'-' * 16}|{'-' * 18}|{'-' * 11}|------")
-    for name, sec, err, note in rows:
-        print(f"| {name:<31} | {sec * 1e3:>11.3f} ms | {err:>16.1e} | {scipy_s / sec:>8.0f}x | {note}")
+    print_burn_table(rows, scipy_s)
 
 
 if __name__ == "__main__":

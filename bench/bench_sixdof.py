@@ -98,6 +98,15 @@ def scipy_baseline(veh, params, x0, reference):
     return seconds, err, rtol, sol.nfev
 
 
+def print_burn_table(rows, scipy_seconds):
+    """Rows of (method, seconds per burn, sigma relative error, note), with the ratio to SciPy."""
+    w = max(len(r[0]) for r in rows)
+    print(f"| {'method':<{w}} | {'time per burn':>14} | {'sigma rel. error':>16} | {'vs SciPy':>9} | notes")
+    print(f"|{'-' * (w + 2)}|{'-' * 16}|{'-' * 18}|{'-' * 11}|------")
+    for name, sec, err, note in rows:
+        print(f"| {name:<{w}} | {sec * 1e3:>11.3f} ms | {err:>16.1e} | {scipy_seconds / sec:>8.0f}x | {note}")
+
+
 def main():
     problem = load_problem(ROOT / "problems" / "scout_like.yaml")
     veh = problem.vehicle
@@ -136,10 +145,7 @@ def main():
     print(f"6-DOF burn, {problem.name}, 120 rpm, thrust misalignment 0.1 deg")
     print(f"reference sigma (CVODES rtol 1e-12): {math.degrees(reference):.8f} deg")
     print(f"one-time compile from an empty cache: {compile_s:.2f} s\n")
-    print(f"| {'method':<26} | {'time per burn':>14} | {'sigma rel. error':>16} | {'vs SciPy':>9} | notes")
-    print(f"|{'-' * 28}|{'-' * 16}|{'-' * 18}|{'-' * 11}|------")
-    for name, sec, err, note in rows:
-        print(f"| {name:<26} | {sec * 1e3:>11.3f} ms | {err:>16.1e} | {scipy_s / sec:>8.0f}x | {note}")
+    print_burn_table(rows, scipy_s)
 
 
 if __name__ == "__main__":
