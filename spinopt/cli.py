@@ -14,8 +14,7 @@ import sys
 import numpy as np
 
 from .errors import SpinoptError
-
-RPM = 2 * math.pi / 60
+from .units import RPM
 
 
 def _quantity(text: str, dimension: str, option: str) -> float:
@@ -40,6 +39,15 @@ def _r110_options(args) -> dict:
     if opts and "r110" not in _models(args.model):
         raise SpinoptError("command line: --r110-fit and --r110-inertia-ratio apply to --model r110 only")
     return opts
+
+
+def _print_rows(rows, plot=None) -> None:
+    """A two-column summary table, and the plot file when one was written."""
+    if plot:
+        rows = rows + [("plot", plot)]
+    width = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"{k:<{width}}  {v}")
 
 
 def _print_warnings(warnings) -> None:
@@ -99,11 +107,7 @@ def cmd_simulate(args) -> int:
             rows += [(f"  M/I, {name}", f"M0 = {i['M0_' + name]:.5g}, k = {i['k_' + name]:.5g} 1/s")
                      for name in ("thrust_misalignment", "thrust_offset", "principal_axis_misalignment")
                      if "M0_" + name in i]
-        width = max(len(k) for k, _ in rows)
-        for k, v in rows:
-            print(f"{k:<{width}}  {v}")
-        if args.plot:
-            print(f"{'plot':<{width}}  {args.plot}")
+        _print_rows(rows, args.plot)
     _print_warnings(traj.warnings)
     return 0 if traj.success else 1
 
@@ -188,12 +192,7 @@ def cmd_solve(args) -> int:
         t = result.timings
         rows.append(("time", f"{t.get('total_seconds', 0):.3g} s (surrogate {t.get('surrogate_seconds', 0):.3g} s, "
                              f"6-DOF {t.get('sixdof_seconds', 0):.3g} s)"))
-        width = max(len(k) for k, _ in rows)
-        for k, v in rows:
-            print(f"{k:<{width}}  {v}")
-        print(result.message)
-        if args.plot:
-            print(f"{'plot':<{width}}  {args.plot}")
+        _print_rows(rows + [("result", result.message)], args.plot)
     _print_warnings(result.warnings)
     return 0 if result.success else 1
 
@@ -252,6 +251,9 @@ def cmd_study(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .r110 import FIT_METHODS, INERTIA_RATIO_OPTIONS
+    from .sixdof import DEFAULT_STEPS_PER_REVOLUTION
+
     parser = argparse.ArgumentParser(
         prog="spinopt",
         description="Spin-rate and misalignment-budget design for spin-stabilised solid-rocket "
@@ -263,14 +265,14 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--model", default=model_default,
                        help="sixdof (truth), linear (small-angle) or r110 (closed form); "
                             "sweep takes a comma list. Default: %(default)s")
-        p.add_argument("--steps-per-revolution", type=int, default=40, metavar="N",
+        p.add_argument("--steps-per-revolution", type=int, default=DEFAULT_STEPS_PER_REVOLUTION, metavar="N",
                        help="RK4 steps per revolution of the fastest rotation (default %(default)s)")
         p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
         p.add_argument("--plot", metavar="FILE.png", help="write the plot to this file")
-        p.add_argument("--r110-fit", choices=("least_squares", "ignition"),
+        p.add_argument("--r110-fit", choices=FIT_METHODS,
                        help="R-110 exponential fits: least squares in log space over the burn "
                             "(default) or exact value and slope at ignition")
-        p.add_argument("--r110-inertia-ratio", choices=("ignition", "mean"),
+        p.add_argument("--r110-inertia-ratio", choices=INERTIA_RATIO_OPTIONS,
                        help="R-110's constant I_x/I and c: at ignition (default) or the burn mean")
 
     p = sub.add_parser("simulate", help="simulate one burn and report sigma at burnout",
@@ -330,7 +332,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--spin-rate", metavar="QUANTITY",
                    help='highest spin rate the burn must resolve, e.g. "200 rpm" (default: the file\'s); '
                         "the burn's step count is fixed for it")
-    p.add_argument("--steps-per-revolution", type=int, default=40, metavar="N",
+    p.add_argument("--steps-per-revolution", type=int, default=DEFAULT_STEPS_PER_REVOLUTION, metavar="N",
                    help="RK4 steps per revolution at that spin (default %(default)s)")
     p.add_argument("--prefix", default="spinopt_", help="C symbol and file prefix (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of progress lines")

@@ -39,10 +39,9 @@ import numpy as np
 
 from .errors import SpinoptError
 from .problem import Problem
-from .units import DISPLAY_UNITS, format_number, format_quantity
+from .units import DISPLAY_UNITS, RPM, format_number, format_quantity
 from .vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances, Vehicle
 
-RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
 N_DIST = len(DISTURBANCE_NAMES)
 LABELS = {
     "thrust_misalignment": "thrust misalignment",
@@ -422,7 +421,6 @@ class _Point:
     sigma: float = math.nan
     nlp: dict = field(default_factory=dict)
     robustness: dict = field(default_factory=dict)
-    reason: str = ""
 
 
 def _constraint_ca(contrib, mode: str, target: float):
@@ -467,7 +465,7 @@ def _min_spin(setup: _Setup, model: GainModel, corr: np.ndarray, target: float,
     viol = sigma > target  # NaN (not evaluated) compares False, and lies below the bracket
     robust = {"scan_points_evaluated": int(np.sum(np.isfinite(sigma)))}
     if viol[-1]:
-        return _Point(False, reason="top", robustness=robust)
+        return _Point(False, robustness=robust)
     if not viol.any():
         p = float(grid[0])
         robust.update(broken_below_rpm=None)
@@ -555,7 +553,7 @@ def _budget(setup: _Setup, model: GainModel, corr: np.ndarray, target: float, sp
     free = setup.free
     min_c = a * np.where(free, setup.lower, setup.x)
     if float(_combine(min_c, setup.combine)) > target:
-        return _Point(False, spin, reason="budget")
+        return _Point(False, spin)
     nominal, _ = _budget_start(setup, mags, corr, target)
     idx = np.nonzero(free)[0]
     y = ca.MX.sym("x_over_nominal", len(idx))
@@ -613,7 +611,7 @@ def _spin_and_budget(setup: _Setup, model: GainModel, corr: np.ndarray, target: 
     env = np.maximum.accumulate(a_grid[::-1], axis=0)[::-1]
     x_scan, feas = _waterfill(env, setup, target)
     if not feas.any():
-        return _Point(False, reason="spin_and_budget")
+        return _Point(False)
     free = setup.free
     w = setup.weights
     with np.errstate(divide="ignore"):

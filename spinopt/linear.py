@@ -57,9 +57,8 @@ import numpy as np
 
 from .errors import SpinoptError
 from .vehicle import DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, Disturbances, Vehicle
+from .units import DEG, RPM
 
-DEG = math.pi / 180.0
-RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
 
 # Validity limits (physics.md, Model 2: the model is 0.5 % off the 6-DOF at a few degrees and 25 %
 # off at a 17 degree coning). Above this body tilt or angle of attack the small-angle

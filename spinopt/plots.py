@@ -7,7 +7,6 @@ spin rate (figs. 7 to 16).
 
 from __future__ import annotations
 
-import math
 
 import matplotlib
 
@@ -15,7 +14,8 @@ matplotlib.use("Agg")  # headless-safe; the CLI and CI have no display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-RPM = 2 * math.pi / 60
+from .units import RPM  # noqa: E402
+
 SMALL_ANGLE_DEG = 5.0  # the surrogates' validity limit on peak body tilt (spinopt.linear)
 MODEL_LABELS = {"sixdof": "6-DOF (truth)", "linear": "linear small-angle", "r110": "R-110 closed form"}
 MODEL_STYLES = {"sixdof": dict(color="k", lw=1.8), "linear": dict(color="tab:blue", ls="--", lw=1.4),

@@ -19,7 +19,7 @@ import numpy as np
 import yaml
 
 from .errors import ProblemError, SpinoptError
-from .units import DIMENSIONS, display_unit, format_quantity, parse_quantity, to_si
+from .units import DIMENSIONS, RPM, display_unit, format_quantity, parse_quantity, to_si
 from .vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances, Profile, Vehicle
 
 FIND_CHOICES = ("min_spin_rate", "budget", "spin_and_budget")
@@ -27,7 +27,6 @@ COMBINE_CHOICES = ("worst_case", "rss")
 SURROGATE_CHOICES = ("linear", "r110")
 JET_DAMPING_CHOICES = ("none", "mass_flow")  # or a damping coefficient (constant, pair or table)
 
-RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
 DEFAULT_SPIN_RATE_RANGE = (20.0 * RPM, 400.0 * RPM)  # [rad/s]
 # Misalignments at or above this are refused: the models are small-angle (sin(delta) ~ delta).
 SMALL_ANGLE_LIMIT = math.radians(10.0)  # [rad]

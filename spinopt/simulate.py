@@ -22,10 +22,10 @@ from .sixdof import (
     steps_for, trajectory_outputs,
 )
 from .vehicle import Vehicle
+from .units import RPM
 
 MODELS = ("sixdof", "linear", "r110")
 INTEGRATORS = ("rk", "cvodes")
-RPM = 2 * math.pi / 60  # rad/s per rpm
 
 # Quaternion norm drift beyond this means the step is far too coarse for the motion (the default
 # step drifts by a few 1e-6 over a burn, and the rotation matrix divides the drift out).

@@ -8,7 +8,6 @@ in each disturbance, jet damping reduces sigma, and the closed form degrades as 
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import replace
 
@@ -17,8 +16,8 @@ import numpy as np
 from .problem import Problem, output_directory
 from .simulate import RPM, Sweep, simulate, sweep
 from .vehicle import Disturbance, Disturbances
+from .units import DEG
 
-DEG = math.pi / 180
 MODELS = ("sixdof", "linear", "r110")
 # R-110's figure magnitudes (reference-data.md): 0.10 deg, 0.10 deg, 0.50 deg/s; 0.5 mm offset.
 STUDY_MAGNITUDES = {
@@ -38,7 +37,6 @@ DAMPING_EFFECT = 0.01
 # R-110's figure numbers: 7-9 initial pitch rate, 10-12 thrust misalignment, 13-15 principal axis
 # (undamped sweep, damped sweep, linearity); 16 the spherical motor.
 FIGURES = {"initial_pitch_rate": 7, "thrust_misalignment": 10, "principal_axis_misalignment": 13}
-
 
 
 def _with(problem: Problem, name: str, damped: bool, scale: float = 1.0) -> Problem:

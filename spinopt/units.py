@@ -15,6 +15,10 @@ import pint
 
 from .errors import ProblemError
 
+# Conversion factors for code that formats or builds SI values by hand.
+RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
+DEG = math.pi / 180.0  # [rad per deg]
+
 ureg = pint.UnitRegistry()
 for _definition in ("lbm = pound", "rev = revolution", "rpm = revolution / minute"):
     _name = _definition.split("=")[0].strip()

@@ -164,8 +164,8 @@ class Vehicle:
         if self.jet_damping == "coefficient":
             return self.jet_damping_coefficient(t)
         if self.jet_damping == "mass_flow":
-            l = self.nozzle_distance(t)
-            return self.mass_flow(t) * (l * l + self.nozzle_exit_radius**2 / 4.0) + (
+            arm = self.nozzle_distance(t)
+            return self.mass_flow(t) * (arm * arm + self.nozzle_exit_radius**2 / 4.0) + (
                 self.transverse_inertia.rate(t)
             )
         raise ValueError(
@@ -178,9 +178,9 @@ class Vehicle:
             return np.zeros_like(t)
         if self.jet_damping == "coefficient":
             return self.jet_damping_coefficient.sample(t)
-        l = self.nozzle_distance.sample(t)
+        arm = self.nozzle_distance.sample(t)
         mdot = -self.mass.sample_rate(t)
-        return mdot * (l * l + self.nozzle_exit_radius**2 / 4.0) + self.transverse_inertia.sample_rate(t)
+        return mdot * (arm * arm + self.nozzle_exit_radius**2 / 4.0) + self.transverse_inertia.sample_rate(t)
 
     def product_of_inertia(self, misalignment):
         """Tensor element J_xe [kg m^2] for a principal-axis misalignment epsilon [rad].
