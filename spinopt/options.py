@@ -6,6 +6,8 @@ importing the numerics (``spinopt --help`` stays fast). A string option is alway
 its set (``checks.check_choice``), and the error lists the choices.
 """
 
+from dataclasses import dataclass
+
 MODEL_NAMES = ("sixdof", "linear", "r110")  # spinopt.models.MODELS
 INTEGRATORS = ("rk", "cvodes")  # 6-DOF: fixed-step Runge-Kutta tied to the spin, or adaptive CVODES
 # The 6-DOF's fixed-step methods (models.sixdof): classical RK4 in body variables, and
@@ -52,3 +54,32 @@ DEFAULT_CONFIDENCE = 0.9  # fraction
 DEFAULT_CHUNK_SIZE = {"sixdof": 2000, "linear": 100_000}
 
 STUDY_POINTS = 57  # spin rates of the study's sweeps (more where the ripple needs them)
+
+
+@dataclass(frozen=True)
+class Body:
+    """A central body of the two-body field (``trajectory.body``; spinopt.models.orbit) [SI].
+
+    The body is a sphere of its equatorial radius: altitudes are above it. ``j2`` is the
+    second zonal harmonic, used only when a problem asks for it (``trajectory.j2: true``).
+    ``sphere_of_influence``: past it the two-body field is no model of the motion (problem files
+    warn).
+    """
+
+    name: str
+    mu: float  # gravitational parameter GM [m^3/s^2]
+    equatorial_radius: float  # [m]
+    j2: float  # second zonal harmonic [-], with equatorial_radius as its reference radius
+    sphere_of_influence: float  # [m], from the body's centre
+
+
+# The built-in bodies (``trajectory.body``). Earth: mu 3.986004418e14 m^3/s^2 (WGS 84, EGM96, IERS
+# Conventions 2010 table 1.1); J2 = 1.08262668e-3 = -sqrt(5) C20 of EGM96 (normalised C20 =
+# -0.484165371736e-3), the value Vallado's examples use; the WGS 84 equatorial radius 6378.137 km;
+# the sphere of influence about the Sun 925,000 km (Curtis, "Orbital Mechanics for Engineering
+# Students", table A.2).
+BODIES = {
+    "earth": Body(name="earth", mu=3.986004418e14, equatorial_radius=6378137.0, j2=1.08262668e-3,
+                  sphere_of_influence=9.25e8),
+}
+BODY_NAMES = tuple(BODIES)

@@ -22,6 +22,7 @@ from .errors import ProblemError
 from .motors import MotorCurve
 from .options import (COMBINE_CHOICES, DEFAULT_CONFIDENCE, FIND_CHOICES, JET_DAMPING_MODELS,
                       ROLL_MODELS, SURROGATE_CHOICES)
+from .trajectory_spec import TrajectorySpec, read_trajectory
 from .units import (DIMENSIONS, RPM, display_unit, echo, format_number, format_quantity,
                     parse_quantity, shorten)
 from .vehicle import (DISTURBANCE_NAMES, Disturbance, Disturbances, Profile, Vehicle,
@@ -58,7 +59,7 @@ DISTURBANCE_DIMENSIONS = {
 }
 SMALL_ANGLE_DISTURBANCES = ("thrust_misalignment", "principal_axis_misalignment")
 TOP_KEYS = ("name", "source", "description", "note", "vehicle", "disturbances", "spin_rate",
-            "gravity", "design", "dispersions", "monte_carlo")
+            "gravity", "design", "dispersions", "monte_carlo", "trajectory")
 DESIGN_KEYS = ("find", "pointing_tolerance", "combine", "spin_rate_range", "surrogate", "verify",
                "budget", "spin_cost", "probability", "confidence", "note")
 BUDGET_KEYS = ("min", "max", "weight", "fixed", "note")
@@ -85,6 +86,8 @@ MAX_GYRATION_RADIUS = {"transverse_inertia": 15.0, "roll_inertia": 5.0}  # [m]
 MAX_TABLE_ROWS = 1000
 MISSING_HINTS = {
     "name": "every problem needs a name, a short title used in reports and plots",
+    "initial_speed": 'missing required key "initial_speed": the speed at ignition, e.g. initial_speed: '
+                     "4850 m/s, or a trajectory section (its ignition.speed is the initial speed)",
 }
 
 
@@ -137,6 +140,7 @@ class Problem:
     # "file <path as written>" (thrust); burn_time "given" or "motor file" (the curve's end)
     inputs: dict[str, str] = field(default_factory=dict)
     motor: MotorCurve | None = None  # the thrust curve of vehicle.thrust.file, if any
+    trajectory: TrajectorySpec | None = None  # spinopt.trajectory_spec; sets vehicle.initial_speed
 
     def with_spin_rate(self, spin_rate: float) -> "Problem":
         return replace(self, spin_rate=float(spin_rate))
@@ -259,7 +263,8 @@ class _Reader(VehicleForms):
         name = self.text(data["name"], "name")
         # provenance is asked for, not required: a quick what-if file needs none
         source = self.text(data["source"], "source") if data.get("source") is not None else SOURCE_NOT_GIVEN
-        vehicle = self.vehicle(data["vehicle"])
+        trajectory, trajectory_warnings = read_trajectory(data, self)
+        vehicle = self.vehicle(data["vehicle"], None if trajectory is None else trajectory.ignition.speed)
         design = self.design(data["design"]) if data.get("design") is not None else None
         if "spin_rate" in data and data["spin_rate"] is not None:
             spin_rate = self.q(data["spin_rate"], "angular_rate", "spin_rate")
@@ -289,11 +294,12 @@ class _Reader(VehicleForms):
             gravity=self.gravity(data.get("gravity")),
             path=None if self.path == "<dict>" else self.path,
             design=design,
-            warnings=tuple(warnings) + tuple(self.notes) + self.plausibility(vehicle),
+            warnings=tuple(warnings) + tuple(self.notes) + self.plausibility(vehicle) + tuple(trajectory_warnings),
             dispersions=dispersions,
             monte_carlo=monte_carlo,
             inputs=self.inputs,
             motor=self.motor,
+            trajectory=trajectory,
         )
 
     def fmt(self, value: float, name: str, dimension: str | None = None) -> str:
@@ -428,15 +434,18 @@ class _Reader(VehicleForms):
 
     # -- vehicle ----------------------------------------------------------------------------
 
-    def vehicle(self, raw) -> Vehicle:
+    def vehicle(self, raw, initial_speed: float | None = None) -> Vehicle:  # speed: the trajectory's
         thrust = raw.get("thrust") if isinstance(raw, dict) else None
         from_file = isinstance(thrust, dict) and "file" in thrust
         required = tuple(k for k in VEHICLE_SCHEMA if k not in VEHICLE_OPTIONAL
-                         and not (from_file and k == "burn_time"))
+                         and not (from_file and k == "burn_time")
+                         and not (initial_speed is not None and k == "initial_speed"))
         v = self.mapping(raw, "vehicle", tuple(VEHICLE_SCHEMA) + ("note",), required)
         self.motor = self.motor_file(thrust) if from_file else None
         tb = self.burn_time(v.get("burn_time"))
         out, follows = {"burn_time": tb}, {}
+        if initial_speed is not None:
+            out["initial_speed"] = initial_speed
         self.inputs["burn_time"] = "motor file" if v.get("burn_time") is None else "given"
         for name, (dim, form, label, rule) in VEHICLE_SCHEMA.items():
             key = f"vehicle.{name}"

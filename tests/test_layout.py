@@ -17,7 +17,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "spinopt"
 # below. The public-API module (spinopt/__init__.py) is on top and imports lazily.
 LAYERS = [
     {"_compat", "cache", "errors", "options", "status", "units", "checks", "native"},
-    {"vehicle", "dispersions", "problem", "yaml_reader", "motors", "vehicle_forms"},
+    {"vehicle", "dispersions", "problem", "yaml_reader", "motors", "vehicle_forms", "trajectory_spec"},
     {"models"},
     {"simulation"},
     {"montecarlo"},

@@ -1,0 +1,182 @@
+"""The problem file's ``trajectory`` section: where the stage is fired and how it is pointed.
+
+```yaml
+trajectory:
+  body: earth                 # options.BODIES
+  j2: false                   # optional: true adds the body's J2
+  ignition: {altitude: 700 km, speed: 4850 m/s, flight_path_angle: 0 deg, heading: 90 deg,
+             latitude: 28.5 deg, longitude: 0 deg}
+  attitude: {pitch: 0 deg, yaw: 0 deg}   # optional
+```
+
+``read_trajectory`` checks it with the problem reader (``spinopt.problem``), so every rule fails
+with the file, the key path, the rule, the value with its unit and the fix, and returns a frozen
+SI ``TrajectorySpec`` for ``Problem.trajectory``. The frames and angles are those of
+``spinopt.models.orbit`` (docs/orbit.md): inertial frame centred on the body, not rotating, x
+through latitude 0 and longitude 0 at ignition, z to the north pole; the body a sphere of its
+equatorial radius; speeds inertial. ``problems/README.md`` documents every key.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .options import BODIES, BODY_NAMES, Body
+from .units import echo, format_quantity
+
+TRAJECTORY_KEYS = ("body", "j2", "ignition", "attitude", "note")
+IGNITION_KEYS = ("altitude", "speed", "flight_path_angle", "heading", "latitude", "longitude", "note")
+ATTITUDE_KEYS = ("pitch", "yaw", "note")
+# Below this altitude a burn in vacuum is not credible: it is the Karman line, where the US
+# Standard Atmosphere 1976 density is 5.6e-7 kg/m^3 and rises tenfold every 15 km or so below;
+# a 5 km/s stage at 80 km meets a dynamic pressure of about 200 Pa. Warned, not refused.
+MIN_VACUUM_ALTITUDE = 100e3  # [m]
+# The forms of ``gravity`` that mean no uniform field (spinopt.problem's reader): the only ones a
+# trajectory allows beside it
+GRAVITY_OFF = (None, False, "off", "none")
+FULL_TURN = 2.0 * math.pi
+HALF_TURN = math.pi
+QUARTER_TURN = 0.5 * math.pi
+
+
+@dataclass(frozen=True)
+class IgnitionSpec:
+    """The state at ignition (``trajectory.ignition``) [SI, rad]."""
+
+    altitude: float  # [m] above the equatorial radius
+    speed: float  # [m/s], inertial
+    flight_path_angle: float  # [rad], above the local horizontal, in (-pi/2, pi/2)
+    heading: float  # [rad], from north clockwise, in [0, 2 pi)
+    latitude: float  # [rad], in [-pi/2, pi/2]
+    longitude: float  # [rad], in (-pi, pi]
+
+
+@dataclass(frozen=True)
+class AttitudeSpec:
+    """The body x axis at ignition relative to the velocity (``trajectory.attitude``) [rad]."""
+
+    pitch: float = 0.0  # up in the velocity's vertical plane
+    yaw: float = 0.0  # then to the right, about the local vertical
+
+
+@dataclass(frozen=True)
+class TrajectorySpec:
+    """A problem's ``trajectory`` section [SI]: the body, whether J2 is on, the ignition state and
+    attitude. ``spinopt.models.orbit.ignition(spec)`` gives the inertial state and quaternion."""
+
+    body: str  # a key of options.BODIES
+    ignition: IgnitionSpec
+    attitude: AttitudeSpec = field(default_factory=AttitudeSpec)
+    j2: bool = False
+
+    @property
+    def body_constants(self) -> Body:
+        return BODIES[self.body]
+
+
+def _wrap(angle: float, low: float) -> float:
+    """``angle`` moved by whole turns into [low, low + 2 pi)."""
+    out = math.fmod(angle - low, FULL_TURN)
+    out = out + FULL_TURN if out < 0.0 else out
+    return low + (0.0 if out >= FULL_TURN else out)
+
+
+def read_trajectory(data: dict, reader) -> tuple[TrajectorySpec | None, list[str]]:
+    """``(TrajectorySpec, warnings)`` from the ``trajectory`` mapping of the problem mapping
+    ``data``; ``(None, [])`` without one.
+
+    ``reader`` is the problem reader (``mapping``, ``q``, ``fail``, ``warning``, ``choice``). The
+    file's ``vehicle.initial_speed`` and ``gravity`` are errors beside a trajectory (its ignition
+    speed is the initial speed; its field is the body's).
+    """
+    if data.get("trajectory") is None:
+        return None, []
+    raw_vehicle = data.get("vehicle")
+    vehicle_speed_given = isinstance(raw_vehicle, dict) and raw_vehicle.get("initial_speed") is not None
+    t = reader.mapping(data["trajectory"], "trajectory", TRAJECTORY_KEYS, ("body", "ignition"))
+    if data.get("gravity") not in GRAVITY_OFF:
+        reader.fail("gravity", f"a uniform field ({echo(data['gravity'])}) cannot be given with a "
+                    "trajectory section, which has its own field: inverse square from trajectory.body "
+                    "(plus J2 with trajectory.j2: true); write gravity: off or remove it, or remove "
+                    "trajectory for a burn in a uniform field")
+    body = reader.choice(t["body"], BODY_NAMES, "trajectory.body")
+    b = BODIES[body]
+    j2 = t.get("j2", False)
+    if not isinstance(j2, bool):
+        reader.fail("trajectory.j2", f"must be true or false (true adds J2 = {b.j2:.9g} of {body}); "
+                    f"got {echo(j2)}")
+    warnings = []
+    g = reader.mapping(t["ignition"], "trajectory.ignition", IGNITION_KEYS,
+                       tuple(k for k in IGNITION_KEYS if k not in ("note", "speed")))
+    if vehicle_speed_given and g.get("speed") is not None:
+        reader.fail("vehicle.initial_speed", "and trajectory.ignition.speed are both given: with a "
+                    "trajectory the ignition speed is the initial speed; remove vehicle.initial_speed")
+    if g.get("speed") is None:
+        reader.fail("trajectory.ignition.speed", "missing: the inertial speed at ignition, e.g. speed: "
+                    "4850 m/s" + (" (it replaces vehicle.initial_speed: move that value here)"
+                                  if vehicle_speed_given else ""))
+    key = "trajectory.ignition"
+    altitude = reader.q(g["altitude"], "length", f"{key}.altitude")
+    if altitude < 0.0:
+        reader.fail(f"{key}.altitude", f"{format_quantity(altitude, 'km')} is below the surface of {body} "
+                    f"(altitudes are above the equatorial radius, {format_quantity(b.equatorial_radius, 'km')}); "
+                    "give the height of the ignition point, e.g. altitude: 700 km")
+    if altitude < MIN_VACUUM_ALTITUDE:
+        warnings.append(reader.warning(f"{key}.altitude", (
+            f"{format_quantity(altitude, 'km')} is below {MIN_VACUUM_ALTITUDE / 1e3:g} km (the Karman "
+            "line): the burn is modelled in vacuum, which is not credible in the atmosphere there; "
+            "check the unit (km, not m)")))
+    if b.equatorial_radius + altitude > b.sphere_of_influence:
+        warnings.append(reader.warning(f"{key}.altitude", (
+            f"{format_quantity(altitude, 'km')} puts ignition beyond the sphere of influence of {body} "
+            f"({format_quantity(b.sphere_of_influence, 'km')} from its centre), where its two-body field "
+            "is no model of the motion; check the unit")))
+    speed = reader.q(g["speed"], "speed", f"{key}.speed")
+    if not speed > 0.0:
+        reader.fail(f"{key}.speed", f"must be positive, got {format_quantity(speed, 'm/s')}; give the "
+                    "inertial speed at ignition, and its direction with flight_path_angle and heading")
+
+    def angle(raw, k, low, high, closed, rule):
+        value = reader.q(raw, "angle", k)
+        if not ((low <= value <= high) if closed else (low < value < high)):
+            reader.fail(k, f"{format_quantity(value, 'deg')} is out of range: {rule}")
+        return value
+
+    fpa = angle(g["flight_path_angle"], f"{key}.flight_path_angle", -QUARTER_TURN, QUARTER_TURN, False,
+                "the flight-path angle is from the local horizontal, strictly between -90 deg and "
+                "90 deg (a vertical velocity has no heading)")
+    heading = angle(g["heading"], f"{key}.heading", -FULL_TURN, FULL_TURN, True,
+                    "the heading is from north, clockwise; give it in [0 deg, 360 deg) (-360 deg to "
+                    "360 deg is taken modulo a turn)")
+    latitude = angle(g["latitude"], f"{key}.latitude", -QUARTER_TURN, QUARTER_TURN, True,
+                     "a latitude is in [-90 deg, 90 deg]")
+    longitude = angle(g["longitude"], f"{key}.longitude", -FULL_TURN, FULL_TURN, True,
+                      "give the longitude in (-180 deg, 180 deg] (-360 deg to 360 deg is taken modulo "
+                      "a turn)")
+    pitch = yaw = 0.0
+    if t.get("attitude") is not None:
+        a = reader.mapping(t["attitude"], "trajectory.attitude", ATTITUDE_KEYS)
+        if a.get("pitch") is not None:
+            pitch = angle(a["pitch"], "trajectory.attitude.pitch", -QUARTER_TURN, QUARTER_TURN, False,
+                          "pitch turns body x up from the velocity in its vertical plane, strictly "
+                          "between -90 deg and 90 deg")
+            if not -QUARTER_TURN < fpa + pitch < QUARTER_TURN:
+                reader.fail("trajectory.attitude.pitch", (
+                    f"{format_quantity(pitch, 'deg')} with the flight-path angle "
+                    f"{format_quantity(fpa, 'deg')} points body x at {format_quantity(fpa + pitch, 'deg')} "
+                    "from the local horizontal: it must stay strictly between -90 deg and 90 deg (a "
+                    "vertical body axis has no heading to yaw from); lower the pitch"))
+        if a.get("yaw") is not None:
+            yaw = angle(a["yaw"], "trajectory.attitude.yaw", -HALF_TURN, HALF_TURN, True,
+                        "yaw turns body x to the right of the velocity, in [-180 deg, 180 deg]")
+    # Until the orbit-aware burn is built (issue 18), say what the models do with the section
+    warnings.append(reader.warning("trajectory", (
+        "the ignition position and attitude and the field of the body are read and checked, but the "
+        "models do not fly them yet: the burn runs from the ignition speed in gravity-free flat space "
+        "and no orbit is computed (issue 18)")))
+    ignition = IgnitionSpec(altitude=altitude, speed=speed, flight_path_angle=fpa,
+                            heading=_wrap(heading, 0.0), latitude=latitude,
+                            longitude=0.0 - _wrap(-longitude, -HALF_TURN))
+    return TrajectorySpec(body=body, ignition=ignition, attitude=AttitudeSpec(pitch=pitch, yaw=yaw),
+                          j2=j2), warnings
