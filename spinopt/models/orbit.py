@@ -602,7 +602,8 @@ def orbital_elements(r, v, body: str | Body = "earth") -> OrbitalElements:
     rn, vn = float(np.linalg.norm(r)), float(np.linalg.norm(v))
     if rn == 0.0:
         raise SpinoptError("the position is the body's centre: no orbit", argument="state")
-    s = {k: float(x) for k, x in _element_expressions(r, v, b.mu, b.equatorial_radius).items()}
+    with np.errstate(divide="ignore", invalid="ignore"):  # a parabola's 1/(1 - e): not used then
+        s = {k: float(x) for k, x in _element_expressions(r, v, b.mu, b.equatorial_radius).items()}
     h = s["angular_momentum_m2_s"]
     if not h > RECTILINEAR_TOL * rn * vn:
         raise SpinoptError(f"the state is rectilinear (velocity along the radius, h = {h:.3g} m^2/s): "
