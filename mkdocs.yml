@@ -19,6 +19,7 @@ nav:
   - R-110 derivation: r110-derivation.md
   - Validation: validation.md
   - Monte Carlo: montecarlo.md
+  - Orbit: orbit.md
   - Provenance: provenance.md
   - API reference:
       - api/index.md
@@ -31,6 +32,7 @@ nav:
       - Simulation: api/simulation.md
       - Design: api/design.md
       - Monte Carlo: api/montecarlo.md
+      - Orbit and trajectory: api/orbit.md
       - Study and plots: api/study.md
       - Code generation: api/codegen.md
       - Command line: api/cli.md

@@ -142,8 +142,9 @@ def test_gravity_is_minus_the_gradient_of_the_potential(j2):
 
 def test_gravity_closed_forms():
     """Oracle: the textbook values. Inverse square mu / r^2 toward the centre; with J2 at the
-    equator -mu/r^2 (1 + 3/2 J2 (R/r)^2), at the pole -mu/r^2 (1 - 3 J2 (R/r)^2) (Vallado eq. 8-30
-    evaluated at z = 0 and at x = y = 0); (3, N) arrays evaluate column by column."""
+    equator -mu/r^2 (1 + 3/2 J2 (R/r)^2), at the pole -mu/r^2 (1 - 3 J2 (R/r)^2) (the zonal J2
+    acceleration evaluated by hand at z = 0 and at x = y = 0); (3, N) arrays evaluate column by
+    column."""
     r = RE + 700e3
     g = orbit.gravity_acceleration(np.array([0.0, r, 0.0]))
     assert g == pytest.approx([0.0, -MU / r**2, 0.0], rel=1e-15, abs=1e-18)
@@ -415,7 +416,7 @@ def test_apogee_sensitivity_at_horizontal_burnout(speed):
 
 
 def test_gauss_variational_equations():
-    """Oracle: Gauss's variational equations (Vallado eq. 9-24; Curtis ch. 12) for an impulse
+    """Oracle: Gauss's variational equations (Gauss's form of the planetary equations, Vallado ch. 9) for an impulse
     dv = (R, S, W) in the radial, along-track and orbit-normal directions: da = 2 a^2/h (e sin(nu) R
     + p/r S), de = (p sin(nu) R + ((p + r) cos(nu) + r e) S)/h, di = r cos(u) W / h, dRAAN =
     r sin(u) W / (h sin i); at the node (u = 0) di/dv_n = 1/v for a horizontal burnout
@@ -639,3 +640,24 @@ def test_trajectory_and_gravity_off_and_missing_speed():
     with pytest.raises(ProblemError, match=r'vehicle\.initial_speed: missing required key "initial_speed": '
                                            r"the speed at ignition, .* or a trajectory section"):
         problem_from_dict(data)
+
+
+def test_documented_trajectory_section_loads():
+    """Oracle: problems/README.md's trajectory snippet (issue 18's) loads and means what its
+    comments say: 700 km, 4850 m/s inertial as the initial speed, horizontal, east, 28.5 deg."""
+    from pathlib import Path
+
+    import yaml
+
+    readme = (Path(__file__).resolve().parent.parent / "problems" / "README.md").read_text()
+    snippet = readme[readme.index("### `trajectory`"):]
+    snippet = snippet[snippet.index("```yaml") + 7:]
+    data = json.loads(json.dumps(STAGE))
+    data.update(yaml.safe_load(snippet[:snippet.index("```")]))
+    problem = problem_from_dict(data)
+    g = problem.trajectory.ignition
+    assert (g.altitude, g.speed, g.flight_path_angle) == (700e3, 4850.0, 0.0)
+    assert (g.heading, g.latitude, g.longitude) == pytest.approx((90 * DEG, 28.5 * DEG, 0.0), rel=1e-15)
+    assert problem.vehicle.initial_speed == 4850.0 and problem.trajectory.j2 is False
+    r, v = orbit.ignition_state(g.altitude, g.speed, g.flight_path_angle, g.heading, g.latitude, g.longitude)
+    assert _unit(v) == pytest.approx(_geometry(r)[1], abs=1e-15)  # due east

@@ -292,9 +292,9 @@ def gravity_acceleration(r, body: str | Body = "earth", j2: bool = False):
     -------
     acceleration : same form as ``r`` [m/s^2]:
         ``-mu r / |r|^3`` plus, with ``j2``, ``-(3/2) J2 mu R^2 / |r|^5 (x (1 - 5 z^2/r^2),
-        y (1 - 5 z^2/r^2), z (3 - 5 z^2/r^2))`` (Vallado eq. 8-30; Curtis eq. 12.30). The frame is
-        not rotating, but the J2 field is axisymmetric about z, the pole: the body-fixed formula
-        holds in it unchanged.
+        y (1 - 5 z^2/r^2), z (3 - 5 z^2/r^2))``, minus the gradient of ``gravity_potential``
+        (Vallado ch. 8; Curtis, the chapter on perturbations). The frame is not rotating, but the
+        J2 field is axisymmetric about z, the pole: the body-fixed formula holds in it unchanged.
     """
     b = resolve_body(body)
     x, y, z = _components(r)
@@ -313,7 +313,7 @@ def gravity_acceleration(r, body: str | Body = "earth", j2: bool = False):
 def gravity_potential(r, body: str | Body = "earth", j2: bool = False):
     """The gravitational potential U at ``r`` [m^2/s^2], with ``acceleration = -grad U``:
     ``-mu/r``, plus with ``j2`` ``mu J2 R^2 (3 z^2/r^2 - 1) / (2 r^3)`` (the degree-2 zonal term,
-    Vallado eq. 8-29). ``r`` as in ``gravity_acceleration``."""
+    Vallado ch. 8). ``r`` as in ``gravity_acceleration``."""
     b = resolve_body(body)
     x, y, z = _components(r)
     m = _lib(x, y, z)
@@ -356,7 +356,7 @@ def _element_expressions(r, v, mu: float, radius: float) -> dict:
     hxy2 = hx * hx + hy * hy
     h = m.sqrt(hxy2 + hz * hz)
     energy = 0.5 * v2 - mu / rn
-    # e = ((v^2 - mu/r) r - (r.v) v) / mu, the eccentricity vector (Vallado eq. 2-78)
+    # e = ((v^2 - mu/r) r - (r.v) v) / mu, the eccentricity vector (Vallado algorithm 9)
     c = v2 - mu / rn
     ex, ey, ez = (c * rx - rv * vx) / mu, (c * ry - rv * vy) / mu, (c * rz - rv * vz) / mu
     e = m.sqrt(ex * ex + ey * ey + ez * ez)
