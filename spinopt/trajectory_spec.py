@@ -166,7 +166,7 @@ def read_trajectory(data: dict, reader) -> tuple[TrajectorySpec | None, list[str
                     f"{format_quantity(pitch, 'deg')} with the flight-path angle "
                     f"{format_quantity(fpa, 'deg')} points body x at {format_quantity(fpa + pitch, 'deg')} "
                     "from the local horizontal: it must stay strictly between -90 deg and 90 deg (a "
-                    "vertical body axis has no heading to yaw from); lower the pitch"))
+                    "vertical body axis has no heading to yaw from); give a pitch that keeps it inside"))
         if a.get("yaw") is not None:
             yaw = angle(a["yaw"], "trajectory.attitude.yaw", -HALF_TURN, HALF_TURN, True,
                         "yaw turns body x to the right of the velocity, in [-180 deg, 180 deg]")

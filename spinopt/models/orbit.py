@@ -93,7 +93,7 @@ def resolve_body(body: str | Body) -> Body:
 
 
 def _symbolic(*xs) -> bool:
-    return any(isinstance(x, (ca.SX, ca.MX)) for x in xs)
+    return any(isinstance(x, (ca.SX, ca.MX, ca.DM)) for x in xs)
 
 
 class _NumPy:
