@@ -234,7 +234,7 @@ def test_batched_burn_matches_single_calls():
     params = np.array([ALL_DISTURBANCES.params(120 * RPM)] * 4).T
     params[[2, 4, 6, 8], :] = rng.uniform(-math.pi, math.pi, (4, 4))
     x0 = np.hstack([np.array(initial_state(SCOUT_VEHICLE, ca.DM(params[:, k]))) for k in range(4)])
-    xf, sig = burn.map(4, "thread", 2)(x0, params)
+    xf, sig = burn.map(4, "thread", 2)(x0, params)[:2]
     for k in range(4):
         assert float(sig[k]) == pytest.approx(sim.sigma_final(params[:, k], n), rel=1e-14)
     assert xf.shape == (N_STATES, 4)
@@ -427,9 +427,9 @@ def test_scales_match_a_vehicle_scaled_by_hand(vehicle, method):
     # four vehicles compiled would cost more than the burns.
     sim = SixDof.build(vehicle, method=method, compile=False)
     x0 = initial_state(vehicle, ca.DM(params), ca.DM(SCALES))
-    xf, sigma = sim.burn_scaled(n)(x0, params, SCALES)
+    xf, sigma = sim.burn_scaled(n)(x0, params, SCALES)[:2]
     x0_hand = initial_state(by_hand, ca.DM(params))
-    xf_hand, sigma_hand = SixDof.build(by_hand, method=method, compile=False).burn(n)(x0_hand, params)
+    xf_hand, sigma_hand = SixDof.build(by_hand, method=method, compile=False).burn(n)(x0_hand, params)[:2]
     assert float(sigma) == pytest.approx(float(sigma_hand), rel=1e-9)
     assert np.array(xf).ravel() == pytest.approx(np.array(xf_hand).ravel(), rel=1e-9, abs=1e-9)
 
@@ -461,7 +461,7 @@ def test_batch_matches_single_scaled_burns(lanes):
     for k in range(7):
         assert res.steps[k] >= steps_for_burn(SCOUT_VEHICLE, params[k], scales[k], method="dp5_nonrolling")[0]
         x0 = initial_state(SCOUT_VEHICLE, ca.DM(params[k]), ca.DM(scales[k]))
-        xf, sigma = dp5(SCOUT_VEHICLE).burn_scaled(int(res.steps[k]))(x0, params[k], scales[k])
+        xf, sigma = dp5(SCOUT_VEHICLE).burn_scaled(int(res.steps[k]))(x0, params[k], scales[k])[:2]
         assert res.sigma[k] == pytest.approx(float(sigma), rel=1e-12)
         assert res.xf[k] == pytest.approx(np.array(xf).ravel(), rel=1e-12, abs=1e-9)
     assert scales[3, SCALE_INDEX["burn_time"]] != 1.0

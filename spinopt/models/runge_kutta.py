@@ -22,6 +22,9 @@ class Tableau:
     b: tuple[float, ...]
     c: tuple[float, ...]
     source: str
+    # Weights of an embedded solution of order ``order - 1`` on the same stages plus, when one
+    # longer, the stage ``f(t + h, x(t + h))`` at the step's end (first same as last), or None.
+    b_hat: tuple[float, ...] | None = None
 
     @property
     def stages(self) -> int:
@@ -53,17 +56,19 @@ DP5 = Tableau(
     c=(0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0),
     source="Dormand and Prince, J. Comput. Appl. Math. 6(1), 19-26 (1980), RK5(4)7M; "
            "Hairer, Norsett and Wanner, Solving ODEs I, table II.5.2",
+    b_hat=(5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40),
 )
 
 TABLEAUX = {t.name: t for t in (RK4, DP5)}
 
 
-def step(tableau: Tableau, f: Callable, t, x, h):
+def step(tableau: Tableau, f: Callable, t, x, h, stages: list | None = None):
     """One step of ``tableau`` for ``dx/dt = f(t, x, i)`` (``i`` the stage index), symbolic or numeric.
 
     ``f`` gets the stage index so a caller can hand each stage precomputed data (the 6-DOF passes
     the frame rotations at the stage time). Zero coefficients are skipped, so the unrolled graph
-    holds only the operations the method needs.
+    holds only the operations the method needs. ``stages``: a list the stage derivatives are
+    appended to (for ``embedded_difference``).
     """
     k = []
     for i in range(tableau.stages):
@@ -72,8 +77,30 @@ def step(tableau: Tableau, f: Callable, t, x, h):
             if aij != 0.0:
                 xi = xi + (aij * h) * k[j]
         k.append(f(t + tableau.c[i] * h, xi, i))
+    if stages is not None:
+        stages.extend(k)
     increment = 0
     for bi, ki in zip(tableau.b, k):
         if bi != 0.0:
             increment = increment + (bi * h) * ki
     return x + increment
+
+
+def embedded_difference(tableau: Tableau, stages: list, h, last=None):
+    """``x - x_hat`` of one step: the higher-order solution less the embedded one, ``h sum_i
+    (b_i - b_hat_i) k_i``, from the step's ``stages`` and, for a first-same-as-last pair, ``last``
+    = ``f(t + h, x(t + h))``. The standard estimate of the embedded solution's local error.
+    """
+    if tableau.b_hat is None:
+        raise ValueError(f"{tableau.name} has no embedded solution")
+    ks = list(stages)
+    if len(tableau.b_hat) > len(tableau.b):
+        if last is None:
+            raise ValueError(f"{tableau.name}'s embedded solution needs the stage at the step's end")
+        ks.append(last)
+    out = 0
+    for i, (k, bh) in enumerate(zip(ks, tableau.b_hat)):
+        d = (tableau.b[i] if i < len(tableau.b) else 0.0) - bh
+        if d != 0.0:
+            out = out + (d * h) * k
+    return out

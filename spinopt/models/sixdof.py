@@ -48,6 +48,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from ..checks import check_whole_number
 from ..errors import SpinoptError
 from ..native import DEFAULT_FLAGS, compile_source, library_for, load_or_compile, simd_flags, simd_lanes
 from ..options import (  # noqa: F401  (re-exported: the 6-DOF's option sets)
@@ -57,8 +58,13 @@ from ..options import (  # noqa: F401  (re-exported: the 6-DOF's option sets)
 from . import runge_kutta as rk
 from .lanes import deinterleave, interleave, lanes_source
 from .reference import angle_between, speed_gain
+from .sixdof_schedule import (  # noqa: F401  (re-exported: the step rule is part of this module's interface)
+    BLOCK_STEPS, DEFAULT_METHOD, METHODS, MIN_STEPS, Schedule, _as_rows, _bucket, _floor, _round_steps,
+    check_method, spin_bound, step_schedule, steps_for, steps_for_burn, transverse_rate_bound,
+)
+from .sixdof_error import N_ERROR, block_terms, sigma_error
 from .sixdof_equations import (  # noqa: F401  (the scale tables are part of this module's interface)
-    N_SCALES, NOMINAL_SCALES, SCALE_INDEX, SCALE_NAMES, VehicleModel, body_axes_rhs, cmul,
+    N_SCALES, NOMINAL_SCALES, SCALE_INDEX, SCALE_NAMES, StepSpan, VehicleModel, body_axes_rhs, cmul,
     nonrolling_rhs, reciprocal,
 )
 from ..vehicle import PARAM_INDEX, PARAM_NAMES, Vehicle
@@ -68,12 +74,6 @@ STATE_UNITS = ("m",) * 3 + ("m/s",) * 3 + ("1",) * 4 + ("rad/s",) * 3
 N_STATES = len(STATE_NAMES)
 N_PARAMS = len(PARAM_NAMES)
 
-# rk4 stays the default of SixDof and steps_for: the exported burn (spinopt.codegen) is RK4 and
-# its tests compare it with SixDof step for step; simulate, sweep, the design check and the Monte
-# Carlo ask for options.SIXDOF_METHOD (dp5_nonrolling) by name.
-METHODS = SIXDOF_METHODS
-DEFAULT_METHOD = "rk4"
-MIN_STEPS = 256  # a non-spinning burn still needs to resolve the mass-property histories
 # The most steps one burn may take (about 8 s of dp5_nonrolling, 3 s of rk4): beyond it a run is
 # refused with the numbers, rather than exhausting time or memory.
 MAX_STEPS = 20_000_000
@@ -81,7 +81,6 @@ MAX_STEPS = 20_000_000
 # recorded every few steps.
 MAX_RECORDED_STEPS = 250_000
 RECORD_CHUNK = 4096  # recorded points a call of SixDof.record's accumulator
-BLOCK_STEPS = 16  # step counts are multiples of this; every method's block divides it
 # Steps unrolled in one compiled block; a burn folds it n / block_steps times. Blocks of 4, 8
 # and 16 DP5 steps ran equally fast (within 2 %, measured), and 4 compile in about a second
 # where 16 take about 7.
@@ -89,13 +88,6 @@ METHOD_BLOCK_STEPS = {"rk4": 16, "dp5_nonrolling": 4}
 # Samples per mapped call in SixDof.batch: big groups are split into equal chunks of at most this
 # many, so repeated batches reuse a few mapped functions (and their work memory).
 BATCH_CHUNK = 256
-
-
-def check_method(method: str) -> str:
-    """Closed option set: the error lists the choices."""
-    if method not in METHODS:
-        raise SpinoptError(f"6-DOF method must be one of {', '.join(METHODS)}; got {method!r}")
-    return method
 
 
 def rhs_expression(vehicle: Vehicle, gravity, t, x, params, scales=None):
@@ -123,12 +115,17 @@ def rhs_function(vehicle: Vehicle, gravity=(0.0, 0.0, 0.0), *, scaled: bool = Fa
 # Integration
 
 
-def _nonrolling_steps(model: VehicleModel, tableau: rk.Tableau, steps: int, t, x, h, rate_frame="nutation"):
+def _nonrolling_steps(model: VehicleModel, tableau: rk.Tableau, steps: int, t, x, h, rate_frame="nutation",
+                      errors: list | None = None, estimate: tuple | None = None):
     """``steps`` steps of ``tableau`` in the rolled variables, from and back to body variables.
 
     ``rate_frame``: ``nutation`` (frame B as described in ``nonrolling_rhs``) or ``spin`` (the rates
     in frame A too, kept for the benchmark: there they turn at the nutation rate ``(I_x/I) p0``,
-    fast on a near-spherical body, and their phase error accumulates).
+    fast on a near-spherical body, and their phase error accumulates). ``errors``: a list each
+    step appends ``(e, x, t)`` to, its embedded difference (``rk.embedded_difference``, rolled
+    variables) and the state and time it ends at. ``estimate``: ``(acc, burn_end)``, the error
+    accumulators before the block and the burnout time; then returns ``(x, t, acc)`` with the
+    accumulators after it (``sixdof_error.block_terms``).
     """
     p0 = model.spin
     # Frame B rolls at the nutation rate of the block's middle, where the torque-free transverse
@@ -160,18 +157,45 @@ def _nonrolling_steps(model: VehicleModel, tableau: rk.Tableau, steps: int, t, x
 
     turns_a, _ = turns(p0)
     turns_b, end_b = turns(rate_b)
+    terms = []
+    end = tableau.c.index(1.0) if (errors is not None or estimate is not None) else None
     for j in range(steps):
-        def f(ts, xs, i, ta=turns_a[j], tb=turns_b[j], mid=t + 0.5 * h):
-            return nonrolling_rhs(model, ts, xs, ta[i], tb[i], rate_b, mid)
-        x = rk.step(tableau, f, t, x, h)
+        seen = []
+
+        def f(ts, xs, i, ta=turns_a[j], tb=turns_b[j], span=StepSpan(t, h), seen=seen):
+            seen.append((xs, ta[i], tb[i]))
+            return nonrolling_rhs(model, ts, xs, ta[i], tb[i], rate_b, span)
+        stages = [] if end is not None else None
+        x = rk.step(tableau, f, t, x, h, stages)
+        if end is not None:
+            # The stage at the step's end, as the next step's first (its rates over the next
+            # step): ca.cse merges the two, so only a block's last step pays for it.
+            ta, tb = turns_a[j][end], turns_b[j][end]
+            last = nonrolling_rhs(model, t + h, x, ta, tb, rate_b, StepSpan(t + h, h))
+            e = rk.embedded_difference(tableau, stages, h, last)
+            if errors is not None:
+                errors.append((e, x, t + h))
+            if estimate is not None:
+                # frame A's transverse rotation rate at each stage (as nonrolling_rhs forms it)
+                rates = [cmul(a, cmul((b[0], -b[1]), (xs[11], xs[12]))) for xs, a, b in seen]
+                rates.append(cmul(ta, cmul((tb[0], -tb[1]), (x[11], x[12]))))
+                theta = [rk.embedded_difference(tableau, [r[k] for r in rates[:-1]], h, rates[-1][k])
+                         for k in (0, 1)]
+                terms.append(((e[3], e[4], e[5]), theta, (e[11], e[12]), cmul(ta, (tb[0], -tb[1]))))
         t = t + h
+    acc = None
+    if estimate is not None:
+        acc, burn_end = estimate
+        acc = block_terms(terms, h, p0, rate_b, burn_end - mid, [model.gravity[i] for i in range(3)],
+                          [x[6 + i] for i in range(4)], [x[3 + i] for i in range(3)], t, acc)
     # Back to body variables: q = q_a (x) (cos theta/2, sin theta/2, 0, 0), w_b = conj(turn_b) w_B.
     half = 0.5 * p0 * (steps * h)
     ch, sh = ca.cos(half), ca.sin(half)
     qw, qx, qy, qz = x[6], x[7], x[8], x[9]
     quat = (qw * ch - qx * sh, qw * sh + qx * ch, qy * ch + qz * sh, qz * ch - qy * sh)
     wy, wz = cmul((end_b[0], -end_b[1]), (x[11], x[12]))
-    return ca.vertcat(x[0:6], *quat, x[10], wy, wz), t
+    x = ca.vertcat(x[0:6], *quat, x[10], wy, wz)
+    return (x, t) if estimate is None else (x, t, acc)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -183,47 +207,63 @@ METHOD_SPECS = {"rk4": (rk.RK4, "body"), "dp5_nonrolling": (rk.DP5, "nonrolling"
 FRAMES = ("body", "nonrolling", "spin")
 
 
+# error accumulators each method's burn carries after [x; t] (``sixdof_error``; rk4: none)
+METHOD_ERROR_STATES = {"rk4": 0, "dp5_nonrolling": N_ERROR}
+
+
 def block_function(vehicle: Vehicle, gravity, steps: int, *, method: str = DEFAULT_METHOD,
                    name: str | None = None, scaled: bool = True) -> ca.Function:
-    """``steps`` steps of ``method``: ``([x; t], h, params, scales) -> [x; t]`` (SX, unrolled).
+    """``steps`` steps of ``method``: ``([x; t; e], h, params, scales) -> [x; t; e]`` (SX, unrolled).
 
-    ``x`` is the 13-state in body variables at both ends whatever the method; ``h`` [s] the step,
-    ``params`` in ``PARAM_NAMES`` order, ``scales`` in ``SCALE_NAMES`` order. ``scaled=False``
-    bakes the scales in at 1: ``([x; t], h, params) -> [x; t]``, the signature of
-    ``rk4_block_function``.
+    ``x`` is the 13-state in body variables at both ends whatever the method; ``t`` [s] the time;
+    ``e`` the method's ``METHOD_ERROR_STATES`` error accumulators (``sixdof_error``; none for
+    rk4); ``h`` [s] the step, ``params`` in ``PARAM_NAMES`` order, ``scales`` in ``SCALE_NAMES``
+    order. ``scaled=False`` bakes the scales in at 1: ``([x; t; e], h, params) -> [x; t; e]``,
+    the signature of ``rk4_block_function``.
     """
     tableau, frames = METHOD_SPECS[check_method(method)]
     return custom_block_function(vehicle, gravity, steps, tableau=tableau, frames=frames,
-                                 name=name or f"spinopt_{method}_block", scaled=scaled)
+                                 name=name or f"spinopt_{method}_block", scaled=scaled,
+                                 estimate=METHOD_ERROR_STATES[method] > 0)
 
 
 def custom_block_function(vehicle: Vehicle, gravity, steps: int, *, tableau: rk.Tableau, frames: str,
-                          name: str, scaled: bool = True) -> ca.Function:
+                          name: str, scaled: bool = True, estimate: bool = False) -> ca.Function:
     """``block_function`` for any tableau and choice of variables (``FRAMES``), for experiments.
 
     ``frames``: ``body`` (the state as it is), ``nonrolling`` (attitude in non-rolling axes, rates
     in nutation axes: ``dp5_nonrolling``'s), ``spin`` (attitude and rates in non-rolling axes).
+    ``estimate`` (an embedded pair in rolled frames only): carry ``N_ERROR`` accumulators.
     """
     if frames not in FRAMES:
         raise ValueError(f"frames must be one of {', '.join(FRAMES)}, not {frames!r}")
-    xt = ca.SX.sym("xt", N_STATES + 1)
+    if estimate and (frames == "body" or tableau.b_hat is None):
+        raise ValueError("an error estimate needs an embedded pair and rolled frames")
+    n_err = N_ERROR if estimate else 0
+    xt = ca.SX.sym("xt", N_STATES + 1 + n_err)
     h = ca.SX.sym("h")
     params = ca.SX.sym("params", N_PARAMS)
     scales = ca.SX.sym("scales", N_SCALES) if scaled else None
     model = VehicleModel(vehicle, gravity, params, scales)
     x, t = xt[:N_STATES], xt[N_STATES]
+    acc = []
     if frames == "body":
         for _ in range(steps):
-            def f(ts, xs, i, mid=t + 0.5 * h):
-                return body_axes_rhs(model, ts, xs, mid)
+            def f(ts, xs, i, span=StepSpan(t, h)):
+                return body_axes_rhs(model, ts, xs, span)
             x = rk.step(tableau, f, t, x, h)
             t = t + h
+    elif estimate:
+        burn_end = vehicle.burn_time * (1.0 if scales is None else scales[SCALE_INDEX["burn_time"]])
+        x, t, acc = _nonrolling_steps(model, tableau, steps, t, x, h, "nutation" if frames == "nonrolling"
+                                      else "spin", estimate=(xt[N_STATES + 1:], burn_end))
+        acc = [acc]
     else:
         x, t = _nonrolling_steps(model, tableau, steps, t, x, h,
                                  "nutation" if frames == "nonrolling" else "spin")
     # Common-subexpression elimination: the parameter trigonometry, the profile coefficients and
     # the mass properties at shared stage times are computed once per block.
-    out = ca.cse(ca.vertcat(x, t))
+    out = ca.cse(ca.vertcat(x, t, *acc))
     if scaled:
         return ca.Function(name, [xt, h, params, scales], [out], ["xt0", "h", "params", "scales"], ["xt"])
     return ca.Function(name, [xt, h, params], [out], ["xt0", "h", "params"], ["xt"])
@@ -281,120 +321,6 @@ def initial_state(vehicle: Vehicle, params, scales=None):
 
 
 # ----------------------------------------------------------------------------------------------
-# Step counts
-
-
-def _round_steps(n: float, floor: float = MIN_STEPS) -> int:
-    # The 1e-9 keeps a spin that is a round number in rpm, give or take an ulp, on one step count.
-    return BLOCK_STEPS * math.ceil(max(floor, n) / BLOCK_STEPS - 1e-9)
-
-
-def _floor(method: str, steps_per_revolution: int) -> float:
-    """The fewest steps of a burn: MIN_STEPS at the method's default resolution, and in
-    proportion to a finer or coarser one asked for, so the option matters even without spin."""
-    return MIN_STEPS * steps_per_revolution / STEPS_PER_REVOLUTION[method]
-
-
-def steps_for(vehicle: Vehicle, spin_rate: float, pitch_rate: float = 0.0,
-              steps_per_revolution: int | None = None, *, method: str = DEFAULT_METHOD) -> int:
-    """Number of steps for the burn: ``steps_per_revolution`` (default the method's) per turn of
-    the fastest rotation.
-
-    The fastest rotation is the spin, or the nutation ``I_x/I p`` when the body is flat
-    (``I_x > I``), plus the transverse rate. Rounded up to whole blocks. This rule does not see the
-    transverse rate that the moments build up (a body spun slowly tumbles): ``steps_for_burn``
-    does, from the whole parameter vector.
-    """
-    spr = STEPS_PER_REVOLUTION[check_method(method)] if steps_per_revolution is None else steps_per_revolution
-    ratio = max(1.0, vehicle.inertia_ratio_range()[1])
-    fastest = ratio * abs(spin_rate) + abs(pitch_rate)
-    return _round_steps(spr * fastest * vehicle.burn_time / (2 * math.pi), _floor(method, spr))
-
-
-def _as_rows(values, width: int, what: str) -> np.ndarray:
-    a = np.atleast_2d(np.asarray(values, dtype=float))
-    if a.shape[-1] != width:
-        raise ValueError(f"{what} must have {width} columns, got shape {a.shape}")
-    return a
-
-
-def transverse_rate_bound(vehicle: Vehicle, params, scales=None) -> np.ndarray:
-    """An estimate from above of the peak transverse body rate [rad/s] over the burn, per sample.
-
-    ``|q0| + max(|M| / I) min(t_b, 2 / min|p0 (1 - I_x/I)|)``, with ``|M| <= T (l |sin delta| + |d|)
-    + p0^2 |J_xe|``: the small-angle rate equation in body axes, ``dw_b/dt = -i (1 - I_x/I) p0 w_b
-    + M_b / I`` (docs/models.md, the linear model), gives ``|w_b - w_0| <= 2 max|M/I| / |(1 - I_x/I) p0|`` with
-    frozen coefficients, and ``max|M/I| t`` at any spin. Without spin the moments tumble the body,
-    and this rate, not the spin, sets the step.
-    """
-    p = _as_rows(params, N_PARAMS, "params")
-    s = _as_rows(NOMINAL_SCALES if scales is None else scales, N_SCALES, "scales")
-    col = lambda a, name, index: a[:, index[name]][:, None]  # noqa: E731
-    grid = np.linspace(0.0, vehicle.burn_time, 257)[None, :]  # [s], in unscaled time
-    tb = vehicle.burn_time * col(s, "burn_time", SCALE_INDEX)
-    thrust = col(s, "thrust", SCALE_INDEX) * vehicle.thrust.sample(grid)
-    arm = col(s, "nozzle_distance", SCALE_INDEX) * vehicle.nozzle_distance.sample(grid)
-    it = col(s, "transverse_inertia", SCALE_INDEX) * vehicle.transverse_inertia.sample(grid)
-    ix = col(s, "roll_inertia", SCALE_INDEX) * vehicle.roll_inertia.sample(grid)
-    spin = np.abs(col(p, "spin_rate", PARAM_INDEX))
-    jxe = 0.5 * (ix[:, :1] - it[:, :1]) * np.tan(2 * col(p, "principal_axis_misalignment", PARAM_INDEX))
-    moment = thrust * (arm * np.abs(np.sin(col(p, "thrust_misalignment", PARAM_INDEX))) +
-                       np.abs(col(p, "thrust_offset", PARAM_INDEX))) + spin**2 * np.abs(jxe)
-    accel = np.max(moment / it, axis=1)
-    gap = (np.min(np.abs(1.0 - ix / it), axis=1) * spin[:, 0])
-    with np.errstate(divide="ignore"):
-        reach = np.minimum(tb[:, 0], np.where(gap > 0, 2.0 / gap, np.inf))
-    return np.abs(p[:, PARAM_INDEX["initial_pitch_rate"]]) + accel * reach
-
-
-def spin_bound(vehicle: Vehicle, spin_rates) -> np.ndarray:
-    """The largest |spin| over the burn [rad/s] for each spin at ignition, with ``roll="free"``:
-    the roll equation is affine in p0 (``Vehicle.spin_history``), so it is at most
-    ``|p0| max|G| + max|P_T|`` with G the torque-free growth and P_T the roll torque's spin-up."""
-    p = np.abs(np.asarray(spin_rates, dtype=float))
-    if vehicle.roll == "constant":
-        return p
-    t = np.linspace(0.0, vehicle.burn_time, 129)
-    growth = np.max(np.abs(replace(vehicle, roll_torque=None).spin_history(1.0, t)))
-    torque = np.max(np.abs(vehicle.spin_history(0.0, t))) if vehicle.roll_torque is not None else 0.0
-    return np.maximum(p, p * growth + torque)
-
-
-def steps_for_burn(vehicle: Vehicle, params, scales=None, *, method: str = DEFAULT_METHOD,
-                   steps_per_revolution: int | None = None) -> np.ndarray:
-    """Steps for each sample (rows of ``params`` and ``scales``): ``steps_per_revolution`` per turn
-    of ``max(1, I_x/I) |p0| + transverse_rate_bound`` over the scaled burn time, whole blocks."""
-    spr = STEPS_PER_REVOLUTION[check_method(method)] if steps_per_revolution is None else steps_per_revolution
-    p = _as_rows(params, N_PARAMS, "params")
-    s = _as_rows(NOMINAL_SCALES if scales is None else scales, N_SCALES, "scales")
-    s = np.broadcast_to(s, (len(p), N_SCALES)) if len(s) == 1 else s
-    if len(s) != len(p):
-        raise ValueError(f"params has {len(p)} rows but scales has {len(s)}")
-    ratio = np.maximum(1.0, vehicle.inertia_ratio_range()[1] * s[:, SCALE_INDEX["roll_inertia"]] /
-                       s[:, SCALE_INDEX["transverse_inertia"]])
-    # dp5_nonrolling takes the spin out of its frame but not a tumble: a transverse turn needs
-    # TRANSVERSE_STEP_FACTOR times the steps a spin turn does (at 5000 deg/s of pitch, 5 a turn
-    # left sigma 5e-4 off RK4 and the quaternion norm 1e-2 off; 20 a turn, 1e-5 and 2e-5)
-    factor = TRANSVERSE_STEP_FACTOR[check_method(method)]
-    turns = vehicle.burn_time * s[:, SCALE_INDEX["burn_time"]] / (2 * math.pi)
-    floor = _floor(method, spr)
-    with np.errstate(over="ignore", invalid="ignore"):
-        wanted = spr * turns * (ratio * spin_bound(vehicle, p[:, PARAM_INDEX["spin_rate"]]) +
-                                factor * transverse_rate_bound(vehicle, p, s))
-    # a non-finite or astronomically large count is reported by the caller, not rounded here
-    return np.array([_round_steps(n, floor) if n < 1e15 else np.iinfo(np.int64).max for n in wanted],
-                    dtype=np.int64)
-
-
-def _bucket(n: int) -> int:
-    """``n`` steps rounded up to 5 significant bits of whole blocks (at most 1/16 more steps), so
-    a batch of dispersed samples falls into a few step counts, one mapped call each."""
-    blocks = -(-int(n) // BLOCK_STEPS)
-    unit = 1 << max(0, blocks.bit_length() - 5)
-    return BLOCK_STEPS * (-(-blocks // unit) * unit)
-
-
-# ----------------------------------------------------------------------------------------------
 # The 6-DOF of one vehicle
 
 
@@ -405,14 +331,19 @@ def _model_key(vehicle: Vehicle, gravity, method: str) -> str:
 
 @dataclass
 class Batch:
-    """Burnout of many samples: ``xf`` (n, 13) body variables [SI], ``sigma`` (n,) [rad], the step
-    count each ran with, the SIMD lanes used (1: scalar code) and the wall time [s]."""
+    """Burnout of many samples: ``xf`` (n, 13) body variables [SI], ``sigma`` (n,) [rad], the
+    resolution each ran at (``steps``: the uniform step count its schedule refines, ``SixDof.
+    schedule``), the SIMD lanes used (1: scalar code), the wall time [s], the estimate of each
+    sigma's integration error (``error`` [rad], ``sixdof_error``; rk4 by step doubling, NaN
+    when not asked for) and the steps each burn took (``steps_taken``)."""
 
     xf: np.ndarray
     sigma: np.ndarray
     steps: np.ndarray
     lanes: int
     seconds: float
+    error: np.ndarray | None = None
+    steps_taken: np.ndarray | None = None
 
 
 @dataclass
@@ -475,51 +406,74 @@ class SixDof:
         return cls(vehicle, gravity, None, funcs[names[0]], funcs[names[1]], compiled, warning,
                    time.perf_counter() - start, method, bs, None, key)
 
-    def _integrate(self, n_steps: int, x0, params, scales):
+    def schedule(self, n_steps: int) -> Schedule:
+        """The runs of steps a burn at ``n_steps`` (a multiple of ``BLOCK_STEPS``) takes: the
+        uniform step ``t_b / n_steps`` with the profiles' breakpoints as step boundaries
+        (``sixdof_schedule.step_schedule``), unscaled time."""
         if n_steps % BLOCK_STEPS:
             raise ValueError(f"n_steps must be a multiple of {BLOCK_STEPS}, got {n_steps}")
-        h = scales[SCALE_INDEX["burn_time"]] * (self.vehicle.burn_time / n_steps)
-        xt = self.block.fold(n_steps // self.block_steps)(ca.vertcat(x0, 0), h, params, scales)
-        return xt[:N_STATES]
+        return step_schedule(self.vehicle, int(n_steps), self.block_steps)
+
+    @property
+    def error_states(self) -> int:
+        """Error accumulators the burn carries after ``[x; t]`` (``METHOD_ERROR_STATES``)."""
+        return METHOD_ERROR_STATES[self.method]
+
+    def _fold(self, block, n_steps: int, xt, time_scale, *args):
+        # one fold of the block per run of equal steps; t carries on from run to run
+        for n, h in self.schedule(n_steps).runs:
+            xt = block.fold(n // self.block_steps)(xt, time_scale * h, *args)
+        return xt
+
+    def _outputs(self, xt, scales):
+        """``(xf, sigma_final, sigma_error)`` of a burn's final ``[x; t; e]`` (one sample)."""
+        xf = xt[:N_STATES]
+        ref = reference_velocity(self.vehicle, self.gravity, scales)
+        if not self.error_states:  # no embedded pair: estimated by step doubling (``batch``)
+            return xf, sigma_of_velocity(xf[3:6], ref), ca.DM(math.nan)
+        end = self.vehicle.burn_time * (1.0 if scales is None else scales[SCALE_INDEX["burn_time"]])
+        return xf, sigma_of_velocity(xf[3:6], ref), sigma_error(xt[N_STATES + 1:], xf, end, self.gravity)
+
+    def _integrate(self, n_steps: int, x0, params, scales):
+        xt0 = ca.vertcat(x0, ca.DM.zeros(1 + self.error_states))
+        return self._fold(self.block, n_steps, xt0, scales[SCALE_INDEX["burn_time"]], params, scales)
 
     def burn(self, n_steps: int) -> ca.Function:
-        """The burn integrator for ``n_steps`` steps (a multiple of ``BLOCK_STEPS``), scales at 1."""
+        """The burn at ``n_steps`` (a multiple of ``BLOCK_STEPS``, ``schedule``), scales at 1:
+        ``(x0, params) -> (xf, sigma_final, sigma_error)``, ``sigma_error`` the estimate of
+        sigma's integration error [rad] (``sixdof_error``; NaN for rk4)."""
         key = ("burn", n_steps)
         if key not in self._burns:
             x0 = ca.MX.sym("x0", N_STATES)
             params = ca.MX.sym("params", N_PARAMS)
-            xf = self._integrate(n_steps, x0, params, ca.DM(NOMINAL_SCALES))
-            ref = reference_velocity(self.vehicle, self.gravity)
-            self._burns[key] = ca.Function(
-                "spinopt_burn", [x0, params], [xf, sigma_of_velocity(xf[3:6], ref)],
-                ["x0", "params"], ["xf", "sigma_final"])
+            xt = self._integrate(n_steps, x0, params, ca.DM(NOMINAL_SCALES))
+            self._burns[key] = ca.Function("spinopt_burn", [x0, params], list(self._outputs(xt, None)),
+                                           ["x0", "params"], ["xf", "sigma_final", "sigma_error"])
         return self._burns[key]
 
     def burn_scaled(self, n_steps: int) -> ca.Function:
-        """``(x0, params, scales) -> (xf, sigma_final)``; the step is ``s_t t_b / n_steps``."""
+        """``(x0, params, scales) -> (xf, sigma_final, sigma_error)``; steps ``s_t h``."""
         key = ("scaled", n_steps)
         if key not in self._burns:
             x0 = ca.MX.sym("x0", N_STATES)
             params = ca.MX.sym("params", N_PARAMS)
             scales = ca.MX.sym("scales", N_SCALES)
-            xf = self._integrate(n_steps, x0, params, scales)
-            ref = reference_velocity(self.vehicle, self.gravity, scales)
+            xt = self._integrate(n_steps, x0, params, scales)
             self._burns[key] = ca.Function(
-                "spinopt_burn_scaled", [x0, params, scales], [xf, sigma_of_velocity(xf[3:6], ref)],
-                ["x0", "params", "scales"], ["xf", "sigma_final"])
+                "spinopt_burn_scaled", [x0, params, scales], list(self._outputs(xt, scales)),
+                ["x0", "params", "scales"], ["xf", "sigma_final", "sigma_error"])
         return self._burns[key]
 
     def sample_burn(self, n_steps: int) -> ca.Function:
-        """``(params, scales) -> (xf, sigma_final)`` from the initial state of the sample."""
+        """``(params, scales) -> (xf, sigma_final, sigma_error)`` from the sample's initial state."""
         key = ("sample", n_steps)
         if key not in self._burns:
             params = ca.MX.sym("params", N_PARAMS)
             scales = ca.MX.sym("scales", N_SCALES)
-            xf = self._integrate(n_steps, initial_state(self.vehicle, params, scales), params, scales)
-            ref = reference_velocity(self.vehicle, self.gravity, scales)
+            xt = self._integrate(n_steps, initial_state(self.vehicle, params, scales), params, scales)
             self._burns[key] = ca.Function(
-                "spinopt_sample_burn", [params, scales], [xf, sigma_of_velocity(xf[3:6], ref)],
-                ["params", "scales"], ["xf", "sigma_final"])
+                "spinopt_sample_burn", [params, scales], list(self._outputs(xt, scales)),
+                ["params", "scales"], ["xf", "sigma_final", "sigma_error"])
         return self._burns[key]
 
     def lanes(self) -> int:
@@ -548,29 +502,27 @@ class SixDof:
         return self._burns["lanes"][0]
 
     def lane_burn(self, n_steps: int) -> ca.Function:
-        """``(params (9, L), scales (7, L)) -> (xf (13, L), sigma_final (1, L))``, ``L = lanes()``:
-        L samples, one a column, integrated side by side in SIMD registers."""
+        """``(params (9, L), scales (7, L)) -> (xf (13, L), sigma_final (1, L), sigma_error (1, L))``,
+        ``L = lanes()``: L samples, one a column, integrated side by side in SIMD registers."""
         key = ("lane", n_steps)
         if key not in self._burns:
             lanes = self.lanes()
             if lanes == 1:
                 raise ValueError("no lane code on this machine (no compiler, or compile=False)")
-            if n_steps % BLOCK_STEPS:
-                raise ValueError(f"n_steps must be a multiple of {BLOCK_STEPS}, got {n_steps}")
+            self.schedule(n_steps)  # checks n_steps
             block = self._burns["lanes"][1]
             params = ca.MX.sym("params", N_PARAMS, lanes)
             scales = ca.MX.sym("scales", N_SCALES, lanes)
             ps, ss = ca.SX.sym("params", N_PARAMS), ca.SX.sym("scales", N_SCALES)
             init = ca.Function("spinopt_initial_state", [ps, ss], [initial_state(self.vehicle, ps, ss)])
-            xt0 = ca.vertcat(init.map(lanes)(params, scales), ca.DM.zeros(1, lanes))
-            h = scales[SCALE_INDEX["burn_time"], :] * (self.vehicle.burn_time / n_steps)
-            xt = block.fold(n_steps // self.block_steps)(
-                interleave(xt0), interleave(h), interleave(params), interleave(scales))
-            xf = deinterleave(xt, lanes)[:N_STATES, :]
-            sigma = ca.horzcat(*[sigma_of_velocity(xf[3:6, k], reference_velocity(
-                self.vehicle, self.gravity, scales[:, k])) for k in range(lanes)])
-            self._burns[key] = ca.Function("spinopt_lane_burn", [params, scales], [xf, sigma],
-                                           ["params", "scales"], ["xf", "sigma_final"])
+            xt0 = ca.vertcat(init.map(lanes)(params, scales), ca.DM.zeros(1 + self.error_states, lanes))
+            xt = self._fold(block, n_steps, interleave(xt0), interleave(scales[SCALE_INDEX["burn_time"], :]),
+                            interleave(params), interleave(scales))
+            xt = deinterleave(xt, lanes)
+            outs = [self._outputs(xt[:, k], scales[:, k]) for k in range(lanes)]
+            self._burns[key] = ca.Function(
+                "spinopt_lane_burn", [params, scales], [ca.horzcat(*[o[i] for o in outs]) for i in range(3)],
+                ["params", "scales"], ["xf", "sigma_final", "sigma_error"])
         return self._burns[key]
 
     def steps(self, params, scales=None, steps_per_revolution: int | None = None) -> np.ndarray:
@@ -579,7 +531,8 @@ class SixDof:
                               steps_per_revolution=steps_per_revolution)
 
     def batch(self, params, scales=None, *, threads: int = 2, steps_per_revolution: int | None = None,
-              n_steps: int | None = None, lanes: bool = True, bucket: bool = True) -> Batch:
+              n_steps: int | None = None, lanes: bool = True, bucket: bool = True,
+              error: bool = True) -> Batch:
         """Burn every row of ``params`` (n, 9) with the matching row of ``scales`` (n, 7).
 
         Each sample gets ``steps_for_burn`` steps rounded up to one of a few counts (at most 1/16
@@ -587,7 +540,9 @@ class SixDof:
         samples, over ``lane_burn`` (``lanes()`` samples side by side; a short last group is padded
         by repeating a sample) or, with ``lanes=False`` or without lane code, ``sample_burn``.
         ``n_steps`` forces one count for all; ``bucket=False`` runs each sample at exactly its own
-        count (as ``simulate`` would), in as many calls as there are distinct counts.
+        count (as ``simulate`` would), in as many calls as there are distinct counts. ``error``:
+        for rk4, estimate each sigma's error by step doubling (a second batch at half the
+        resolution); dp5_nonrolling always carries its embedded estimate.
         """
         start = time.perf_counter()
         p = _as_rows(params, N_PARAMS, "params")
@@ -602,17 +557,30 @@ class SixDof:
         else:
             steps = np.full(len(p), int(n_steps))
         width = self.lanes() if lanes else 1
+        xf, sigma, err = self._run(p, s, steps, threads, width)
+        if not self.error_states:
+            err = np.full(len(p), np.nan)
+            if error:  # step doubling: the same burns at half the resolution, RK4's 4th order
+                coarse = np.array([_round_steps(n / 2, BLOCK_STEPS) for n in steps])
+                ratio = (np.array([self.schedule(int(n)).steps for n in steps]) /
+                         np.array([self.schedule(int(n)).steps for n in coarse]))
+                err = np.abs(sigma - self._run(p, s, coarse, threads, width)[1]) / (ratio**4 - 1.0)
+        taken = np.array([self.schedule(int(n)).steps for n in steps])
+        return Batch(xf, sigma, steps, width, time.perf_counter() - start, err, taken)
+
+    def _run(self, p, s, steps, threads, width):
         xf = np.empty((len(p), N_STATES))
-        sigma = np.empty(len(p))
+        sigma, err = np.empty(len(p)), np.empty(len(p))
         for n in np.unique(steps):
             group = np.flatnonzero(steps == n)
             for rows in np.array_split(group, -(-len(group) // BATCH_CHUNK)):
                 padded = np.concatenate([rows, np.full(-len(rows) % width, rows[-1])])
-                out_x, out_s = self._mapped(int(n), len(padded) // width, threads, width)(
+                out_x, out_s, out_e = self._mapped(int(n), len(padded) // width, threads, width)(
                     p[padded].T, s[padded].T)
                 xf[rows] = np.array(out_x).T[:len(rows)]
                 sigma[rows] = np.array(out_s).ravel()[:len(rows)]
-        return Batch(xf, sigma, steps, width, time.perf_counter() - start)
+                err[rows] = np.array(out_e).ravel()[:len(rows)]
+        return xf, sigma, err
 
     def _mapped(self, n_steps: int, count: int, threads: int, width: int) -> ca.Function:
         # Kept: a mapped function allocates its work memory on its first call, which costs about
@@ -625,34 +593,45 @@ class SixDof:
             self._burns[key] = burn.map(count, "thread", threads)
         return self._burns[key]
 
-    def record(self, params, n_steps: int, scales=None, *, every: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        """Time [s] and states (13, n_steps / every + 1) every ``every`` steps (``n_steps`` a
-        multiple of it).
+    def record(self, params, n_steps: int, scales=None, *, every: int = 1,
+               with_error: bool = False) -> tuple:
+        """Time [s] and states (13, k) of the burn at ``n_steps`` (``schedule``), recorded every
+        ``every`` steps of each run and at every run's end; ``with_error``: also the estimate of
+        sigma's integration error at burnout [rad] (NaN for rk4, ``sixdof_error``).
 
         Steps one at a time: for ``dp5_nonrolling`` the nutation axes then roll at the rate of each
         step's middle rather than the block's, so the burnout differs from ``burn``'s at the
         method's truncation error (measured 1e-11 relative in sigma on the Scout-like stage, 1e-8 on
         the spherical motor), not at rounding as for ``rk4``.
         """
-        if n_steps % every:
-            raise ValueError(f"n_steps ({n_steps}) must be a multiple of every ({every})")
+        every = check_whole_number(every, "every", 1)
         scales = ca.DM(NOMINAL_SCALES if scales is None else scales)
         x0 = np.array(initial_state(self.vehicle, ca.DM(params), scales)).ravel()
-        h = float(scales[SCALE_INDEX["burn_time"]]) * self.vehicle.burn_time / n_steps
-        step = self.step if every == 1 else self.step.fold(every)
+        time_scale = float(scales[SCALE_INDEX["burn_time"]])
         # In calls of at most RECORD_CHUNK recorded points, each starting where the last ended
         # (the same operations in the same order): a mapaccum's work memory grows with its length,
         # and one call over a 1.4e7-step recording took more than 6 GB.
-        count = n_steps // every
-        x = np.append(x0, 0.0)
+        x = np.concatenate([x0, np.zeros(1 + self.error_states)])
         parts = [x[:, None]]
-        for done in range(0, count, RECORD_CHUNK):
-            k = min(RECORD_CHUNK, count - done)
-            xt = np.array(self._recorder(step, every, k)(x, h, ca.DM(params), scales))
-            parts.append(xt)
-            x = xt[:, -1]
+        for n, h in self.schedule(n_steps).runs:
+            count, rest = divmod(n, every)
+            for size, number in ((every, count), (rest, 1)):
+                if not (size and number):
+                    continue
+                step = self.step if size == 1 else self.step.fold(size)
+                for done in range(0, number, RECORD_CHUNK):
+                    k = min(RECORD_CHUNK, number - done)
+                    xt = np.array(self._recorder(step, size, k)(x, time_scale * h, ca.DM(params), scales))
+                    parts.append(xt)
+                    x = xt[:, -1]
         xt = np.hstack(parts)
-        return xt[N_STATES], xt[:N_STATES]
+        if not with_error:
+            return xt[N_STATES], xt[:N_STATES]
+        error = math.nan
+        if self.error_states:
+            error = float(sigma_error(ca.DM(xt[N_STATES + 1:, -1]), ca.DM(xt[:N_STATES, -1]),
+                                      time_scale * self.vehicle.burn_time, self.gravity))
+        return xt[N_STATES], xt[:N_STATES], error
 
     def _recorder(self, step: ca.Function, every: int, count: int) -> ca.Function:
         key = ("record", every, count)

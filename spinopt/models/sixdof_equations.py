@@ -58,7 +58,10 @@ class Stretched:
         return out
 
     def rate(self, t):
-        """d/dt [unit per s], piecewise constant (right-continuous), like ``Profile.rate``."""
+        """d/dt [unit per s], piecewise constant (right-continuous), like ``Profile.rate``;
+        ``t`` may be a ``StepSpan``: then the rate a fixed step sees (``step_rate``)."""
+        if isinstance(t, StepSpan):
+            return self.step_rate(t)
         if self.lookup is not None:
             profile, scale, inv_ts = self.lookup
             return scale * inv_ts * profile.rate(t * inv_ts)
@@ -66,6 +69,28 @@ class Stretched:
         for c, tk in self.hinges:
             out = out + c * ca.if_else(t >= tk, 1.0, 0.0)
         return out
+
+    def step_rate(self, span: "StepSpan"):
+        """The rate every stage of one fixed step sees.
+
+        A short table's breakpoints are all step boundaries (``sixdof_schedule``), so its rate at
+        the step's midpoint is the rate of the whole step. A long table's rows need not all be
+        boundaries: it gets its mean rate over the step, ``(P(t0 + h) - P(t0)) / h`` from the
+        values at the step's ends (which the stages compute anyway), so a row inside the step
+        costs a second-order error rather than the first-order one of a rate that jumps there.
+        """
+        if self.lookup is None:
+            return self.rate(span.t0 + 0.5 * span.h)
+        return (self(span.t0 + span.h) - self(span.t0)) * reciprocal(span.h)
+
+
+@dataclass(frozen=True)
+class StepSpan:
+    """One fixed step, ``[t0, t0 + h]`` (CasADi expressions): where a step's profile rates come
+    from (``Stretched.step_rate``)."""
+
+    t0: object
+    h: object
 
 
 @dataclass
@@ -142,9 +167,9 @@ class VehicleModel:
         """Mass properties, damping and moment at ``t`` [s]; profile rates at ``rate_time``.
 
         The rates (mdot, dI/dt in the mass-flow damping) jump at table breakpoints. A fixed step
-        passes its midpoint as ``rate_time`` so all its stages see one side of a breakpoint that
-        falls on a step boundary: evaluated at each stage time, the last stage of the step ending
-        on the breakpoint sees the next segment's rate, or not, by rounding of t, and the method
+        passes its ``StepSpan`` as ``rate_time`` so all its stages see one rate
+        (``Stretched.step_rate``): evaluated at each stage time, the last stage of the step ending
+        on a breakpoint sees the next segment's rate, or not, by rounding of t, and the method
         drops to first order (measured: sigma 3e-4 off at 5 steps a turn, halving per doubling).
         """
         rate_time = t if rate_time is None else rate_time

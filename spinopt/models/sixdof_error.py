@@ -1,0 +1,95 @@
+"""An estimate of the integration error of sigma, carried through a fixed-step burn.
+
+Dormand-Prince 5 has an embedded fourth-order solution on the same stages (and the stage at the
+step's end, the next step's first): their difference ``e`` estimates the local error of the
+fourth-order solution, and so bounds the fifth-order one's at the steps the 6-DOF takes. Each
+step's ``e`` is carried to burnout by how the motion propagates it (docs/models.md, the error
+estimate), to first order:
+
+- a velocity error stays as it is: nothing in the equations depends on the velocity;
+- an attitude error, a small rotation ``dtheta`` of the body, rotates everything the thrust adds
+  afterwards (the rotational motion does not depend on the attitude, and the thrust is fixed in
+  the body): ``dv = dtheta x (V_T(t_b) - V_T(t))``, ``V_T = v - g t`` the velocity the thrust
+  gave. Summed over steps this is ``A x V_T(t_b) - B`` with ``A = sum dtheta`` and
+  ``B = sum dtheta x V_T(t)``, both accumulated in the burn. A rotation about the roll axis
+  moves the velocity at second order only, and is left out;
+- a transverse rate error ``dw`` (complex, non-rolling axes) turns at the nutation rate ``n =
+  (I_x/I) p0`` and tilts the body by ``dw (e^{i n tau} - 1) / (i n)``, whose mean, ``dw / (-i n)``,
+  acts on the rest of the burn as an attitude error. Without spin it tilts the body by ``dw tau``,
+  on average ``dw tau_rem / 2`` over the time ``tau_rem`` left; ``dw / (2 / tau_rem - i n)``
+  joins both (jet damping, left out, would only shorten the tilt).
+
+The burnout velocity error ``dv`` then bounds sigma's by ``|dv_perp| / |v|``, its part across the
+velocity (a change of direction by that angle moves the angle from any fixed reference by at most
+as much). Errors of opposite sign cancel in the sums as the true errors do, turn after turn of the
+spin; the estimate is the fourth-order solution's error, so it exceeds the fifth-order one's, by
+a factor that grows as the step shrinks (measured: 1 to 10 at the default 5 steps a revolution).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+# Accumulators in the burn's folded state after [x; t] (dp5_nonrolling): the velocity errors
+# (3, reference axes), A (3) and B (3).
+N_ERROR = 9
+# The promised accuracy of sigma (docs/models.md): an estimate past TOLERANCE * max(sigma,
+# SIGMA_FLOOR) warns. Below SIGMA_FLOOR [rad] (about 0.2 arcsec) sigma is zero for every use of
+# it, and its relative error is not meaningful: there the estimate is held to an absolute
+# TOLERANCE * SIGMA_FLOOR = 1e-10 rad.
+TOLERANCE = 1e-4
+SIGMA_FLOOR = 1e-6
+
+
+def block_terms(steps: list, h, spin, rate_b, time_left, gravity, quat, velocity, t_end, acc):
+    """The accumulators after one block, from each step's ``(e_v, e_theta, e_w, turn)``.
+
+    ``e_v`` (3, reference axes) and ``e_w`` (complex pair, frame B) are embedded differences,
+    ``e_theta`` (pair) the embedded difference of the transverse rotation of frame A, ``turn`` the
+    pair turning frame B into frame A at the step's end. ``spin``, ``rate_b``: the block's frame
+    rates; ``time_left`` [s] from the block's middle to burnout; ``quat``, ``velocity``, ``t_end``:
+    frame A's quaternion, the velocity and the time at the block's end; ``acc``: the accumulators
+    before the block.
+    """
+    ev = [0.0, 0.0, 0.0]
+    ty, tz, wy, wz = 0.0, 0.0, 0.0, 0.0
+    for e_v, e_theta, e_w, turn in steps:
+        ev = [a + b for a, b in zip(ev, e_v)]
+        ty, tz = ty + e_theta[0], tz + e_theta[1]
+        # the rate error in frame A (non-rolling axes)
+        wy = wy + turn[0] * e_w[0] - turn[1] * e_w[1]
+        wz = wz + turn[0] * e_w[1] + turn[1] * e_w[0]
+    # mean tilt of a rate error: dw / (c - i n), c = 2 / tau_rem, n = p0 - rate_b
+    c = 2.0 / time_left
+    n = spin - rate_b
+    k = 2.0 / (2.0 * (c * c + n * n))
+    ty, tz = ty + k * (c * wy - n * wz), tz + k * (c * wz + n * wy)
+    # frame A's rotation (0, ty, tz) into reference axes: R(q) u
+    qw, qx, qy, qz = quat
+    s = 2.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
+    cx, cy, cz = qy * tz - qz * ty, -qx * tz, qx * ty
+    dx, dy, dz = qy * cz - qz * cy, qz * cx - qx * cz, qx * cy - qy * cx
+    theta = (s * (qw * cx + dx), ty + s * (qw * cy + dy), tz + s * (qw * cz + dz))
+    vt = [velocity[i] - gravity[i] * t_end for i in range(3)]
+    cross = (theta[1] * vt[2] - theta[2] * vt[1], theta[2] * vt[0] - theta[0] * vt[2],
+             theta[0] * vt[1] - theta[1] * vt[0])
+    return ca.vertcat(*[acc[i] + ev[i] for i in range(3)], *[acc[3 + i] + theta[i] for i in range(3)],
+                      *[acc[6 + i] + cross[i] for i in range(3)])
+
+
+def sigma_error(acc, xf, burn_end, gravity):
+    """The estimate of sigma's error at burnout [rad] from the accumulators ``acc`` (``N_ERROR``)
+    and the burnout state ``xf`` at ``burn_end`` [s] (CasADi expressions)."""
+    v = xf[3:6]
+    vt = v - ca.DM(gravity) * burn_end
+    dv = acc[0:3] + ca.cross(acc[3:6], vt) - acc[6:9]
+    vv = ca.sumsqr(v)
+    across = dv - (ca.dot(dv, v) / vv) * v
+    return ca.sqrt(ca.sumsqr(across) / vv)
+
+
+def allowed(sigma):
+    """The error the promised accuracy allows at ``sigma`` [rad]: ``TOLERANCE max(sigma, SIGMA_FLOOR)``."""
+    import numpy as np
+
+    return TOLERANCE * np.maximum(np.abs(sigma), SIGMA_FLOOR)
