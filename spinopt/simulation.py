@@ -120,6 +120,9 @@ class Sweep:
     problem: Problem | None = None
     gains: np.ndarray | None = None  # (n, 4) complex, linear model only
     peak_body_tilt: dict[str, np.ndarray] = field(default_factory=dict)  # surrogate -> [rad]
+    # sixdof -> each point's estimate of sigma's integration error [rad] (models.sixdof_error)
+    error: dict[str, np.ndarray] = field(default_factory=dict)
+    accuracy: dict[str, dict] = field(default_factory=dict)  # model -> its worst estimate (RunInfo keys)
 
     @property
     def models(self) -> tuple[str, ...]:
@@ -151,6 +154,9 @@ class Sweep:
             out["sigma_deg"] = {m: degrees(s) for m, s in self.sigma.items()}
         if self.peak_body_tilt:
             out["peak_body_tilt_deg"] = {m: degrees(s) for m, s in self.peak_body_tilt.items()}
+        for m, e in self.error.items():  # the worst point, and every point's estimate
+            out.setdefault("integration_error", {})[m] = {
+                **self.accuracy.get(m, {}), "estimate_rad": [_finite_or_none(float(x)) for x in e]}
         out["seconds"] = dict(self.seconds)
         if self.problem is not None:
             out["options"] = self.problem.vehicle.options()
@@ -242,6 +248,8 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     seconds: dict[str, float] = {}
     gains = None
     peaks: dict[str, np.ndarray] = {}
+    errors: dict[str, np.ndarray] = {}
+    accuracy: dict[str, dict] = {}
     total = len(spin_rates) * len(models)
     for k, spec in enumerate(specs):
         start = _time.perf_counter()
@@ -253,6 +261,9 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
         warnings += [w for w in res.warnings if w not in warnings]
         if res.peak_body_tilt is not None:
             peaks[spec.name] = np.asarray(res.peak_body_tilt)
+        if res.error is not None:
+            errors[spec.name] = np.asarray(res.error)
+            accuracy[spec.name] = {k: v for k, v in res.info.to_dict().items() if k.startswith("integration_error")}
         if spec.name == "linear":
             gains = res.gains
         seconds[spec.name] = _time.perf_counter() - start
@@ -262,4 +273,4 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     ok = not bad
     message = "ok" if ok else "non-finite sigma at " + ", ".join(
         f"{n} of {len(spin_rates)} spin rates ({m})" for m, n in bad.items())
-    return Sweep(spin_rates, sigma, ok, message, warnings, seconds, problem, gains, peaks)
+    return Sweep(spin_rates, sigma, ok, message, warnings, seconds, problem, gains, peaks, errors, accuracy)

@@ -41,6 +41,11 @@ class RunInfo:
     segments: int | None = None  # linear: segments of the closed-form scheme
     gains: np.ndarray | None = None  # linear: per-disturbance complex gains (4,) [rad per SI unit]
     fit: Any = None  # r110: the R110Fit (fitted constants and the options that made them)
+    # sixdof rk: the estimate of sigma's integration error [rad] (the worst relative one over a
+    # sweep's points), relative to max(sigma, its floor) (models.sixdof_error), and how it was made
+    error_estimate: float | None = None
+    error_relative: float | None = None
+    error_method: str | None = None  # "embedded" (dp5_nonrolling) or "step doubling" (rk4)
 
     def to_dict(self) -> dict:
         """Plain data: numbers and strings; the R-110 constants flattened (``R110Fit.as_dict``)."""
@@ -49,6 +54,10 @@ class RunInfo:
             value = getattr(self, key)
             if value is not None:
                 out[key] = value
+        if self.error_method is not None:
+            out["integration_error_estimate_rad"] = self.error_estimate
+            out["integration_error_estimate_relative"] = self.error_relative
+            out["integration_error_method"] = self.error_method
         if self.gains is not None:
             out["gains"] = {"real": np.real(self.gains).tolist(), "imag": np.imag(self.gains).tolist(),
                             "unit": "rad per SI unit of each disturbance"}
@@ -108,6 +117,7 @@ class ModelSweep:
     peak_angle_of_attack: np.ndarray | None = None
     gains: np.ndarray | None = None
     info: RunInfo = field(default_factory=RunInfo)
+    error: np.ndarray | None = None  # sixdof: each point's estimate of sigma's integration error [rad]
 
 
 def history_points(spin_rate: float, burn_time: float, n_points: int | None) -> tuple[int, list[str]]:

@@ -29,16 +29,19 @@ a factor that grows as the step shrinks (measured: 1 to 10 at the default 5 step
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
 
 # Accumulators in the burn's folded state after [x; t] (dp5_nonrolling): the velocity errors
 # (3, reference axes), A (3) and B (3).
 N_ERROR = 9
 # The promised accuracy of sigma (docs/models.md): an estimate past TOLERANCE * max(sigma,
-# SIGMA_FLOOR) warns. Below SIGMA_FLOOR [rad] (about 0.2 arcsec) sigma is zero for every use of
-# it, and its relative error is not meaningful: there the estimate is held to an absolute
-# TOLERANCE * SIGMA_FLOOR = 1e-10 rad.
+# SIGMA_FLOOR) warns. Below SIGMA_FLOOR [rad] (0.057 deg, a tenth of the smallest pointing
+# tolerances in use) a relative error says nothing about the pointing, and sigma is held to an
+# absolute TOLERANCE * SIGMA_FLOOR = 1e-7 rad (6e-6 deg) instead. (With a floor of 1e-6 rad the
+# Monte Carlo example warned on 1 % of its samples, all with sigma near 0.01 deg, whose true
+# errors, 3e-9 to 1e-8 rad against CVODES, were 3e-5 to 6e-5 of sigma.)
 TOLERANCE = 1e-4
-SIGMA_FLOOR = 1e-6
+SIGMA_FLOOR = 1e-3
 
 
 def block_terms(steps: list, h, spin, rate_b, time_left, gravity, quat, velocity, t_end, acc):
@@ -88,8 +91,33 @@ def sigma_error(acc, xf, burn_end, gravity):
     return ca.sqrt(ca.sumsqr(across) / vv)
 
 
-def allowed(sigma):
-    """The error the promised accuracy allows at ``sigma`` [rad]: ``TOLERANCE max(sigma, SIGMA_FLOOR)``."""
-    import numpy as np
 
-    return TOLERANCE * np.maximum(np.abs(sigma), SIGMA_FLOOR)
+
+def relative(sigma, error):
+    """``error / max(|sigma|, SIGMA_FLOOR)``, the estimate relative to sigma with its floor
+    (arrays or floats; NaN where there is no estimate); the promise is ``relative <= TOLERANCE``."""
+    return np.asarray(error, dtype=float) / np.maximum(np.abs(np.asarray(sigma, dtype=float)), SIGMA_FLOOR)
+
+
+def worst(sigma, error) -> tuple[float, float] | None:
+    """``(error [rad], relative)`` of the sample whose relative estimate is largest, or None when
+    no sample has an estimate."""
+    rel = np.atleast_1d(relative(sigma, error))
+    if not np.isfinite(rel).any():
+        return None
+    k = int(np.nanargmax(rel))
+    return float(np.atleast_1d(error)[k]), float(rel[k])
+
+
+def warning(sigma, error, where: str = "") -> str | None:
+    """The warning when an estimate passes the promised accuracy (``TOLERANCE`` relative, an
+    absolute ``TOLERANCE * SIGMA_FLOOR`` below ``SIGMA_FLOOR``), else None. ``where``: which
+    samples, e.g. " at 3 of 60 spin rates"."""
+    rel = np.atleast_1d(relative(sigma, error))
+    bad = rel > TOLERANCE
+    if not bad.any():
+        return None
+    err, rel_max = worst(sigma, error)
+    return (f"the 6-DOF's integration-error estimate reaches {err:.2g} rad, {rel_max:.2g} of sigma"
+            f"{where}, past the promised {TOLERANCE:g} relative (an absolute {TOLERANCE * SIGMA_FLOOR:g} "
+            f"rad where sigma is below {SIGMA_FLOOR:g} rad): raise steps_per_revolution")

@@ -16,9 +16,10 @@ from ..errors import SpinoptError
 from ..options import INTEGRATORS, SIXDOF_METHOD, STEPS_PER_REVOLUTION
 from ..vehicle import Disturbances, Vehicle, check_vehicle
 from .reference import undisturbed_velocity
+from . import sixdof_error
 from .results import ModelRun, ModelSweep, RunInfo
 from .sixdof import (
-    MAX_RECORDED_STEPS, MAX_STEPS, STATE_NAMES, _round_steps, check_method, cvodes_integrator,
+    BLOCK_STEPS, MAX_RECORDED_STEPS, MAX_STEPS, STATE_NAMES, _round_steps, check_method, cvodes_integrator,
     initial_state, sixdof_model, steps_for_burn, trajectory_outputs,
 )
 
@@ -94,18 +95,20 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
         n = int(steps_for_burn(vehicle, params, method=method, steps_per_revolution=spr)[0])
     _check_work(np.array([n]), vehicle, method)
     start = time.perf_counter()
-    compiled = None
+    compiled, error = None, {}
     if integrator == "rk":
         if method == "dp5_nonrolling" and steps is None:
             n = max(n, _round_steps(RECORDED_STEPS_PER_REVOLUTION * p0 * vehicle.burn_time / (2 * math.pi)))
             _check_work(np.array([n]), vehicle, method)  # the recording's finer steps count too
-        every = max(1, math.ceil(n / MAX_RECORDED_STEPS))
-        n = every * math.ceil(n / every)
         sim = sixdof_model(vehicle, tuple(gravity), compile, method)
+        taken = sim.schedule(n).steps
+        _check_work(np.array([taken]), vehicle, method)
+        every = max(1, math.ceil(taken / MAX_RECORDED_STEPS))
         if sim.warning:
             warnings.append(sim.warning)
-        t, states = sim.record(params, n, every=every)
+        t, states, estimate = sim.record(params, n, every=every, with_error=True)
         compiled = sim.compiled
+        resolution, n = n, taken
     else:
         t, states = _cvodes_record(vehicle, gravity, params, n)
     seconds = time.perf_counter() - start
@@ -116,11 +119,34 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
         warnings.append(f"quaternion norm drifted by {drift:.1e} (limit {QUATERNION_DRIFT_LIMIT:g}): "
                         "the step is too coarse for this motion; raise steps_per_revolution")
     problem = blow_up(t, states)
+    if integrator == "rk":
+        error = _error_info(sim, params, resolution, float(out["sigma"][-1]), estimate)
     if problem:
         warnings.append(problem)
+    elif error.get("error_estimate") is not None:
+        note = sixdof_error.warning(out["sigma"][-1], error["error_estimate"])
+        if note:
+            warnings.append(note)
     return ModelRun("sixdof", p0, out, float(out["sigma"][-1]), tuple(warnings),
                     RunInfo(seconds=seconds, integrator=integrator, steps=n, compiled=compiled,
-                            method=method if integrator == "rk" else None))
+                            method=method if integrator == "rk" else None, **error))
+
+
+def _error_info(sim, params: np.ndarray, n: int, sigma: float, estimate: float) -> dict:
+    """The ``RunInfo`` fields of sigma's integration-error estimate: dp5_nonrolling's embedded
+    one, or for rk4 step doubling against a burn at half the resolution, ``|sigma(n) -
+    sigma(n/2)| / ((N/N_half)^4 - 1)`` with ``N`` the steps each took (RK4's fourth order)."""
+    if sim.error_states:
+        method = "embedded"
+    else:
+        coarse = _round_steps(n / 2, BLOCK_STEPS)
+        ratio = sim.schedule(n).steps / sim.schedule(coarse).steps
+        estimate = abs(sigma - sim.sigma_final(params, coarse)) / (ratio**4 - 1.0)
+        method = "step doubling"
+    if not math.isfinite(estimate):
+        return {}
+    rel = float(sixdof_error.relative(sigma, estimate))
+    return {"error_estimate": float(estimate), "error_relative": rel, "error_method": method}
 
 
 def _cvodes_record(vehicle: Vehicle, gravity, params: np.ndarray, n: int):
@@ -161,11 +187,12 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
     sim = sixdof_model(vehicle, tuple(gravity), compile, method)
     if sim.warning:
         warnings.append(sim.warning)
-    sigma, drift = np.empty(len(p)), np.empty(len(p))
+    sigma, drift, error = np.empty(len(p)), np.empty(len(p)), np.empty(len(p))
     chunk = max(64, len(p) // 8)  # a few calls, so a terminal shows progress
     for k in range(0, len(p), chunk):
         burnt = sim.batch(params[k:k + chunk], threads=threads, steps_per_revolution=spr)
         sigma[k:k + chunk] = burnt.sigma
+        error[k:k + chunk] = burnt.error
         drift[k:k + chunk] = np.abs(np.linalg.norm(burnt.xf[:, 6:10], axis=1) - 1.0)
         if progress:
             progress(min(k + chunk, len(p)), len(p))
@@ -179,6 +206,15 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
         warnings.append(f"the burn blew up at {int(bad.sum())} of {len(p)} spin rates (from "
                         f"{p[bad].min() * 60 / (2 * math.pi):.4g} rpm): run spinopt simulate at one "
                         "of them to see where and why")
+    past = sixdof_error.relative(sigma, error) > sixdof_error.TOLERANCE
+    note = sixdof_error.warning(sigma[~bad], error[~bad], f" at {int(past.sum())} of {len(p)} spin rates")
+    if note:
+        warnings.append(note)
+    worst = sixdof_error.worst(sigma[~bad], error[~bad])
+    accuracy = {} if worst is None else {
+        "error_estimate": worst[0], "error_relative": worst[1],
+        "error_method": "embedded" if sim.error_states else "step doubling"}
     return ModelSweep("sixdof", p, sigma, tuple(warnings),
                       info=RunInfo(seconds=time.perf_counter() - start, integrator="rk",
-                                   compiled=sim.compiled, method=method))
+                                   compiled=sim.compiled, method=method, **accuracy),
+                      error=error)

@@ -98,21 +98,22 @@ class SixDofEngine:
 
 
 def evaluate_sixdof(engine: SixDofEngine, params: np.ndarray, scales: np.ndarray, *,
-                    threads: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """Burnout states of many samples: ``xf`` (n, 13) [SI, reference axes, body rates] and the
-    step count each ran with (n,). ``params`` (n, 9) in ``PARAM_NAMES`` order, ``scales`` (n, 7)
-    in ``SCALE_NAMES`` order. The one place the Monte Carlo runs burns: ``SixDof.batch``, where a
-    sample's step count depends on that sample only, so its result does not depend on the batch
-    it came in. A sample past the 6-DOF's work bound (``MAX_STEPS``) is not run: its row is NaN,
-    its step count the one it would need."""
+                    threads: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Burnout states of many samples: ``xf`` (n, 13) [SI, reference axes, body rates], the
+    resolution each ran at (n,; ``SixDof.schedule``) and the estimate of each sigma's integration
+    error (n,) [rad] (``models.sixdof_error``). ``params`` (n, 9) in ``PARAM_NAMES`` order,
+    ``scales`` (n, 7) in ``SCALE_NAMES`` order. The one place the Monte Carlo runs burns:
+    ``SixDof.batch``, where a sample's step count depends on that sample only, so its result does
+    not depend on the batch it came in. A sample past the 6-DOF's work bound (``MAX_STEPS``) is
+    not run: its row is NaN, its step count the one it would need."""
     n = len(params)
-    xf = np.full((n, N_STATES), np.nan)
+    xf, error = np.full((n, N_STATES), np.nan), np.full(n, np.nan)
     steps = engine.steps(params, scales)
     run = np.flatnonzero(steps <= MAX_STEPS)
     if len(run):
         burnt = engine.model().batch(params[run], scales[run], threads=threads)
-        xf[run], steps[run] = burnt.xf, burnt.steps
-    return xf, steps
+        xf[run], steps[run], error[run] = burnt.xf, burnt.steps, burnt.error
+    return xf, steps, error
 
 
 def undisturbed_velocity(vehicle: Vehicle, gravity, scales: np.ndarray) -> np.ndarray:
@@ -309,7 +310,7 @@ def input_columns(inputs: Inputs, nominal_spin: float) -> dict[str, np.ndarray]:
 
 
 OUTPUT_COLUMNS = ("status", "reason", "sigma", "gamma", "lambda", "speed", "steps", "linear_sigma",
-                  "peak_body_tilt_bound", "validity_tier")
+                  "peak_body_tilt_bound", "validity_tier", "integration_error")
 
 
 @dataclass
@@ -354,7 +355,7 @@ class ChunkEvaluator:
         reason = screen(self.problem.vehicle, inputs)
         status = np.where(reason > 0, REJECTED, OK).astype(np.int8)
         out = {k: np.full(n, np.nan) for k in ("sigma", "gamma", "lambda", "speed", "linear_sigma",
-                                              "peak_body_tilt_bound")}
+                                              "peak_body_tilt_bound", "integration_error")}
         out["steps"] = np.zeros(n, dtype=np.int64)
         out["validity_tier"] = np.full(n, -1, dtype=np.int8)
         messages: list[str] = []
@@ -383,12 +384,13 @@ class ChunkEvaluator:
         params = sub.params(self.nominal_spin)
         raised = np.zeros(len(out["sigma"]), bool)
         try:
-            xf, steps = evaluate_sixdof(self.sixdof, params, sub.scales, threads=self.threads)
+            xf, steps, error = evaluate_sixdof(self.sixdof, params, sub.scales, threads=self.threads)
         except Exception as exc:  # isolate the samples that raise: the rest of the chunk still runs
             xf, steps = np.full((len(rows), N_STATES), np.nan), np.zeros(len(rows), dtype=np.int64)
+            error = np.full(len(rows), np.nan)
             for k in range(len(rows)):
                 try:
-                    xf[k], steps[k] = (a[0] for a in evaluate_sixdof(
+                    xf[k], steps[k], error[k] = (a[0] for a in evaluate_sixdof(
                         self.sixdof, params[k:k + 1], sub.scales[k:k + 1], threads=1))
                 except Exception as exc_k:
                     raised[rows[k]] = True
@@ -402,6 +404,7 @@ class ChunkEvaluator:
         for k in ("sigma", "gamma", "lambda", "speed"):
             out[k][rows] = angles[k]
         out["steps"][rows] = steps
+        out["integration_error"][rows] = error
         out["_raised"] = raised
 
 

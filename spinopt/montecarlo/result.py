@@ -176,7 +176,8 @@ class MonteCarloResult:
     ``<name>_scale`` factors), ``status`` (0 ok, 1 rejected, 2 failed) with its ``reason``
     (``REASONS``), ``sigma``, ``gamma`` and ``lambda`` at burnout (R-110 eq. A14), ``speed``
     [m/s], ``steps`` (6-DOF), ``linear_sigma``, ``peak_body_tilt_bound`` (the linear model's bound
-    on the peak body tilt, all responses aligned) and ``validity_tier``. ``statistics`` are the sign-off numbers.
+    on the peak body tilt, all responses aligned), ``validity_tier`` and ``integration_error``
+    (the 6-DOF's estimate of sigma's [rad], ``models.sixdof_error``). ``statistics`` are the sign-off numbers.
     """
 
     success: bool
@@ -240,6 +241,23 @@ class MonteCarloResult:
     def spin_rate_rpm(self) -> float:
         return self.spin_rate / RPM
 
+    def integration_error(self) -> dict | None:
+        """The 6-DOF's estimates of sigma's integration error over the ok samples
+        (``models.sixdof_error``): the worst relative one (``estimate_rad``, ``relative``) and how
+        many samples pass the promised ``tolerance``; None without estimates (the linear model)."""
+        from ..models import sixdof_error
+
+        err = self.columns.get("integration_error")
+        ok = self.status == 0
+        if err is None or not ok.any():
+            return None
+        worst = sixdof_error.worst(self.sigma[ok], err[ok])
+        if worst is None:
+            return None
+        past = int(np.count_nonzero(sixdof_error.relative(self.sigma[ok], err[ok]) > sixdof_error.TOLERANCE))
+        return {"estimate_rad": worst[0], "relative": worst[1], "tolerance": sixdof_error.TOLERANCE,
+                "sigma_floor_rad": sixdof_error.SIGMA_FLOOR, "samples_past_tolerance": past}
+
     def to_dict(self) -> dict:
         """Plain data for JSON: angles in deg where the key says so, statistics only (not the
         per-sample arrays, which ``--out`` writes as Parquet)."""
@@ -268,6 +286,9 @@ class MonteCarloResult:
             out["exceedance"] = {"tolerance_deg": math.degrees(s.tolerance), "probability": e.estimate,
                                  "interval": list(e.interval), "upper": e.upper,
                                  "exceedances": e.exceedances, "meets_tolerance": s.meets_tolerance}
+        accuracy = self.integration_error()
+        if accuracy is not None:
+            out["integration_error"] = accuracy
         if self.sensitivity is not None:
             out["sensitivity"] = dict(self.sensitivity.shares)
             out["sensitivity_detail"] = self.sensitivity.to_dict()

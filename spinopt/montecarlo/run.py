@@ -69,7 +69,7 @@ def _failed_chunk(evaluator: ChunkEvaluator, start: int, stop: int, message: str
     cols = input_columns(inputs, evaluator.nominal_spin)
     cols.update(status=np.full(n, FAILED, np.int8), reason=np.full(n, 7, np.int8),
                 **{k: np.full(n, np.nan) for k in ("sigma", "gamma", "lambda", "speed", "linear_sigma",
-                                                   "peak_body_tilt_bound")},
+                                                   "peak_body_tilt_bound", "integration_error")},
                 steps=np.zeros(n, np.int64), validity_tier=np.full(n, -1, np.int8))
     return Chunk(start, stop, cols, [f"samples {start} to {stop - 1}: {message}"], 0.0)
 
@@ -360,6 +360,29 @@ def _linear_extension(evaluator: ChunkEvaluator, columns: dict, n: int, total: i
     return np.concatenate(sig), np.concatenate(status)
 
 
+def _accuracy_warnings(sigma: np.ndarray, error: np.ndarray, stats) -> list[str]:
+    """The 6-DOF's error estimates where the sign-off rests on them: the samples at or above the
+    percentile estimate, and those whose estimate could carry them across the tolerance (every
+    sample's worst estimate is in ``MonteCarloResult.integration_error`` all the same)."""
+    from ..models import sixdof_error
+
+    if stats is None:
+        return []
+    tail = sigma >= stats.percentile_estimate
+    out = []
+    note = sixdof_error.warning(sigma[tail], error[tail], f" on {int(tail.sum())} samples at or above "
+                                "the percentile estimate")
+    if note:
+        out.append(note)
+    if stats.tolerance is not None:
+        close = np.abs(sigma - stats.tolerance) <= error
+        if close.any():
+            out.append(f"{int(close.sum())} samples are within their integration-error estimate of the "
+                       "tolerance, so the exceedance count may be off by as many: raise "
+                       "steps_per_revolution")
+    return out
+
+
 def _run_warnings(problem: Problem, model: str, columns: dict, stats) -> list[str]:
     out = []
     if not columns:
@@ -390,6 +413,8 @@ def _run_warnings(problem: Problem, model: str, columns: dict, stats) -> list[st
                    "than every sample")
     if stats is not None and stats.percentile_upper_bound is None:
         out.append(stats.bound.upper_order.message)
+    if ok.any() and "integration_error" in columns:
+        out += _accuracy_warnings(columns["sigma"][ok], columns["integration_error"][ok], stats)
     return out
 
 

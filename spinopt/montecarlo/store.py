@@ -50,7 +50,8 @@ def column_units() -> dict[str, str]:
     units.update(status="0 ok, 1 rejected, 2 failed", reason="code (manifest reasons)", sigma="rad",
                  gamma="rad", **{"lambda": "rad"}, speed="m/s", steps="1", linear_sigma="rad",
                  peak_body_tilt_bound="rad (linear model, all responses aligned)",
-                 validity_tier="0 none, 1 minor, 2 major, 3 invalid (-1 not evaluated)")
+                 validity_tier="0 none, 1 minor, 2 major, 3 invalid (-1 not evaluated)",
+                 integration_error="rad (6-DOF estimate of sigma's, models.sixdof_error)")
     return units
 
 
