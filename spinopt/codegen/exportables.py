@@ -19,7 +19,8 @@ from ..design.nlp import design_function
 from ..models import linear
 from ..models.sixdof import (
     BLOCK_STEPS, DEFAULT_STEPS_PER_REVOLUTION, N_PARAMS, N_STATES, STATE_NAMES, STATE_UNITS,
-    block_function, initial_state, reference_velocity, rhs_function, sigma_of_velocity, steps_for,
+    block_function, boundary_times, initial_state, reference_velocity, rhs_function, sigma_of_velocity,
+    step_schedule, steps_for,
 )
 from ..problem import DEFAULT_SPIN_RATE_RANGE, Problem
 from ..units import RPM
@@ -173,7 +174,12 @@ def _burn_exportable(problem: Problem, prefix: str, n_steps: int, steps_per_revo
     block = block_function(vehicle, problem.gravity, BLOCK_STEPS, method="rk4", scaled=False,
                            name=prefix + "rk4_block")
     x0, p = ca.MX.sym("x0", N_STATES), ca.MX.sym("params", N_PARAMS)
-    xt = block.fold(n_steps // BLOCK_STEPS)(ca.vertcat(x0, 0), vehicle.burn_time / n_steps, p)
+    # The steps of spinopt's own burn (models.sixdof_schedule): t_b / n_steps, with the profiles'
+    # breakpoints as step boundaries; one fold (a C loop) per run of equal steps.
+    schedule = step_schedule(vehicle, n_steps, BLOCK_STEPS)
+    xt = ca.vertcat(x0, 0)
+    for n, h in schedule.runs:
+        xt = block.fold(n // BLOCK_STEPS)(xt, h, p)
     xf = xt[:N_STATES]
     ref = reference_velocity(vehicle, problem.gravity)
     burn = _dense_function(prefix + "burn", [x0, p], [xf, sigma_of_velocity(xf[3:6], ref)],
@@ -202,12 +208,26 @@ def _burn_exportable(problem: Problem, prefix: str, n_steps: int, steps_per_revo
          Port("sigma_final", (1, 1), "rad", None,
                "angle between the burnout velocity and the undisturbed one (+x without gravity; "
                "R-110 eq. A14)")],
-        f"fixed-step RK4 burn over {vehicle.burn_time:g} s in {n_steps} steps "
-        f"(blocks of {BLOCK_STEPS}); valid up to {validity['spin_rate_range_rpm'][1]:.4g} rpm",
+        f"fixed-step RK4 burn over {vehicle.burn_time:g} s in {schedule.steps} steps "
+        f"(blocks of {BLOCK_STEPS}, steps of at most {vehicle.burn_time / n_steps:.4g} s with the "
+        f"profiles' breakpoints on step boundaries); valid up to "
+        f"{validity['spin_rate_range_rpm'][1]:.4g} rpm",
         sample, helpers=[helper],
-        extra={"steps": n_steps, "block_steps": BLOCK_STEPS, "step_size": vehicle.burn_time / n_steps,
-               "burn_time": vehicle.burn_time, "validity": validity},
-        float_steps=n_steps, float_gain=5.0)
+        extra={"steps": schedule.steps, "resolution": n_steps, "block_steps": BLOCK_STEPS,
+               "step_size": vehicle.burn_time / n_steps, "burn_time": vehicle.burn_time,
+               "schedule": {
+                   "runs": [{"steps": n, "step_size": h} for n, h in schedule.runs],
+                   "breakpoints": list(boundary_times(vehicle)) if not schedule.uniform else [],
+                   "rule": ("runs of equal steps between the breakpoints of the thrust, of the short "
+                            "tables, of tables whose rates the equations take and of large kinks of "
+                            "the others (spinopt.models.sixdof_schedule), each stretch in whole blocks "
+                            f"of steps no longer than t_b / {n_steps}, so RK4 keeps its order on a "
+                            "piecewise-linear curve; one run of equal steps without breakpoints "
+                            "inside the burn")},
+               "integration_error": ("not estimated in the exported burn (RK4 has no embedded pair); "
+                                     "spinopt simulate --method rk4 estimates it by step doubling"),
+               "validity": validity},
+        float_steps=schedule.steps, float_gain=5.0)
 
 
 def _sigma_exportable(problem: Problem, prefix: str, spin_rate: float | None = None) -> Exportable:

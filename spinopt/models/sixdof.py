@@ -60,7 +60,7 @@ from .lanes import deinterleave, interleave, lanes_source
 from .reference import angle_between, speed_gain
 from .sixdof_schedule import (  # noqa: F401  (re-exported: the step rule is part of this module's interface)
     BLOCK_STEPS, DEFAULT_METHOD, METHODS, MIN_STEPS, Schedule, _as_rows, _bucket, _floor, _round_steps,
-    check_method, spin_bound, step_schedule, steps_for, steps_for_burn, transverse_rate_bound,
+    boundary_times, check_method, spin_bound, step_schedule, steps_for, steps_for_burn, transverse_rate_bound,
 )
 from .sixdof_error import N_ERROR, block_terms, sigma_error
 from .sixdof_equations import (  # noqa: F401  (the scale tables are part of this module's interface)
