@@ -168,10 +168,13 @@ def _nonrolling_steps(model: VehicleModel, tableau: rk.Tableau, steps: int, t, x
         stages = [] if end is not None else None
         x = rk.step(tableau, f, t, x, h, stages)
         if end is not None:
-            # The stage at the step's end, as the next step's first (its rates over the next
-            # step): ca.cse merges the two, so only a block's last step pays for it.
+            # The stage at the step's end. Inside the block it is the next step's first (with
+            # the next step's rates, the same segment's: breakpoints fall between blocks), and
+            # ca.cse merges the two; the block's last step takes its own rates, which a
+            # breakpoint at the block's end does not change.
             ta, tb = turns_a[j][end], turns_b[j][end]
-            last = nonrolling_rhs(model, t + h, x, ta, tb, rate_b, StepSpan(t + h, h))
+            span = StepSpan(t + h, h) if j + 1 < steps else StepSpan(t, h)
+            last = nonrolling_rhs(model, t + h, x, ta, tb, rate_b, span)
             e = rk.embedded_difference(tableau, stages, h, last)
             if errors is not None:
                 errors.append((e, x, t + h))
