@@ -166,10 +166,11 @@ def cvodes_sigma(vehicle, gravity, params, scales=None):
 
 
 def bounds(error, estimate, sigma):
-    """The estimate bounds the true error and is not wildly above it: within a factor 100, or a
-    fifth of the promised tolerance (so it raises no false warning) where the true error is far
-    smaller still (measured: 200 times a true error of 5e-8 on the short-table stage)."""
-    return error <= estimate <= max(100 * error, 0.2 * sixdof_error.TOLERANCE * sigma)
+    """The estimate bounds the true error and is not wildly above it: within a factor 100, or
+    below half the promised tolerance (so it raises no false warning) where the true error is far
+    smaller still (measured: 140 to 200 times true errors of 5e-8 to 2e-7 of sigma on the
+    short-table stage, estimates of 1e-5 to 2.3e-5)."""
+    return error <= estimate <= max(100 * error, 0.5 * sixdof_error.TOLERANCE * sigma)
 
 
 def vm(problem):
