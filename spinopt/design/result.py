@@ -25,6 +25,10 @@ class SolverStats:
     ipopt_status: str = ""  # IPOPT's return status of the last solve
     sixdof_burns: int = 0  # 6-DOF burns of the verification
     scan_points: int = 0  # spins of the ripple-resolving scan grid
+    # the worst of those burns' estimates of sigma's integration error [rad], and relative to
+    # max(sigma, its floor) (models.sixdof_error); None without a verification
+    sixdof_integration_error_estimate_rad: float | None = None
+    sixdof_integration_error_estimate_relative: float | None = None
 
 
 @dataclass(frozen=True)

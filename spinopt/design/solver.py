@@ -18,6 +18,7 @@ import numpy as np
 from ..checks import check_whole_number
 from ..errors import SpinoptError
 from ..models.linear import combine, peak_tilt_bound
+from ..models import sixdof_error
 from ..models.validity import point_warnings
 from ..problem import Problem
 from ..units import RPM
@@ -82,15 +83,23 @@ class _DesignRun:
         return point
 
     def design(self, success: bool, message: str, **fields) -> Design:
+        worst = self.check.worst_error if self.check else None
+        if worst is not None and worst[1] > sixdof_error.TOLERANCE:
+            note = (f"the 6-DOF check's integration-error estimate reaches {worst[0]:.2g} rad, "
+                    f"{worst[1]:.2g} of sigma, past the promised {sixdof_error.TOLERANCE:g}")
+            if note not in self.warnings:
+                self.warnings.append(note)
         return Design(success=success, message=message, find=self.spec.find, combine=self.spec.combine,
                       surrogate=self.model.name, pointing_tolerance=self.setup.tol,
                       warnings=self.warnings, problem=self.problem, history=self.history,
                       corrections=_by_name(self.corr), **fields)
 
     def stats(self, point: SurrogatePoint | None, solves: int) -> SolverStats:
+        worst = self.check.worst_error if self.check else None
         return SolverStats(self.nlp_iters, solves,
                            point.nlp.iterations if point else 0, point.nlp.status if point else "",
-                           self.check.burns if self.check else 0, len(self.grid))
+                           self.check.burns if self.check else 0, len(self.grid),
+                           *(worst if worst is not None else (None, None)))
 
     def timings(self, report_seconds: float = 0.0) -> DesignTimings:
         return DesignTimings(self.t_sur, self.setup_seconds, self.t_six, report_seconds,

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from ..models import sixdof_error
 from ..models.sixdof import reference_velocity, sixdof_model
 from ..options import SIXDOF_METHOD
 from ..problem import Problem
@@ -36,12 +37,16 @@ class SixDofCheck:
         self.sim = sixdof_model(problem.vehicle, tuple(problem.gravity), compile, SIXDOF_METHOD)
         self.reference = reference_velocity(problem.vehicle, problem.gravity)
         self.burns = 0
+        self.worst_error: tuple[float, float] | None = None  # (estimate [rad], relative)
 
     def _burn(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Deviation of the burnout velocity from the undisturbed one, (vy + i vz) / |v_u| [rad]
         to first order, and sigma [rad], for parameter rows (n, 9)."""
         out = self.sim.batch(rows, bucket=False)  # each at its own count, as simulate runs it
         self.burns += len(rows)
+        worst = sixdof_error.worst(out.sigma, out.error)
+        if worst is not None and (self.worst_error is None or worst[1] > self.worst_error[1]):
+            self.worst_error = worst
         ref = np.array(self.reference).ravel()
         dv = out.xf[:, 3:6] - ref
         return (dv[:, 1] + 1j * dv[:, 2]) / float(np.linalg.norm(ref)), out.sigma
