@@ -37,7 +37,8 @@ sys.path.insert(0, str(ROOT))
 
 from spinopt import load_problem  # noqa: E402
 from spinopt.models import runge_kutta as rk  # noqa: E402
-from spinopt.native import DEFAULT_FLAGS, compile_functions, simd_flags  # noqa: E402
+from spinopt.models.lanes import lanes_source  # noqa: E402
+from spinopt.native import DEFAULT_FLAGS, compile_functions, compile_source, simd_flags, simd_lanes  # noqa: E402
 from spinopt.models.sixdof import (  # noqa: E402
     N_PARAMS, N_SCALES, N_STATES, NOMINAL_SCALES, SixDof,
     custom_block_function, cvodes_integrator, initial_state, sigma_of_velocity, steps_for,
@@ -148,6 +149,33 @@ def fold_burn(block: ca.Function, block_steps: int, vehicle, n_steps: int) -> ca
         args.append(ca.DM(NOMINAL_SCALES))
     xf = block.fold(n_steps // block_steps)(*args)[:N_STATES]
     return ca.Function("burn", [x0, p], [xf, sigma_of_velocity(xf[3:6])])
+
+
+LANE_GROUPS = 16  # lane groups a timed lane-block batch maps over
+
+
+def lane_batches(vehicle, params, n):
+    """The dp5_nonrolling lane block with and without the error estimate, each folded over ``n``
+    uniform steps and mapped over ``LANE_GROUPS`` groups on one thread: the estimate's cost in
+    the batched burn, timed in the same run."""
+    lanes, flags = simd_lanes()
+    out = {}
+    for estimate in (False, True):
+        block = custom_block_function(vehicle, (0.0, 0.0, 0.0), 4, tableau=rk.DP5, frames="nonrolling",
+                                      name=f"bench_lane_block{int(estimate)}", estimate=estimate)
+        name = f"bench_lanes{int(estimate)}"
+        library, _ = compile_source(lanes_source(block, lanes, name), name, flags=DEFAULT_FLAGS + flags)
+        width = block.size1_in(0)
+        xt, h = ca.MX.sym("xt", width * lanes), ca.MX.sym("h", lanes)
+        p, s = ca.MX.sym("p", N_PARAMS * lanes), ca.MX.sym("s", N_SCALES * lanes)
+        folded = ca.external(name, str(library)).fold(n // 4)
+        mapped = ca.Function("f", [xt, h, p, s], [folded(xt, h, p, s)]).map(LANE_GROUPS, "thread", 1)
+        x0 = np.concatenate([np.array(initial_state(vehicle, ca.DM(params))).ravel(), np.zeros(width - N_STATES)])
+        args = [np.tile(np.repeat(x0, lanes)[:, None], (1, LANE_GROUPS)),
+                np.full((lanes, LANE_GROUPS), vehicle.burn_time / n),
+                np.tile(np.repeat(params, lanes)[:, None], (1, LANE_GROUPS)), np.ones((N_SCALES * lanes, LANE_GROUPS))]
+        out[estimate] = lambda f=mapped, a=args: f(*a)
+    return out
 
 
 class Variant:
@@ -290,6 +318,13 @@ def main():
             baked_burn = baked.burn(n)
             add("dp5_nonrolling, scales baked in", "dp5 baked", lambda b=baked_burn: b(x0, params),
                 float(baked_burn(x0, params)[1]), "block without the scale inputs: the cost of the scales")
+            bare = Variant(veh, "", rk.DP5, "nonrolling", 5).burn(n)
+            add("dp5_nonrolling, no error estimate", "dp5 bare", lambda b=bare: b(x0, params),
+                float(bare(x0, params)[1]), "the block without the embedded estimate: the cost of the estimate")
+            for estimate, lane_batch in lane_batches(veh, params, n).items():
+                add(f"dp5_nonrolling, lane block x {LANE_GROUPS}, {'with' if estimate else 'without'} "
+                    "the estimate", f"lanes{estimate}", lane_batch, None,
+                    f"{LANE_GROUPS} groups of SIMD lanes, one thread, time per sample")
             t0 = time.perf_counter()
             sim.lanes()
             compile_seconds[f"{method} lane block"] = time.perf_counter() - t0
@@ -327,6 +362,8 @@ def main():
     seconds = interleaved_minimum(runs, rounds=20)
     for k in [k for k in seconds if k.startswith("batch")]:
         seconds[k] /= BATCH
+    for k in [k for k in seconds if k.startswith("lanes")]:
+        seconds[k] /= LANE_GROUPS * simd_lanes()[0]
     load1 = os.getloadavg()
 
     print(f"6-DOF burn, {problem.name}, 120 rpm, thrust misalignment 0.1 deg")
@@ -336,6 +373,8 @@ def main():
     print(f"load average (1, 5, 15 min) before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
           f"after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f} on {os.cpu_count()} cores\n")
     print_burn_table([(label, seconds[key], err, note) for label, key, err, note in rows], seconds["scipy"])
+    print(f"\nthe error estimate's cost (same run): single burn {seconds['dp5_nonrolling'] / seconds['dp5 bare']:.3f}x, "
+          f"lane-block batch {seconds['lanesTrue'] / seconds['lanesFalse']:.3f}x")
 
     if args.quick:
         return

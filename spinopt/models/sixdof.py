@@ -429,13 +429,25 @@ class SixDof:
         return xt
 
     def _outputs(self, xt, scales):
-        """``(xf, sigma_final, sigma_error)`` of a burn's final ``[x; t; e]`` (one sample)."""
-        xf = xt[:N_STATES]
-        ref = reference_velocity(self.vehicle, self.gravity, scales)
-        if not self.error_states:  # no embedded pair: estimated by step doubling (``batch``)
-            return xf, sigma_of_velocity(xf[3:6], ref), ca.DM(math.nan)
-        end = self.vehicle.burn_time * (1.0 if scales is None else scales[SCALE_INDEX["burn_time"]])
-        return xf, sigma_of_velocity(xf[3:6], ref), sigma_error(xt[N_STATES + 1:], xf, end, self.gravity)
+        """``(xf, sigma_final, sigma_error)`` of a burn's final ``[x; t; e]`` (one sample; ``scales``
+        None for scales at 1), by one call of an SX function: a few MX operations each would cost
+        more than the arithmetic (about a microsecond each)."""
+        key = ("outputs", scales is None)
+        if key not in self._burns:
+            x = ca.SX.sym("xt", N_STATES + 1 + self.error_states)
+            s = None if scales is None else ca.SX.sym("scales", N_SCALES)
+            xf = x[:N_STATES]
+            ref = reference_velocity(self.vehicle, self.gravity, s)
+            sigma = sigma_of_velocity(xf[3:6], ref)
+            if self.error_states:  # else estimated by step doubling (``batch``)
+                end = self.vehicle.burn_time * (1.0 if s is None else s[SCALE_INDEX["burn_time"]])
+                error = sigma_error(x[N_STATES + 1:], xf, end, self.gravity)
+            else:
+                error = ca.SX(math.nan)
+            inputs = [x] if s is None else [x, s]
+            self._burns[key] = ca.Function("spinopt_burn_outputs", inputs, [xf, sigma, error])
+        out = self._burns[key](*([xt] if scales is None else [xt, scales]))
+        return tuple(out)
 
     def _integrate(self, n_steps: int, x0, params, scales):
         xt0 = ca.vertcat(x0, ca.DM.zeros(1 + self.error_states))
