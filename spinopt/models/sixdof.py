@@ -428,25 +428,28 @@ class SixDof:
             xt = block.fold(n // self.block_steps)(xt, time_scale * h, *args)
         return xt
 
-    def _outputs(self, xt, scales):
+    def _outputs(self, xt, scales, n_steps: int):
         """``(xf, sigma_final, sigma_error)`` of a burn's final ``[x; t; e]`` (one sample; ``scales``
-        None for scales at 1), by one call of an SX function: a few MX operations each would cost
-        more than the arithmetic (about a microsecond each)."""
+        None for scales at 1): the embedded estimate plus the schedule's ``kink_allowance`` times
+        sigma. One call of an SX function: a few MX operations each would cost more than the
+        arithmetic (about a microsecond each)."""
         key = ("outputs", scales is None)
         if key not in self._burns:
             x = ca.SX.sym("xt", N_STATES + 1 + self.error_states)
             s = None if scales is None else ca.SX.sym("scales", N_SCALES)
+            allowance = ca.SX.sym("kink_allowance")
             xf = x[:N_STATES]
             ref = reference_velocity(self.vehicle, self.gravity, s)
             sigma = sigma_of_velocity(xf[3:6], ref)
             if self.error_states:  # else estimated by step doubling (``batch``)
                 end = self.vehicle.burn_time * (1.0 if s is None else s[SCALE_INDEX["burn_time"]])
-                error = sigma_error(x[N_STATES + 1:], xf, end, self.gravity)
+                error = sigma_error(x[N_STATES + 1:], xf, end, self.gravity) + allowance * sigma
             else:
                 error = ca.SX(math.nan)
-            inputs = [x] if s is None else [x, s]
+            inputs = [x, allowance] if s is None else [x, allowance, s]
             self._burns[key] = ca.Function("spinopt_burn_outputs", inputs, [xf, sigma, error])
-        out = self._burns[key](*([xt] if scales is None else [xt, scales]))
+        allowance = self.schedule(n_steps).kink_allowance
+        out = self._burns[key](*([xt, allowance] if scales is None else [xt, allowance, scales]))
         return tuple(out)
 
     def _integrate(self, n_steps: int, x0, params, scales):
@@ -462,7 +465,7 @@ class SixDof:
             x0 = ca.MX.sym("x0", N_STATES)
             params = ca.MX.sym("params", N_PARAMS)
             xt = self._integrate(n_steps, x0, params, ca.DM(NOMINAL_SCALES))
-            self._burns[key] = ca.Function("spinopt_burn", [x0, params], list(self._outputs(xt, None)),
+            self._burns[key] = ca.Function("spinopt_burn", [x0, params], list(self._outputs(xt, None, n_steps)),
                                            ["x0", "params"], ["xf", "sigma_final", "sigma_error"])
         return self._burns[key]
 
@@ -475,7 +478,7 @@ class SixDof:
             scales = ca.MX.sym("scales", N_SCALES)
             xt = self._integrate(n_steps, x0, params, scales)
             self._burns[key] = ca.Function(
-                "spinopt_burn_scaled", [x0, params, scales], list(self._outputs(xt, scales)),
+                "spinopt_burn_scaled", [x0, params, scales], list(self._outputs(xt, scales, n_steps)),
                 ["x0", "params", "scales"], ["xf", "sigma_final", "sigma_error"])
         return self._burns[key]
 
@@ -487,7 +490,7 @@ class SixDof:
             scales = ca.MX.sym("scales", N_SCALES)
             xt = self._integrate(n_steps, initial_state(self.vehicle, params, scales), params, scales)
             self._burns[key] = ca.Function(
-                "spinopt_sample_burn", [params, scales], list(self._outputs(xt, scales)),
+                "spinopt_sample_burn", [params, scales], list(self._outputs(xt, scales, n_steps)),
                 ["params", "scales"], ["xf", "sigma_final", "sigma_error"])
         return self._burns[key]
 
@@ -534,7 +537,7 @@ class SixDof:
             xt = self._fold(block, n_steps, interleave(xt0), interleave(scales[SCALE_INDEX["burn_time"], :]),
                             interleave(params), interleave(scales))
             xt = deinterleave(xt, lanes)
-            outs = [self._outputs(xt[:, k], scales[:, k]) for k in range(lanes)]
+            outs = [self._outputs(xt[:, k], scales[:, k], n_steps) for k in range(lanes)]
             self._burns[key] = ca.Function(
                 "spinopt_lane_burn", [params, scales], [ca.horzcat(*[o[i] for o in outs]) for i in range(3)],
                 ["params", "scales"], ["xf", "sigma_final", "sigma_error"])
@@ -644,8 +647,11 @@ class SixDof:
             return xt[N_STATES], xt[:N_STATES]
         error = math.nan
         if self.error_states:
-            error = float(sigma_error(ca.DM(xt[N_STATES + 1:, -1]), ca.DM(xt[:N_STATES, -1]),
+            xf = xt[:, -1]
+            sigma = float(self._outputs(ca.DM(xf), ca.DM(scales), n_steps)[1])
+            error = float(sigma_error(ca.DM(xf[N_STATES + 1:]), ca.DM(xf[:N_STATES]),
                                       time_scale * self.vehicle.burn_time, self.gravity))
+            error += self.schedule(n_steps).kink_allowance * abs(sigma)
         return xt[N_STATES], xt[:N_STATES], error
 
     def _recorder(self, step: ca.Function, every: int, count: int) -> ca.Function:

@@ -66,10 +66,15 @@ class Schedule:
 
     ``runs``: ``(steps, h)`` pairs, ``steps`` a multiple of the method's block, ``h`` [s]; a run
     ends where the next begins. ``resolution``: the uniform step count the schedule refines.
+    ``kink_allowance``: ``sum kink_weight (h / t_b)^2`` over the breakpoints the steps straddle
+    (each with the step ``h`` that holds it), the relative change of sigma those kinks may make,
+    which the error estimate adds (``sixdof_error``): an embedded pair sees a kink inside a step
+    only in part, both its solutions being second order there.
     """
 
     runs: tuple[tuple[int, float], ...]
     resolution: int
+    kink_allowance: float = 0.0
 
     @property
     def steps(self) -> int:
@@ -164,14 +169,12 @@ def step_schedule(vehicle: Vehicle, resolution: int, block_steps: int) -> Schedu
     """
     tb = vehicle.burn_time
     h = tb / resolution
-    uniform = Schedule(((resolution, h),), resolution)
     cuts = boundary_times(vehicle)
-    if not cuts:
-        return uniform
     block = block_steps * h
     # a boundary within rounding of a uniform block boundary needs no stretch of its own
     if all(abs(x / block - round(x / block)) < 1e-9 for x in cuts):
-        return uniform
+        runs = ((resolution, h),)
+        return Schedule(runs, resolution, kink_allowance(vehicle, runs, cuts))
     edges = (0.0, *cuts, tb)
     runs: list[tuple[int, float]] = []
     for a, b in zip(edges[:-1], edges[1:]):
@@ -181,7 +184,30 @@ def step_schedule(vehicle: Vehicle, resolution: int, block_steps: int) -> Schedu
             runs[-1] = (runs[-1][0] + n, step)
         else:
             runs.append((n, step))
-    return Schedule(tuple(runs), resolution)
+    return Schedule(tuple(runs), resolution, kink_allowance(vehicle, runs, cuts))
+
+
+def kink_allowance(vehicle: Vehicle, runs, cuts) -> float:
+    """``Schedule.kink_allowance``: the breakpoints not in ``cuts`` and not on a step boundary,
+    weighed by ``kink_weight`` times the square of the step that holds them over t_b."""
+    tb = vehicle.burn_time
+    starts = np.concatenate([[0.0], np.cumsum([n * h for n, h in runs])])
+    steps = np.array([h for _, h in runs])
+    on_cut = set(np.round(np.asarray(cuts, dtype=float), 9))
+    total = 0.0
+    for profile in profiles(vehicle).values():
+        inner = np.asarray(profile.times[1:-1], dtype=float)
+        weight = kink_weight(profile, tb)
+        keep = (inner > 0.0) & (inner < tb) & (weight > 0)
+        for x, w in zip(inner[keep], weight[keep]):
+            if round(float(x), 9) in on_cut:
+                continue
+            k = min(int(np.searchsorted(starts, x, side="right")) - 1, len(steps) - 1)
+            offset = (x - starts[k]) / steps[k]
+            if abs(offset - round(offset)) < 1e-9:  # on a step boundary after all
+                continue
+            total += w * (steps[k] / tb) ** 2
+    return float(total)
 
 
 # ----------------------------------------------------------------------------------------------
