@@ -369,6 +369,19 @@ def test_error_estimate_bounds_the_true_error_on_the_examples(path):
         assert bounds(error, out.error[0], truth)
 
 
+def test_error_estimate_bounds_the_recorded_motor_file_burn():
+    """Independent method (piecewise CVODES): simulate's recorded burn of the motor-file example
+    (24 steps a revolution, its impulse tables' interpolation rows straddled) is within its
+    estimate, the embedded one plus the schedule's allowance for straddled kinks (without the
+    allowance the estimate was a third of the true error, 6e-8 of sigma)."""
+    from pathlib import Path
+
+    problem = load_problem(Path(__file__).parents[1] / "problems" / "scout_motor_file.yaml")
+    traj = simulate(problem, compile=False)
+    truth = cvodes_sigma(problem.vehicle, problem.gravity, params_of(problem))
+    assert bounds(abs(traj.sigma_final - truth), traj.info.error_estimate, truth)
+
+
 def test_rk4_step_doubling_bounds_its_error(scout):
     """Independent method (CVODES): rk4 has no embedded pair; simulate estimates its error by
     step doubling, which bounds the true error (measured 1.2 times it)."""
