@@ -19,7 +19,9 @@ in time (``t -> t / s_t``, so rates pick up ``1 / s_t``), and the initial speed 
 damping ``mass_flow`` is built from the scaled profiles, so it follows them.
 
 Integration: fixed-step explicit Runge-Kutta in blocks of steps compiled to native code once per
-vehicle; a burn of any length is a CasADi ``fold`` over the block, so it can be mapped over many
+vehicle; a burn of any length is a CasADi ``fold`` over the block per run of equal steps, the runs
+putting step boundaries on the profiles' breakpoints (``sixdof_schedule``), and carries an
+estimate of sigma's integration error (``sixdof_error``), so it can be mapped over many
 samples (``SixDof.batch``, which also runs several samples side by side in SIMD registers,
 ``models.lanes``) and generated as C. Two methods (``METHODS``):
 
@@ -57,7 +59,7 @@ from ..options import (  # noqa: F401  (re-exported: the 6-DOF's option sets)
 )
 from . import runge_kutta as rk
 from .lanes import deinterleave, interleave, lanes_source
-from .reference import angle_between, speed_gain
+from .reference import speed_gain
 from .sixdof_schedule import (  # noqa: F401  (re-exported: the step rule is part of this module's interface)
     BLOCK_STEPS, DEFAULT_METHOD, METHODS, MIN_STEPS, Schedule, _as_rows, _bucket, _floor, _round_steps,
     boundary_times, check_method, spin_bound, step_schedule, steps_for, steps_for_burn, transverse_rate_bound,
@@ -355,9 +357,11 @@ class SixDof:
 
     Build once per vehicle, gravity and method (``SixDof.build``); compiling happens there, and
     for batches once more on the first ``batch`` call (the block for several samples side by side).
-    ``burn(n_steps)`` is a CasADi Function ``(x0, params) -> (xf, sigma_final)`` with the scales
-    at 1, ``burn_scaled(n_steps)`` takes ``scales`` too, and ``batch`` runs many samples; they hold
-    no global state, so ``burn(n).map(k, "thread", 2)`` runs a batch.
+    ``burn(n_steps)`` is a CasADi Function ``(x0, params) -> (xf, sigma_final, sigma_error)`` with
+    the scales at 1 (``n_steps`` the resolution, ``schedule``; ``sigma_error`` the estimate of
+    sigma's integration error, ``sixdof_error``), ``burn_scaled(n_steps)`` takes ``scales`` too,
+    and ``batch`` runs many samples; they hold no global state, so ``burn(n).map(k, "thread", 2)``
+    runs a batch.
     """
 
     vehicle: Vehicle
@@ -685,50 +689,6 @@ def cvodes_integrator(vehicle: Vehicle, gravity, grid: np.ndarray, *, rtol: floa
     dae = {"t": t, "x": x, "p": p, "ode": ode}
     opts = {"reltol": rtol, "abstol": atol, "max_num_steps": 10_000_000}
     return ca.integrator("spinopt_cvodes", "cvodes", dae, float(grid[0]), list(map(float, grid[1:])), opts)
-
-
-def trajectory_outputs(time: np.ndarray, states: np.ndarray, reference=None) -> dict[str, np.ndarray]:
-    """Derived time histories from 6-DOF states (13, n) [SI, angles in rad].
-
-    sigma is the angle of the velocity from ``reference`` (3, n), the undisturbed velocity at the
-    same times (``reference.undisturbed_velocity``; +x when None), and ``gravity_turn`` the angle
-    of that reference from +x; gamma and lambda are R-110 eq. A14 (written with atan2, absolute
-    flight-path angles); roll, pitch and yaw are the Euler angles of R-110 eq. A7-A10 (rotation psi
-    about z, then theta about y, then phi about x).
-    """
-    v = states[3:6]
-    qw, qx, qy, qz = states[6:10]
-    norm = np.sqrt(qw**2 + qx**2 + qy**2 + qz**2)
-    qw, qx, qy, qz = qw / norm, qx / norm, qy / norm, qz / norm
-    r00 = 1 - 2 * (qy * qy + qz * qz)
-    r10 = 2 * (qx * qy + qw * qz)
-    r20 = 2 * (qx * qz - qw * qy)
-    r21 = 2 * (qy * qz + qw * qx)
-    r22 = 1 - 2 * (qx * qx + qy * qy)
-    speed = np.sqrt(np.sum(v**2, axis=0))
-    body_axis = np.vstack([r00, r10, r20])  # body x axis in reference axes
-    cos_alpha = np.clip(np.sum(body_axis * v, axis=0) / speed, -1.0, 1.0)
-    x_axis = np.zeros_like(v)
-    x_axis[0] = 1.0
-    ref = x_axis if reference is None else np.asarray(reference, dtype=float)
-    return {
-        "time": time,
-        "sigma": angle_between(v, ref),
-        "gravity_turn": angle_between(ref, x_axis),
-        "gamma": np.arctan2(v[2], np.hypot(v[0], v[1])),
-        "lambda": np.arctan2(v[1], v[0]),
-        "roll": np.unwrap(np.arctan2(r21, r22)),
-        "pitch": -np.arcsin(np.clip(r20, -1.0, 1.0)),
-        "yaw": np.arctan2(r10, r00),
-        "body_tilt": np.arccos(np.clip(r00, -1.0, 1.0)),
-        "angle_of_attack": np.arccos(cos_alpha),
-        "transverse_rate": np.hypot(states[11], states[12]),
-        "spin": states[10],
-        "speed": speed,
-        "position": states[0:3],
-        "velocity": v,
-        "quaternion_norm": norm,
-    }
 
 
 @lru_cache(maxsize=8)

@@ -15,12 +15,12 @@ from ..checks import check_choice, check_spin_rate, check_spin_rates, check_whol
 from ..errors import SpinoptError
 from ..options import INTEGRATORS, SIXDOF_METHOD, STEPS_PER_REVOLUTION
 from ..vehicle import Disturbances, Vehicle, check_vehicle
-from .reference import undisturbed_velocity
+from .reference import angle_between, undisturbed_velocity
 from . import sixdof_error
 from .results import ModelRun, ModelSweep, RunInfo
 from .sixdof import (
     BLOCK_STEPS, MAX_RECORDED_STEPS, MAX_STEPS, STATE_NAMES, _round_steps, check_method, cvodes_integrator,
-    initial_state, sixdof_model, steps_for_burn, trajectory_outputs,
+    initial_state, sixdof_model, steps_for_burn,
 )
 
 
@@ -79,7 +79,11 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
     ``MAX_RECORDED_STEPS``) or ``cvodes`` (adaptive, recorded at a quarter of the RK4 step count).
     ``steps_per_revolution`` (default the method's) sets the resolution; the step count follows the
     fastest rotation, including the tumbling a slow spin allows (``steps_for_burn``); ``steps``
-    gives the count exactly instead (to compare with an exported burn step for step). Returns a
+    gives that count exactly instead (to compare with an exported burn step for step). Either is
+    the resolution: the steps are ``t_b / n`` with the profiles' breakpoints as step boundaries
+    (``SixDof.schedule``), and ``info.steps`` is the count taken. ``info`` also holds the
+    estimate of sigma's integration error (``sixdof_error``; step doubling for rk4, none for
+    cvodes), and a warning says when it passes the promised 1e-4. Returns a
     ``ModelRun`` whose ``outputs`` are ``trajectory_outputs`` (sigma from the undisturbed velocity,
     reference axes, angles in rad).
     """
@@ -218,3 +222,47 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
                       info=RunInfo(seconds=time.perf_counter() - start, integrator="rk",
                                    compiled=sim.compiled, method=method, **accuracy),
                       error=error)
+
+
+def trajectory_outputs(time: np.ndarray, states: np.ndarray, reference=None) -> dict[str, np.ndarray]:
+    """Derived time histories from 6-DOF states (13, n) [SI, angles in rad].
+
+    sigma is the angle of the velocity from ``reference`` (3, n), the undisturbed velocity at the
+    same times (``reference.undisturbed_velocity``; +x when None), and ``gravity_turn`` the angle
+    of that reference from +x; gamma and lambda are R-110 eq. A14 (written with atan2, absolute
+    flight-path angles); roll, pitch and yaw are the Euler angles of R-110 eq. A7-A10 (rotation psi
+    about z, then theta about y, then phi about x).
+    """
+    v = states[3:6]
+    qw, qx, qy, qz = states[6:10]
+    norm = np.sqrt(qw**2 + qx**2 + qy**2 + qz**2)
+    qw, qx, qy, qz = qw / norm, qx / norm, qy / norm, qz / norm
+    r00 = 1 - 2 * (qy * qy + qz * qz)
+    r10 = 2 * (qx * qy + qw * qz)
+    r20 = 2 * (qx * qz - qw * qy)
+    r21 = 2 * (qy * qz + qw * qx)
+    r22 = 1 - 2 * (qx * qx + qy * qy)
+    speed = np.sqrt(np.sum(v**2, axis=0))
+    body_axis = np.vstack([r00, r10, r20])  # body x axis in reference axes
+    cos_alpha = np.clip(np.sum(body_axis * v, axis=0) / speed, -1.0, 1.0)
+    x_axis = np.zeros_like(v)
+    x_axis[0] = 1.0
+    ref = x_axis if reference is None else np.asarray(reference, dtype=float)
+    return {
+        "time": time,
+        "sigma": angle_between(v, ref),
+        "gravity_turn": angle_between(ref, x_axis),
+        "gamma": np.arctan2(v[2], np.hypot(v[0], v[1])),
+        "lambda": np.arctan2(v[1], v[0]),
+        "roll": np.unwrap(np.arctan2(r21, r22)),
+        "pitch": -np.arcsin(np.clip(r20, -1.0, 1.0)),
+        "yaw": np.arctan2(r10, r00),
+        "body_tilt": np.arccos(np.clip(r00, -1.0, 1.0)),
+        "angle_of_attack": np.arccos(cos_alpha),
+        "transverse_rate": np.hypot(states[11], states[12]),
+        "spin": states[10],
+        "speed": speed,
+        "position": states[0:3],
+        "velocity": v,
+        "quaternion_norm": norm,
+    }

@@ -100,7 +100,7 @@ class SixDofEngine:
 def evaluate_sixdof(engine: SixDofEngine, params: np.ndarray, scales: np.ndarray, *,
                     threads: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Burnout states of many samples: ``xf`` (n, 13) [SI, reference axes, body rates], the
-    resolution each ran at (n,; ``SixDof.schedule``) and the estimate of each sigma's integration
+    steps each burn took (n,; its schedule's, ``SixDof.schedule``) and the estimate of each sigma's integration
     error (n,) [rad] (``models.sixdof_error``). ``params`` (n, 9) in ``PARAM_NAMES`` order,
     ``scales`` (n, 7) in ``SCALE_NAMES`` order. The one place the Monte Carlo runs burns:
     ``SixDof.batch``, where a sample's step count depends on that sample only, so its result does
@@ -112,7 +112,7 @@ def evaluate_sixdof(engine: SixDofEngine, params: np.ndarray, scales: np.ndarray
     run = np.flatnonzero(steps <= MAX_STEPS)
     if len(run):
         burnt = engine.model().batch(params[run], scales[run], threads=threads)
-        xf[run], steps[run], error[run] = burnt.xf, burnt.steps, burnt.error
+        xf[run], steps[run], error[run] = burnt.xf, burnt.steps_taken, burnt.error
     return xf, steps, error
 
 

@@ -175,7 +175,7 @@ class MonteCarloResult:
     (each disturbance's magnitude and ``_azimuth``, ``spin_rate`` [rad/s], the vehicle's
     ``<name>_scale`` factors), ``status`` (0 ok, 1 rejected, 2 failed) with its ``reason``
     (``REASONS``), ``sigma``, ``gamma`` and ``lambda`` at burnout (R-110 eq. A14), ``speed``
-    [m/s], ``steps`` (6-DOF), ``linear_sigma``, ``peak_body_tilt_bound`` (the linear model's bound
+    [m/s], ``steps`` (the 6-DOF's, breakpoints included), ``linear_sigma``, ``peak_body_tilt_bound`` (the linear model's bound
     on the peak body tilt, all responses aligned), ``validity_tier`` and ``integration_error``
     (the 6-DOF's estimate of sigma's [rad], ``models.sixdof_error``). ``statistics`` are the sign-off numbers.
     """
