@@ -80,10 +80,14 @@ def readme(manifest: dict) -> str:
         if key == "burn":
             v = e["validity"]
             lines += [
-                f"**The step count is fixed**: {e['steps']} RK4 steps of {e['step_size']:.6g} s, chosen "
-                f"for spin rates up to {v['spin_rate_range_rpm'][1]:.5g} rpm "
+                f"**The step count is fixed**: {e['steps']} RK4 steps of at most {e['step_size']:.6g} s, "
+                f"chosen for spin rates up to {v['spin_rate_range_rpm'][1]:.5g} rpm "
                 f"({v['spin_rate_range'][1]:.6g} rad/s, at initial pitch rate {v['at_initial_pitch_rate']:g} "
                 f"rad/s). Within that range: {v['accuracy_target']}. Rule: {v['rule']}.", "",
+                *([f"The steps fall on the profiles' breakpoints, in {len(e['schedule']['runs'])} runs of equal "
+                   f"steps (manifest `schedule`): {e['schedule']['rule']}.", ""]
+                  if e.get("schedule") and len(e["schedule"]["runs"]) > 1 else []),
+                f"Integration error: {e['integration_error']}.", "",
                 f"Build `x0` with the helper `{e['helpers']['initial_state']['symbol']}` (params -> x0), in "
                 "the same C file.", ""]
         for hkey, h in e.get("helpers", {}).items():
