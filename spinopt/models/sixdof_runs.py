@@ -15,11 +15,12 @@ from ..checks import check_choice, check_spin_rate, check_spin_rates, check_whol
 from ..errors import SpinoptError
 from ..options import INTEGRATORS, SIXDOF_METHOD, STEPS_PER_REVOLUTION
 from ..vehicle import Disturbances, Vehicle, check_vehicle
-from .reference import undisturbed_velocity
+from .reference import angle_between, undisturbed_velocity
+from . import sixdof_error
 from .results import ModelRun, ModelSweep, RunInfo
 from .sixdof import (
-    MAX_RECORDED_STEPS, MAX_STEPS, STATE_NAMES, _round_steps, check_method, cvodes_integrator,
-    initial_state, sixdof_model, steps_for_burn, trajectory_outputs,
+    BLOCK_STEPS, MAX_RECORDED_STEPS, MAX_STEPS, STATE_NAMES, _round_steps, check_method, cvodes_integrator,
+    initial_state, sixdof_model, steps_for_burn,
 )
 
 
@@ -78,7 +79,11 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
     ``MAX_RECORDED_STEPS``) or ``cvodes`` (adaptive, recorded at a quarter of the RK4 step count).
     ``steps_per_revolution`` (default the method's) sets the resolution; the step count follows the
     fastest rotation, including the tumbling a slow spin allows (``steps_for_burn``); ``steps``
-    gives the count exactly instead (to compare with an exported burn step for step). Returns a
+    gives that count exactly instead (to compare with an exported burn step for step). Either is
+    the resolution: the steps are ``t_b / n`` with the profiles' breakpoints as step boundaries
+    (``SixDof.schedule``), and ``info.steps`` is the count taken. ``info`` also holds the
+    estimate of sigma's integration error (``sixdof_error``; step doubling for rk4, none for
+    cvodes), and a warning says when it passes the promised 1e-4. Returns a
     ``ModelRun`` whose ``outputs`` are ``trajectory_outputs`` (sigma from the undisturbed velocity,
     reference axes, angles in rad).
     """
@@ -94,18 +99,20 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
         n = int(steps_for_burn(vehicle, params, method=method, steps_per_revolution=spr)[0])
     _check_work(np.array([n]), vehicle, method)
     start = time.perf_counter()
-    compiled = None
+    compiled, error = None, {}
     if integrator == "rk":
         if method == "dp5_nonrolling" and steps is None:
             n = max(n, _round_steps(RECORDED_STEPS_PER_REVOLUTION * p0 * vehicle.burn_time / (2 * math.pi)))
             _check_work(np.array([n]), vehicle, method)  # the recording's finer steps count too
-        every = max(1, math.ceil(n / MAX_RECORDED_STEPS))
-        n = every * math.ceil(n / every)
         sim = sixdof_model(vehicle, tuple(gravity), compile, method)
+        taken = sim.schedule(n).steps
+        _check_work(np.array([taken]), vehicle, method)
+        every = max(1, math.ceil(taken / MAX_RECORDED_STEPS))
         if sim.warning:
             warnings.append(sim.warning)
-        t, states = sim.record(params, n, every=every)
+        t, states, estimate = sim.record(params, n, every=every, with_error=True)
         compiled = sim.compiled
+        resolution, n = n, taken
     else:
         t, states = _cvodes_record(vehicle, gravity, params, n)
     seconds = time.perf_counter() - start
@@ -116,11 +123,34 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
         warnings.append(f"quaternion norm drifted by {drift:.1e} (limit {QUATERNION_DRIFT_LIMIT:g}): "
                         "the step is too coarse for this motion; raise steps_per_revolution")
     problem = blow_up(t, states)
+    if integrator == "rk":
+        error = _error_info(sim, params, resolution, float(out["sigma"][-1]), estimate)
     if problem:
         warnings.append(problem)
+    elif error.get("error_estimate") is not None:
+        note = sixdof_error.warning(out["sigma"][-1], error["error_estimate"])
+        if note:
+            warnings.append(note)
     return ModelRun("sixdof", p0, out, float(out["sigma"][-1]), tuple(warnings),
                     RunInfo(seconds=seconds, integrator=integrator, steps=n, compiled=compiled,
-                            method=method if integrator == "rk" else None))
+                            method=method if integrator == "rk" else None, **error))
+
+
+def _error_info(sim, params: np.ndarray, n: int, sigma: float, estimate: float) -> dict:
+    """The ``RunInfo`` fields of sigma's integration-error estimate: dp5_nonrolling's embedded
+    one, or for rk4 step doubling against a burn at half the resolution, ``|sigma(n) -
+    sigma(n/2)| / ((N/N_half)^4 - 1)`` with ``N`` the steps each took (RK4's fourth order)."""
+    if sim.error_states:
+        method = "embedded"
+    else:
+        coarse = _round_steps(n / 2, BLOCK_STEPS)
+        ratio = sim.schedule(n).steps / sim.schedule(coarse).steps
+        estimate = abs(sigma - sim.sigma_final(params, coarse)) / (ratio**4 - 1.0)
+        method = "step doubling"
+    if not math.isfinite(estimate):
+        return {}
+    rel = float(sixdof_error.relative(sigma, estimate))
+    return {"error_estimate": float(estimate), "error_relative": rel, "error_method": method}
 
 
 def _cvodes_record(vehicle: Vehicle, gravity, params: np.ndarray, n: int):
@@ -161,11 +191,12 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
     sim = sixdof_model(vehicle, tuple(gravity), compile, method)
     if sim.warning:
         warnings.append(sim.warning)
-    sigma, drift = np.empty(len(p)), np.empty(len(p))
+    sigma, drift, error = np.empty(len(p)), np.empty(len(p)), np.empty(len(p))
     chunk = max(64, len(p) // 8)  # a few calls, so a terminal shows progress
     for k in range(0, len(p), chunk):
         burnt = sim.batch(params[k:k + chunk], threads=threads, steps_per_revolution=spr)
         sigma[k:k + chunk] = burnt.sigma
+        error[k:k + chunk] = burnt.error
         drift[k:k + chunk] = np.abs(np.linalg.norm(burnt.xf[:, 6:10], axis=1) - 1.0)
         if progress:
             progress(min(k + chunk, len(p)), len(p))
@@ -179,6 +210,59 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
         warnings.append(f"the burn blew up at {int(bad.sum())} of {len(p)} spin rates (from "
                         f"{p[bad].min() * 60 / (2 * math.pi):.4g} rpm): run spinopt simulate at one "
                         "of them to see where and why")
+    past = sixdof_error.relative(sigma, error) > sixdof_error.TOLERANCE
+    note = sixdof_error.warning(sigma[~bad], error[~bad], f" at {int(past.sum())} of {len(p)} spin rates")
+    if note:
+        warnings.append(note)
+    worst = sixdof_error.worst(sigma[~bad], error[~bad])
+    accuracy = {} if worst is None else {
+        "error_estimate": worst[0], "error_relative": worst[1],
+        "error_method": "embedded" if sim.error_states else "step doubling"}
     return ModelSweep("sixdof", p, sigma, tuple(warnings),
                       info=RunInfo(seconds=time.perf_counter() - start, integrator="rk",
-                                   compiled=sim.compiled, method=method))
+                                   compiled=sim.compiled, method=method, **accuracy),
+                      error=error)
+
+
+def trajectory_outputs(time: np.ndarray, states: np.ndarray, reference=None) -> dict[str, np.ndarray]:
+    """Derived time histories from 6-DOF states (13, n) [SI, angles in rad].
+
+    sigma is the angle of the velocity from ``reference`` (3, n), the undisturbed velocity at the
+    same times (``reference.undisturbed_velocity``; +x when None), and ``gravity_turn`` the angle
+    of that reference from +x; gamma and lambda are R-110 eq. A14 (written with atan2, absolute
+    flight-path angles); roll, pitch and yaw are the Euler angles of R-110 eq. A7-A10 (rotation psi
+    about z, then theta about y, then phi about x).
+    """
+    v = states[3:6]
+    qw, qx, qy, qz = states[6:10]
+    norm = np.sqrt(qw**2 + qx**2 + qy**2 + qz**2)
+    qw, qx, qy, qz = qw / norm, qx / norm, qy / norm, qz / norm
+    r00 = 1 - 2 * (qy * qy + qz * qz)
+    r10 = 2 * (qx * qy + qw * qz)
+    r20 = 2 * (qx * qz - qw * qy)
+    r21 = 2 * (qy * qz + qw * qx)
+    r22 = 1 - 2 * (qx * qx + qy * qy)
+    speed = np.sqrt(np.sum(v**2, axis=0))
+    body_axis = np.vstack([r00, r10, r20])  # body x axis in reference axes
+    cos_alpha = np.clip(np.sum(body_axis * v, axis=0) / speed, -1.0, 1.0)
+    x_axis = np.zeros_like(v)
+    x_axis[0] = 1.0
+    ref = x_axis if reference is None else np.asarray(reference, dtype=float)
+    return {
+        "time": time,
+        "sigma": angle_between(v, ref),
+        "gravity_turn": angle_between(ref, x_axis),
+        "gamma": np.arctan2(v[2], np.hypot(v[0], v[1])),
+        "lambda": np.arctan2(v[1], v[0]),
+        "roll": np.unwrap(np.arctan2(r21, r22)),
+        "pitch": -np.arcsin(np.clip(r20, -1.0, 1.0)),
+        "yaw": np.arctan2(r10, r00),
+        "body_tilt": np.arccos(np.clip(r00, -1.0, 1.0)),
+        "angle_of_attack": np.arccos(cos_alpha),
+        "transverse_rate": np.hypot(states[11], states[12]),
+        "spin": states[10],
+        "speed": speed,
+        "position": states[0:3],
+        "velocity": v,
+        "quaternion_norm": norm,
+    }
