@@ -165,7 +165,7 @@ def read_eng(path, *, written: str | None = None, problem_path: str | None = Non
         fail(None, f"the file is larger than {MAX_ENG_BYTES // 1000} kB (a thrust curve of "
              f"{MAX_ENG_ROWS} rows is about 20 kB): is this the right file?")
     try:
-        return _parse(_decode(data), written if written is not None else shown)
+        return _parse(_decode(data), written if written is not None else shown, len(data))
     except _EngError as exc:
         fail(exc.line, str(exc))
 
@@ -187,7 +187,7 @@ def _number(text: str) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def _parse(text: str, written: str) -> MotorCurve:
+def _parse(text: str, written: str, size: int) -> MotorCurve:
     header, rows = None, []
     for n, raw in enumerate(text.splitlines(), start=1):
         line = raw.split(";", 1)[0].strip()
@@ -195,20 +195,18 @@ def _parse(text: str, written: str) -> MotorCurve:
             continue
         fields = line.split()
         if header is None:
-            if len(fields) == 2 and all(_number(x) is not None for x in fields):
-                raise _EngError(n, f"expected the header line, got a row of numbers "
-                                f"{echo(shorten(line))}: the file has no header; put first "
-                                f"{HEADER_HELP}")
-            header = _header(fields, n, line)
+            header = _header(fields, n, size)
             continue
         values = [_number(x) for x in fields]
         if len(fields) != 2 or None in values:
             if len(fields) == 7 and _number(fields[0]) is None:
                 raise _EngError(n, "a second header line: spinopt reads one motor a file; keep one "
                                 "motor's header and rows (a collection file holds several)")
-            raise _EngError(n, f"{echo(shorten(line))} is not a row of two plain numbers, time in "
-                            "s and thrust in N (such as \"0.5 17250\"); correct it or comment it "
-                            "out with ;")
+            # the offending token only: the rest of the line is not the reader's to repeat
+            what = (f"has {len(fields)} fields" if len(fields) != 2 else
+                    f"{echo(shorten(fields[values.index(None)]))} is not a plain number")
+            raise _EngError(n, f"{what}; a row is two plain numbers, time in s and thrust in N "
+                            "(such as \"0.5 17250\"): correct it or comment it out with ;")
         t, thrust = values
         if len(rows) >= MAX_ENG_ROWS:
             raise _EngError(n, f"more than {MAX_ENG_ROWS} rows; resample the curve (a few tens of "
@@ -244,12 +242,38 @@ def _parse(text: str, written: str) -> MotorCurve:
     return curve
 
 
-def _header(fields: list[str], n: int, line: str) -> dict:
-    if len(fields) != len(HEADER_FIELDS):
-        hint = (" (a name with a space counts as two: join it, e.g. X248_EST)"
-                if len(fields) > len(HEADER_FIELDS) else "")
-        raise _EngError(n, f"the header has {len(fields)} fields, RASP needs {len(HEADER_FIELDS)}"
-                        f"{hint}: {HEADER_HELP}; got {echo(shorten(line))}")
+# The header's numeric fields (diameter, length, propellant and total mass), by position.
+_HEADER_NUMBERS = (1, 2, 4, 5)
+
+
+def _not_a_motor_file(n: int, size: int, found: str) -> _EngError:
+    """The refusal of a file that does not look like a RASP motor file: what was expected and what
+    the first line is in outline (how many fields, which are numbers), never its text, so a
+    mistyped path (/etc/shadow, /proc/self/maps) echoes nothing of what it names."""
+    return _EngError(None, f"not a RASP .eng motor file ({size} bytes): its first line that is not "
+                     f"a ; comment, line {n}, {found}; a motor file starts with the header "
+                     f"{HEADER_HELP}, then time-thrust rows: check the path names the motor's .eng file")
+
+
+def _header(fields: list[str], n: int, size: int) -> dict:
+    """The header's values, or an error. A first line that is not a header in outline (seven
+    fields with at most one of the four sizes and masses not a number; eight or more only where
+    the name holds a space) means the file is not a motor file, and nothing of it is quoted; a
+    header with one bad field quotes that field only."""
+    count = len(fields)
+    if count == 2 and all(_number(x) is not None for x in fields):
+        raise _EngError(n, "expected the header line, got a row of two numbers: the file has no "
+                        f"header; put first {HEADER_HELP}")
+    tail = fields[-6:]
+    if count > len(HEADER_FIELDS) and sum(_number(tail[i - 1]) is not None for i in _HEADER_NUMBERS) >= 3:
+        raise _EngError(n, f"the header has {count} fields, RASP needs {len(HEADER_FIELDS)} (a name "
+                        f"with a space counts as two: join it, e.g. X248_EST): {HEADER_HELP}")
+    numbers = sum(_number(fields[i]) is not None for i in _HEADER_NUMBERS) if count == 7 else 0
+    if count != len(HEADER_FIELDS) or numbers < 3:
+        found = (f"has {count} field{'' if count == 1 else 's'} where a RASP header has "
+                 f"{len(HEADER_FIELDS)}" if count != len(HEADER_FIELDS) else
+                 f"has seven fields but {4 - numbers} of its four sizes and masses are not numbers")
+        raise _not_a_motor_file(n, size, found)
     name, diameter, length, delays, propellant, total, manufacturer = fields
     out = {"name": name, "delays": delays, "manufacturer": manufacturer}
     for label, text, scale, unit in (("diameter", diameter, 1e-3, "mm"), ("length", length, 1e-3, "mm"),
@@ -257,12 +281,12 @@ def _header(fields: list[str], n: int, line: str) -> dict:
                                      ("total_mass", total, 1.0, "kg")):
         value = _number(text)
         if value is None or value <= 0:
-            raise _EngError(n, f"the header's {label.replace('_', ' ')} {echo(text)} is not a "
-                            f"positive plain number (in {unit}); the header is {HEADER_HELP}")
+            raise _EngError(n, f"the header's {label.replace('_', ' ')} {echo(shorten(text))} is not "
+                            f"a positive plain number (in {unit}); the header is {HEADER_HELP}")
         out[label] = value * scale
     if not all(_DELAY.fullmatch(d) for d in delays.split("-")):
-        raise _EngError(n, f"the header's delays {echo(delays)} are not a dash-separated list of "
-                        "seconds or P (plugged), such as 6-10-14, 0 or P; the header is "
+        raise _EngError(n, f"the header's delays {echo(shorten(delays))} are not a dash-separated "
+                        "list of seconds or P (plugged), such as 6-10-14, 0 or P; the header is "
                         f"{HEADER_HELP}")
     if out["total_mass"] < out["propellant_mass"]:
         raise _EngError(n, f"the header's total mass {format_number(out['total_mass'])} kg is below "

@@ -19,6 +19,7 @@ from functools import lru_cache
 
 from .cache import cache_dir
 from .errors import ProblemError
+from .text import printable
 
 # Conversion factors for code that formats or builds SI values by hand.
 RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
@@ -146,7 +147,7 @@ def shorten(text: str, limit: int = ECHO_CHARS) -> str:
     (a newline or a NUL cannot break the message), a longer text cut with ``...``."""
     cut = len(text) > limit
     head = text[:limit]
-    head = "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in head)
+    head = printable(head)
     if cut or len(head) > limit:
         return head[: limit - 3] + "..."
     return head

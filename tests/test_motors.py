@@ -307,9 +307,11 @@ HEADER = "T1500 100 500 P 1.2 2.0 test\n"
     (None, r"stage\.yaml: vehicle\.thrust\.file: motor file .*motors/test\.eng: no such file; the path "
            r"is relative to the problem file"),
     ("; only a comment\n\n", r"test\.eng: holds no motor \(only comments or blank lines\)"),
-    ("0.5 1000\n30 0\n", r"test\.eng, line 1: expected the header line, got a row of numbers "
-                         r"\"0\.5 1000\": the file has no header"),
-    ("T1500 100 500 P 1.2 test\n0 1\n1 0\n", r"line 1: the header has 6 fields, RASP needs 7: name "
+    ("0.5 1000\n30 0\n", r"test\.eng, line 1: expected the header line, got a row of two numbers: "
+                         r"the file has no header"),
+    ("T1500 100 500 P 1.2 test\n0 1\n1 0\n", r"test\.eng: not a RASP \.eng motor file \(33 bytes\): its "
+                                             r"first line that is not a ; comment, line 1, has 6 fields where "
+                                             r"a RASP header has 7; a motor file starts with the header name "
                                              r"diameter length delays propellant_mass total_mass manufacturer"),
     ("Big T 100 500 P 1.2 2.0 test\n0 1\n1 0\n", r"the header has 8 fields.*a name with a space counts as two"),
     ("T 100mm 500 P 1.2 2.0 test\n0 1\n1 0\n", r"line 1: the header's diameter \"100mm\" is not a positive "
@@ -317,11 +319,11 @@ HEADER = "T1500 100 500 P 1.2 2.0 test\n"
     ("T 100 500 P 0 2.0 test\n0 1\n1 0\n", r"header's propellant mass \"0\" is not a positive plain number \(in kg\)"),
     ("T 100 500 6,8 1.2 2.0 test\n0 1\n1 0\n", r"the header's delays \"6,8\" are not a dash-separated list"),
     ("T 100 500 P 2.0 1.2 test\n0 1\n1 0\n", r"total mass 1\.2 kg is below its propellant mass 2 kg.*swapped"),
-    (HEADER + "0 1000\n1 abc\n2 0\n", r"test\.eng, line 3: \"1 abc\" is not a row of two plain numbers, "
-                                      r"time in s and thrust in N"),
-    (HEADER + "0 1000\n1 2 3\n", r"line 3: \"1 2 3\" is not a row of two plain numbers"),
-    (HEADER + "0 1000\n1 nan\n", r"line 3: \"1 nan\" is not a row of two plain numbers"),
-    (HEADER + "0 1000\n1 1e999\n", r"line 3: \"1 1e999\" is not a row"),
+    (HEADER + "0 1000\n1 abc\n2 0\n", r"test\.eng, line 3: \"abc\" is not a plain number; a row is two "
+                                      r"plain numbers, time in s and thrust in N"),
+    (HEADER + "0 1000\n1 2 3\n", r"line 3: has 3 fields; a row is two plain numbers"),
+    (HEADER + "0 1000\n1 nan\n", r"line 3: \"nan\" is not a plain number; a row is two plain numbers"),
+    (HEADER + "0 1000\n1 1e999\n", r"line 3: \"1e999\" is not a plain number"),
     (HEADER + "0 1000\n2 1500\n2 1200\n3 0\n", r"line 4: times must increase, but 2 s follows 2 s on "
                                                r"the row before"),
     (HEADER + "0 1000\n2 1500\n1 1200\n", r"line 4: times must increase, but 1 s follows 2 s"),
