@@ -15,17 +15,20 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ._compat import trapezoid
 from .dispersions import (Dispersions, MonteCarloSpec, check_probability, parse_percent,
                           read_dispersions, read_monte_carlo)
 from .errors import ProblemError
 from .motors import MotorCurve
+from .plausibility import (  # noqa: F401  (re-exported: the lines were defined here)
+    G0, ISP_RANGE, MAX_ACCELERATION, MAX_GYRATION_RADIUS, MAX_NOZZLE_ARM_RATIO, MAX_NOZZLE_DISTANCE,
+    PHYSICAL_ISP_RANGE, PHYSICAL_MAX_ACCELERATION, plausibility,
+)
 from .options import (COMBINE_CHOICES, DEFAULT_CONFIDENCE, FIND_CHOICES, JET_DAMPING_MODELS,
                       ROLL_MODELS, SURROGATE_CHOICES)
 from .units import (DIMENSIONS, RPM, display_unit, echo, format_number, format_quantity,
                     parse_quantity, shorten)
 from .vehicle import (DISTURBANCE_NAMES, Disturbance, Disturbances, Profile, Vehicle,
-                      inertia_violation, max_principal_axis_misalignment)
+                      inertia_is_physical, inertia_violation, max_principal_axis_misalignment)
 from .vehicle_forms import TIME_MATCH_RTOL, VehicleForms
 from .yaml_reader import read_yaml_file
 
@@ -63,22 +66,6 @@ DESIGN_KEYS = ("find", "pointing_tolerance", "combine", "spin_rate_range", "surr
                "budget", "spin_cost", "probability", "confidence", "note")
 BUDGET_KEYS = ("min", "max", "weight", "fixed", "note")
 SOURCE_NOT_GIVEN = "not given"  # Problem.source when the file has no source:
-# Plausibility warnings (a stage no solid motor could be; usually a unit slip). Reasons:
-G0 = 9.80665  # standard gravity [m/s^2], the g0 of specific impulse
-# solid motors deliver 230-300 s in vacuum (X-248 ~255 s, Star motors 280-295 s); no solid or
-# storable propellant reaches 400 s, and 100 s is below black powder
-ISP_RANGE = (100.0, 400.0)  # [s]
-# spin-stabilised upper stages peak at 10-30 g (the Scout-like example 18 g at burnout); 300 g is
-# beyond any rocket-propelled stage flown
-MAX_ACCELERATION = 300.0 * G0  # [m/s^2]
-# longer than the whole length of any flown stage (Saturn V's first stage is 42 m)
-MAX_NOZZLE_DISTANCE = 50.0  # [m]
-# cg to nozzle exit over the transverse radius of gyration sqrt(I/m): a uniform rod has sqrt(3),
-# the examples 1.8-2; 10 needs a point mass of under 1 % of the stage at the nozzle end
-MAX_NOZZLE_ARM_RATIO = 10.0
-# radii of gyration sqrt(I/m): a uniform 50 m rod has 14 m transversely; a thin tube of radius R has
-# R in roll, and no flown stage is wider than 10 m (Saturn V: 10.1 m)
-MAX_GYRATION_RADIUS = {"transverse_inertia": 15.0, "roll_inertia": 5.0}  # [m]
 # Longest time-varying table: checks and the compiled 6-DOF cost grow with the rows (the hinge sum
 # of Profile is O(rows) per evaluation); a measured thrust curve resampled to 1000 rows is exact
 # to far below its measurement error
@@ -145,18 +132,20 @@ class Problem:
         return replace(self, disturbances=disturbances)
 
 
-def load_problem(path) -> Problem:
+def load_problem(path, *, allow_implausible: bool = False) -> Problem:
     """Read and validate a YAML problem file (``problems/README.md`` documents the format).
 
     The file is read by ``spinopt.yaml_reader.read_yaml_file`` (size, encoding, nesting and alias
-    limits), then checked by ``problem_from_dict``.
+    limits), then checked by ``problem_from_dict``. A stage past a physical line (a specific
+    impulse outside 50-1000 s, a thrust acceleration above 1000 g: ``spinopt.plausibility``) is
+    refused unless ``allow_implausible``, when it loads with a warning.
     """
-    return problem_from_dict(read_yaml_file(path), path=str(path))
+    return problem_from_dict(read_yaml_file(path), path=str(path), allow_implausible=allow_implausible)
 
 
-def problem_from_dict(data, path: str = "<dict>") -> Problem:
+def problem_from_dict(data, path: str = "<dict>", *, allow_implausible: bool = False) -> Problem:
     """Validate a parsed problem mapping (the YAML shape) and convert it to SI."""
-    return _Reader(path).problem(data)
+    return _Reader(path, allow_implausible).problem(data)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -196,8 +185,9 @@ class _Reader(VehicleForms):
 
     schema = VEHICLE_SCHEMA
 
-    def __init__(self, path: str):
+    def __init__(self, path: str, allow_implausible: bool = False):
         self.path = path
+        self.allow_implausible = bool(allow_implausible)
         self.motor: MotorCurve | None = None
         self.inputs: dict[str, str] = {}
         self.notes: list[str] = []  # warnings found while reading the vehicle
@@ -269,8 +259,8 @@ class _Reader(VehicleForms):
         else:  # only when the design searches the spin: start from the top of the range
             spin_rate = design.spin_rate_range[1]
         disturbances = self.disturbances(data.get("disturbances"))
-        warnings = self.check_inertia_tensor(vehicle, data.get("disturbances"), disturbances,
-                                             data.get("design"), design)
+        design, warnings = self.check_inertia_tensor(vehicle, data.get("disturbances"), disturbances,
+                                                     data.get("design"), design)
         dispersions = (read_dispersions(data["dispersions"], self,
                                         disturbance_dimensions=DISTURBANCE_DIMENSIONS,
                                         small_angle=SMALL_ANGLE_DISTURBANCES,
@@ -306,10 +296,13 @@ class _Reader(VehicleForms):
     # -- physical checks across keys ---------------------------------------------------------
 
     def check_inertia_tensor(self, vehicle: Vehicle, raw_disturbances, disturbances: Disturbances,
-                             raw_design, design: DesignSpec | None) -> list[str]:
+                             raw_design, design: DesignSpec | None) -> tuple[DesignSpec | None, list[str]]:
         """Refuse a principal-axis misalignment whose inertia tensor is impossible at some time in
-        the burn (``vehicle.inertia_violation``), in ``disturbances`` and in the design budget (the
-        design may move to its max); warn when the budget has no max for it."""
+        the burn (``vehicle.inertia_violation``), in ``disturbances`` and as a fixed budget value.
+        A budget's range is a bound, not a value: the design searches its physical part (its max
+        lowered to the limit, with a warning naming the key, the range and the part searched), and
+        only a range with no physical part is refused. Warns when the budget has no max for it.
+        Returns the design (its range narrowed where needed) and the warnings."""
         name = "principal_axis_misalignment"
         checks = []
         if disturbances.principal_axis_misalignment.value > 0:
@@ -317,22 +310,40 @@ class _Reader(VehicleForms):
             checks.append((f"disturbances.{name}" + (".value" if isinstance(form, dict) else ""),
                            disturbances.principal_axis_misalignment.value))
         item = design.budget.get(name) if design is not None else None
-        for bound in ("max", "fixed"):
-            if item is not None and getattr(item, bound) is not None:
-                raw_item = raw_design["budget"][name]
-                checks.append((f"design.budget.{name}" + (f".{bound}" if isinstance(raw_item, dict) else ""),
-                               getattr(item, bound)))
-        for key, eps in checks:
+        key = f"design.budget.{name}"
+        dotted = item is not None and isinstance(raw_design["budget"][name], dict)
+        if item is not None and item.fixed is not None:
+            checks.append((key + (".fixed" if dotted else ""), item.fixed))
+        for where, eps in checks:
             broken = inertia_violation(vehicle, eps)
             if broken is not None:
-                self.fail(key, broken[1])
-        if item is not None and item.max is None and item.fixed is None:
-            limit = max_principal_axis_misalignment(vehicle)
-            return [self.warning(f"design.budget.{name}", "has no max, so the design may choose a "
-                                 f"misalignment above the {self.fmt(limit, name)} this vehicle's inertia "
-                                 f"allows (past it the tensor is not physical); add max: "
-                                 f"{self.fmt(min(limit, MAX_MISALIGNMENT), name)} or less")]
-        return []
+                self.fail(where, broken[1])
+        if item is None or item.fixed is not None:
+            return design, []
+        limit = max_principal_axis_misalignment(vehicle)
+        while limit > 0 and not inertia_is_physical(vehicle, limit):  # the limit itself, to rounding
+            limit = math.nextafter(limit, 0.0)
+        if item.max is None:
+            return design, [self.warning(key, "has no max, so the design may choose a misalignment "
+                                         f"above the {self.fmt(limit, name)} this vehicle's inertia "
+                                         f"allows (past it the tensor is not physical); add max: "
+                                         f"{self.fmt(min(limit, MAX_MISALIGNMENT), name)} or less")]
+        if item.max <= limit:
+            return design, []
+        low = item.min if item.min is not None else 0.0
+        given = f"{self.fmt(low, name)} to {self.fmt(item.max, name)}"
+        if low >= limit:
+            self.fail(key + (".min" if item.min is not None else ""),
+                      f"no part of the search range {given} is physical: past "
+                      f"{self.fmt(limit, name)} this vehicle's inertia tensor is impossible (the "
+                      f"product of inertia J_xe = (I_x(0) - I(0)) tan(2 epsilon)/2 is held while "
+                      f"I_x and I change, R-110 eq. 31); give a range below {self.fmt(limit, name)}, "
+                      "or check the inertia values")
+        budget = {**design.budget, name: replace(item, max=limit)}
+        return replace(design, budget=budget), [self.warning(key + ".max", (
+            f"the search range {given} reaches past {self.fmt(limit, name)}, where this vehicle's "
+            f"inertia tensor stops being physical; the design searches its physical part, "
+            f"{self.fmt(low, name)} to {self.fmt(limit, name)}"))]
 
     def check_dispersions(self, vehicle: Vehicle, dispersions: Dispersions | None,
                           monte_carlo: MonteCarloSpec | None, design: DesignSpec | None) -> list[str]:
@@ -373,58 +384,11 @@ class _Reader(VehicleForms):
             "when drawn, and reported"))]
 
     def plausibility(self, vehicle: Vehicle) -> tuple[str, ...]:
-        """Warnings (not errors) for a stage no solid motor could be: the usual sign of a unit slip
-        (kN for N, km for m). Thresholds and their reasons are at ``ISP_RANGE``,
-        ``MAX_ACCELERATION``, ``MAX_NOZZLE_DISTANCE`` and ``MAX_NOZZLE_ARM_RATIO``."""
-        tb = vehicle.burn_time
-        grid = _grid(tb, vehicle.thrust, vehicle.mass, vehicle.nozzle_distance, vehicle.transverse_inertia,
-                     vehicle.roll_inertia)
-        out = []
-        with np.errstate(all="ignore"):  # overflow gives inf, which is out of range: still warned
-            m0, m1 = float(vehicle.mass(0.0)), float(vehicle.mass(tb))
-            impulse = float(trapezoid(vehicle.thrust.sample(grid), grid))
-            isp = impulse / (G0 * (m0 - m1))
-            accel = vehicle.thrust.sample(grid) / vehicle.mass.sample(grid)
-            arm = vehicle.nozzle_distance.sample(grid)
-            gyration = {k: np.sqrt(getattr(vehicle, k).sample(grid) / vehicle.mass.sample(grid))
-                        for k in MAX_GYRATION_RADIUS}
-            arm_ratio = arm / gyration["transverse_inertia"]
-        if not ISP_RANGE[0] <= isp <= ISP_RANGE[1]:
-            out.append(self.warning("vehicle.thrust", (
-                f"the specific impulse implied by thrust, burn time and mass, Isp = total impulse / "
-                f"(g0 (m0 - m1)) = {format_number(impulse)} N*s / (g0 x {self.fmt(m0 - m1, 'mass')}) = "
-                f"{format_number(isp)} s, is outside the {ISP_RANGE[0]:g}-{ISP_RANGE[1]:g} s of solid "
-                "motors; check the units of thrust, burn_time and mass")))
-        k = int(np.nanargmax(np.where(np.isnan(accel), np.inf, accel)))
-        if not accel[k] <= MAX_ACCELERATION:
-            out.append(self.warning("vehicle.thrust", (
-                f"peak thrust acceleration T/m = {format_number(accel[k] / G0)} g at t = "
-                f"{self.fmt(grid[k], 'time')} is above {MAX_ACCELERATION / G0:g} g, beyond any "
-                "rocket-propelled stage; check the units of thrust and mass")))
-        k = int(np.argmax(arm))
-        if not arm[k] <= MAX_NOZZLE_DISTANCE:
-            out.append(self.warning("vehicle.nozzle_distance", (
-                f"{self.fmt(arm[k], 'length')} from the cg to the nozzle exit is longer than "
-                f"{MAX_NOZZLE_DISTANCE:g} m, more than the whole length of any flown stage; check its unit")))
-        else:
-            k = int(np.nanargmax(np.where(np.isnan(arm_ratio), np.inf, arm_ratio)))
-            if not arm_ratio[k] <= MAX_NOZZLE_ARM_RATIO:
-                out.append(self.warning("vehicle.nozzle_distance", (
-                    f"the nozzle exit is {format_number(arm_ratio[k])} transverse radii of gyration "
-                    f"sqrt(I/m) from the cg at t = {self.fmt(grid[k], 'time')} (a uniform rod has "
-                    f"1.7, the examples 1.8-2); above {MAX_NOZZLE_ARM_RATIO:g} the stage would need "
-                    "under 1 % of its mass at the nozzle end: check the units of nozzle_distance, "
-                    "transverse_inertia and mass")))
-        for name, limit in MAX_GYRATION_RADIUS.items():
-            k = int(np.argmax(gyration[name]))
-            if not gyration[name][k] <= limit:
-                symbol = "I" if name == "transverse_inertia" else "I_x"
-                out.append(self.warning(f"vehicle.{name}", (
-                    f"the radius of gyration sqrt({symbol}/m) = {self.fmt(gyration[name][k], 'length')} at "
-                    f"t = {self.fmt(grid[k], 'time')} is above {limit:g} m, more than any flown stage "
-                    f"(a uniform 50 m rod has 14 m transversely, a thin tube of radius R has R in roll); "
-                    f"check the units of {name} and mass")))
-        return tuple(out)
+        """Warnings for a stage no solid motor could be, and refusals for one no rocket could be
+        (``spinopt.plausibility``: the lines and their reasons)."""
+        grid = _grid(vehicle.burn_time, vehicle.thrust, vehicle.mass, vehicle.nozzle_distance,
+                     vehicle.transverse_inertia, vehicle.roll_inertia)
+        return plausibility(self, vehicle, grid, self.allow_implausible)
 
     # -- vehicle ----------------------------------------------------------------------------
 

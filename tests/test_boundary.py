@@ -402,8 +402,15 @@ def test_inertia_check_on_load(tmp_path):
     budget = (PROBLEMS / "scout_budget.yaml").read_text()
     old = "principal_axis_misalignment: {min: 0.01 deg, max: 0.5 deg, weight: 1}"
     assert old in budget
-    f = write(tmp_path, budget.replace(old, "principal_axis_misalignment: {min: 0.01 deg, max: 6 deg}"))
-    with pytest.raises(ProblemError, match=r"design\.budget\.principal_axis_misalignment\.max: .* 6 deg"):
+    # a budget's range is a bound, not a value: its physical part is searched (the rule changed
+    # with the reproducer in test_hostile.py), and a range with no physical part is refused
+    p = load_problem(write(tmp_path, budget.replace(old, "principal_axis_misalignment: {min: 0.01 deg, max: 6 deg}")))
+    assert p.design.budget["principal_axis_misalignment"].max == pytest.approx(math.radians(4.65), rel=2e-3)
+    assert len(p.warnings) == 1 and "design.budget.principal_axis_misalignment.max: the search range " \
+        "0.01 deg to 6 deg reaches past 4.65 deg" in p.warnings[0]
+    f = write(tmp_path, budget.replace(old, "principal_axis_misalignment: {min: 5 deg, max: 6 deg}"))
+    with pytest.raises(ProblemError, match=r"design\.budget\.principal_axis_misalignment\.min: no part of "
+                                           r"the search range 5 deg to 6 deg is physical"):
         load_problem(f)
     f = write(tmp_path, budget.replace(old, "principal_axis_misalignment: 7 deg"))
     with pytest.raises(ProblemError, match=r"design\.budget\.principal_axis_misalignment: .* 7 deg"):
@@ -426,9 +433,11 @@ def test_examples_are_plausible():
 
 
 @pytest.mark.parametrize("old, new, parts", [
-    ("thrust: 17.3 kN", "thrust: 17.3e6 kN", ["vehicle.thrust: the specific impulse", "2.559e+08 s",
-                                               "outside the 100-400 s", "1.809e+07 g", "above 300 g"]),
-    ("thrust: 17.3 kN", "thrust: 17.3 N", ["0.2559 s", "outside the 100-400 s"]),
+    # 2x the thrust gives 2x the 255.9 s: past solid motors, not past rockets
+    ("thrust: 17.3 kN", "thrust: 34.6 kN", ["vehicle.thrust: the specific impulse", "511.8 s",
+                                             "outside the 100-400 s of solid motors"]),
+    # 20x the thrust for a 20th of the burn: Isp 255.9 s, T/m at burnout 346e3 / 97.5 / g0 = 361.9 g
+    ("thrust: 17.3 kN", "thrust: 346 kN\n  burn_time: 1.5 s", ["361.9 g", "above 300 g"]),
     ("nozzle_distance: 0.9 m", "nozzle_distance: 9000 m", ["vehicle.nozzle_distance: 9000 m from the cg",
                                                             "longer than 50 m"]),
     ("nozzle_distance: 0.9 m", "nozzle_distance: 20 m", ["transverse radii of gyration", "above 10"]),
@@ -439,7 +448,7 @@ def test_plausibility_warnings(tmp_path, old, new, parts):
     """Oracle: Isp = total impulse / (g0 (m0 - m1)) by hand (1000x the thrust gives 1000x the
     255.9 s); T/m at burnout = 17.3e9 N / 97.5 kg / g0 = 1.809e7 g; sqrt(I/m) at burnout =
     sqrt(25 / 97.5) = 0.51 m, so 20 m is 39 radii; 1e6 times I gives at most sqrt(79e6 / 304.3) = 509.5 m, at ignition."""
-    f = write(tmp_path, scout_with(old, new))
+    f = write(tmp_path, scout_with(old, new).replace("  burn_time: 30 s", "", 1 if "burn_time" in new else 0))
     text = "\n".join(load_problem(f).warnings)
     assert text.startswith(str(f) + ": ")
     for part in parts:
@@ -487,7 +496,8 @@ def load_vehicle_dict():
     ({"mass": ["1.7e308 kg", "1e-300 kg"]},
      r"vehicle\.mass: mass given as 1e-300 kg at t = 30 s evaluates to 0 kg there: its values span "
      r"too many orders of magnitude"),
-    ({"thrust": "1e308 N", "mass": ["1e-300 kg", "1e-301 kg"]}, None),  # finite: loads, warns
+    # finite: loads and warns when allowed; past the physical lines, so refused unless allowed
+    ({"thrust": "1e308 N", "mass": ["1e-300 kg", "1e-301 kg"]}, None),
     ({"transverse_inertia": "1.7e308 kg*m^2"}, None),  # 2 I overflows: I_x <= 2 I is checked halved
 ])
 def test_overflowing_profiles(vehicle_changes, match):
@@ -500,5 +510,8 @@ def test_overflowing_profiles(vehicle_changes, match):
     else:
         with warnings.catch_warnings():
             warnings.simplefilter("error")  # no NumPy overflow warning either
-            p = problem_from_dict(data, path="problems/x.yaml")
+            if "thrust" in vehicle_changes:
+                with pytest.raises(ProblemError, match=r"vehicle\.thrust: the specific impulse"):
+                    problem_from_dict(data, path="problems/x.yaml")
+            p = problem_from_dict(data, path="problems/x.yaml", allow_implausible=True)
         assert p.warnings and all(math.isfinite(x) for x in p.vehicle.transverse_inertia.values)

@@ -17,14 +17,14 @@ PACKAGE = Path(__file__).resolve().parent.parent / "spinopt"
 # below. The public-API module (spinopt/__init__.py) is on top and imports lazily.
 LAYERS = [
     {"_compat", "cache", "errors", "options", "status", "text", "progress", "units", "checks", "native"},
-    {"vehicle", "dispersions", "problem", "yaml_reader", "motors", "vehicle_forms"},
+    {"vehicle", "dispersions", "problem", "yaml_reader", "motors", "vehicle_forms", "plausibility"},
     {"models"},
     {"simulation"},
     {"montecarlo"},
     {"design"},
     {"study"},
     {"codegen", "plots"},
-    {"cli"},
+    {"cli", "console"},
 ]
 LAYER_OF = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 

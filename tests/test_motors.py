@@ -34,15 +34,15 @@ LBM = 0.45359237  # kg, exact
 SLUG_FT2 = 1.3558179483314  # kg m^2
 REL = 1e-12  # two exact paths to the same SI number: only float round-off separates them
 
-CURVE = """; a test curve: 1 kN rising to 1.5 kN, then falling to zero
+CURVE = """; a test curve: 100 N rising to 150 N, then falling to zero (Isp 269 s with its 1.2 kg)
 T1500 100 500 P 1.2 2.0 test
-0.5 1000
-10 1500
-20 1200 ; a comment after a row
+0.5 100
+10 150
+20 120 ; a comment after a row
 30 0
 """
 
-CURVE_ROWS = ([0.5, 10.0, 20.0, 30.0], [1000.0, 1500.0, 1200.0, 0.0])
+CURVE_ROWS = ([0.5, 10.0, 20.0, 30.0], [100.0, 150.0, 120.0, 0.0])
 VEHICLE = {
     "thrust": {"file": "motors/test.eng"},
     "mass": {"follows": "impulse", "ignition": "3 kg"},
@@ -204,7 +204,9 @@ def test_capped_table_warns(tmp_path):
     predicted = 1e-6 * ((len(ref.times) - 1) / (len(g.times) - 1)) ** 2
     assert predicted / 1.5 < g.max_relative_error < 1.5 * predicted
     # a mass falling by a factor 10^6 (sensitivity 10^6) cannot be tabulated to 1e-5 in 2000 rows
-    p = load_problem(write(tmp_path, mass={"follows": "impulse", "ignition": "1.2 kg", "burnout": "1.2e-6 kg"}))
+    # (a stage past the physical lines, 11700 g near burnout: allowed, to reach the cap)
+    p = load_problem(write(tmp_path, mass={"follows": "impulse", "ignition": "1.2 kg", "burnout": "1.2e-6 kg"}),
+                     allow_implausible=True)
     assert len(p.vehicle.mass.times) <= MAX_IMPULSE_TABLE_ROWS
     assert any(re.search(r"vehicle\.mass: the impulse-following tables are capped at \d+ rows, so they "
                          r"are within .* \(relative\) of the exact values, not 1e-05", w)
@@ -233,7 +235,7 @@ def test_burn_cut_short(tmp_path):
     p = load_problem(write(tmp_path, burn_time="20 s"))
     v = p.vehicle
     total = exact_impulse(*CURVE_ROWS, 30.0)
-    assert total == 250.0 + 11875.0 + 13500.0 + 6000.0 == p.motor.total_impulse
+    assert total == 25.0 + 1187.5 + 1350.0 + 600.0 == p.motor.total_impulse
     lost = 1.2 * exact_impulse(*CURVE_ROWS, 20.0) / total
     assert v.burn_time == 20.0 and v.thrust == p.motor.profile and v.mass.times[-1] == 20.0
     assert v.mass(20.0) == pytest.approx(3.0 - lost, rel=1e-6)
@@ -244,7 +246,7 @@ def test_unit_independence(tmp_path):
     """Oracle: unit-system equivalence (exact lbf, lbm, slug ft^2 factors). The motor file's curve
     (N, s) with follows in kg gives the same SI vehicle as the same curve as a table in lbf and ms
     with follows in lbm and slug ft^2."""
-    rows = [(0.0, 1000.0), (10.0, 1500.0), (20.0, 1200.0), (30.0, 900.0)]
+    rows = [(0.0, 100.0), (10.0, 150.0), (20.0, 120.0), (30.0, 90.0)]
     curve = "T 100 500 P 1.2 2.0 test\n" + "".join(f"{t!r} {x!r}\n" for t, x in rows)
     si = load_problem(write(tmp_path, curve, roll_inertia={
         "follows": "impulse", "ignition": "0.02 kg*m^2", "burnout": "0.01 kg*m^2"})).vehicle

@@ -32,11 +32,11 @@ def strict_json(text: str):
     return json.loads(text, parse_constant=refuse)
 
 
-def refused_by_cli(path, text: str, command: str = "solve") -> str:
-    """Write ``text`` to ``path``, run ``spinopt COMMAND path`` and return its stderr, having
-    checked the CLI's refusal contract (exit 2, no traceback)."""
+def refused_by_cli(path, text: str, command: str = "solve", *options: str) -> str:
+    """Write ``text`` to ``path``, run ``spinopt COMMAND path [options]`` and return its stderr,
+    having checked the CLI's refusal contract (exit 2, no traceback)."""
     path.write_text(text)
-    proc = subprocess.run([sys.executable, "-m", "spinopt.cli", command, str(path)],
+    proc = subprocess.run([sys.executable, "-m", "spinopt.cli", command, str(path), *options],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr[-500:]
     assert "Traceback" not in proc.stderr
@@ -323,7 +323,11 @@ def test_a_budget_whose_gains_vanish_holds_every_item_at_its_maximum(tmp_path):
     path = tmp_path / "blink.yaml"
     path.write_text((ROOT / "problems" / "scout_budget.yaml").read_text().replace("burn_time: 30 s",
                                                                                  "burn_time: 3e-9 s"))
-    prob = load_problem(path)
+    # the stage is past the physical lines (Isp 2.6e-8 s), refused unless allowed: allowed here,
+    # since the reproducer is the NLP's, not the file's
+    with pytest.raises(SpinoptError, match=r"vehicle\.thrust: the specific impulse .* 2\.559e-08 s"):
+        load_problem(path)
+    prob = load_problem(path, allow_implausible=True)
     result = solve(prob)
     assert result.success
     for name, item in prob.design.budget.items():
@@ -344,7 +348,11 @@ def test_a_linear_surrogate_past_the_work_bound_is_refused_at_once(tmp_path, com
     text = (ROOT / "problems" / name).read_text()
     assert "burn_time: 30 s" in text
     bad = tmp_path / name
-    stderr = refused_by_cli(bad, text.replace("burn_time: 30 s", "burn_time: 300000 s"), command)
+    long = text.replace("burn_time: 30 s", "burn_time: 300000 s")
+    # past the physical lines (Isp 2.6 million s), so refused on load first (test_hostile.py); the
+    # surrogate's own bound still holds when the stage is allowed
+    assert f"{bad}: vehicle.thrust: the specific impulse" in refused_by_cli(bad, long, command)
+    stderr = refused_by_cli(bad, long, command, "--allow-implausible")
     assert f"{bad}: {key}: the linear surrogate over spins" in stderr
     assert "more than the 5e+06 a run may take" in stderr
 
