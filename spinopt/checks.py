@@ -57,9 +57,43 @@ def check_spin_rates(values, argument: str = "spin_rates") -> np.ndarray:
     return p
 
 
-def output_directory(out_dir, argument: str = "out_dir") -> Path:
+def output_file(path, argument: str, formats: Sequence[str] | None = None) -> Path:
+    """``path`` as a file that can be written: its directory exists and is writable, it is not a
+    directory, an existing file is writable, and its extension is one of ``formats`` (when given);
+    else a SpinoptError saying what is in the way. Checked before the work that ends in writing it,
+    so a long run is not lost to a typing slip in its output path."""
+    out = Path(path)
+    if formats is not None:
+        ext = out.suffix.lower().lstrip(".")
+        listed = ", ".join("." + f for f in formats)
+        if ext not in formats:
+            what = "has no extension" if not ext else f"ends in .{ext}, which matplotlib cannot write"
+            raise SpinoptError(f"{what}; give a file name ending in one of {listed} (e.g. "
+                               f"{out.stem or 'plot'}.{formats[0]})", path=out, argument=argument)
+    if out.is_dir():
+        raise SpinoptError("is a directory; give a file name in it", path=out, argument=argument)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise SpinoptError(f"the directory {parent} does not exist; create it or give a path in an "
+                           "existing directory", path=out, argument=argument)
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise SpinoptError(f"the directory {parent} is not writable; choose a writable location",
+                           path=out, argument=argument)
+    if out.exists() and not os.access(out, os.W_OK):
+        raise SpinoptError("the file exists and is not writable; choose another name or fix its "
+                           "permissions", path=out, argument=argument)
+    return out
+
+
+def output_directory(out_dir, argument: str = "out_dir", *, previous=None, force: bool = False,
+                     force_flag: str = "force=True") -> Path:
     """``out_dir`` as an existing writable directory (created if missing), or a SpinoptError that
-    says what is in the way: the one check for every command that writes files."""
+    says what is in the way: the one check for every command that writes files.
+
+    ``previous``: a function telling whether a non-empty ``out_dir`` holds an earlier output of the
+    same command (an export recognised by its manifest); any other non-empty directory is refused,
+    so files a user keeps there are not overwritten, unless ``force`` (named ``force_flag``).
+    """
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise SpinoptError("the output directory is an existing file, not a directory; give a "
@@ -78,4 +112,13 @@ def output_directory(out_dir, argument: str = "out_dir") -> Path:
     if not os.access(out, os.W_OK | os.X_OK):
         raise SpinoptError("the output directory is not writable; choose a writable location or fix "
                            "its permissions", path=out, argument=argument)
+    if previous is not None and not force:
+        entries = sorted(p.name for p in out.iterdir())
+        if entries and not previous(out):
+            shown = ", ".join(entries[:5]) + (f" and {len(entries) - 5} more" if len(entries) > 5 else "")
+            count = f"{len(entries)} {'entry' if len(entries) == 1 else 'entries'}"
+            raise SpinoptError(f"the output directory holds {count} ({shown}) and is "
+                               "not an earlier output of this command, whose files would overwrite "
+                               f"them; choose a new or empty directory, or pass {force_flag} to "
+                               "write into it anyway", path=out, argument=argument)
     return out

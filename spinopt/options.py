@@ -35,6 +35,10 @@ SURROGATE_CHOICES = ("linear", "r110")  # design.surrogate
 FOLLOWS_CHOICES = ("impulse",)
 
 EXPORT_FUNCTIONS = ("rhs", "burn", "sigma", "design")
+# File types a --plot may name: what matplotlib's Agg, PDF, SVG and PS backends write at every
+# supported matplotlib release (pgf is left out: it needs a LaTeX installation, and would fail
+# only after the run; tests/test_hostile.py checks each is one matplotlib writes)
+PLOT_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp")
 REAL_TYPES = ("double", "float")  # casadi_real of exported C
 DEFAULT_PREFIX = "spinopt_"
 

@@ -56,18 +56,21 @@ def library_path(out: Path, stem: str) -> Path:
 
 
 def compile_and_check(out: Path, entries: dict, items: list[Exportable], real: str, flags: tuple,
-                      say) -> tuple[list[dict], list[Path], str | None]:
+                      say, progress=None) -> tuple[list[dict], list[Path], str | None]:
     """Build each item's C into a library in ``out`` and check it against the in-memory function.
 
-    ``entries`` are the manifest's function entries (their ``files`` get the library name).
+    ``entries`` are the manifest's function entries (their ``files`` get the library name);
+    ``progress(done, total, "compiling")`` is called as each item is built and checked.
     Returns (check records, libraries written, the error message or None).
     """
+    report = progress or (lambda *_: None)
     compiler = native.find_compiler()
     if compiler is None:
         return [], [], no_compiler_message(out)
     rng = np.random.default_rng(CHECK_SEED)
     checks, libraries, error = [], [], None
-    for item in items:
+    for k, item in enumerate(items):
+        report(k, len(items), "compiling")
         entry = entries[item.key]
         if not item.codegen:
             checks.append({"function": item.key, "skipped": item.codegen_note})
@@ -94,6 +97,7 @@ def compile_and_check(out: Path, entries: dict, items: list[Exportable], real: s
                 error = (f"{fn.key}: the compiled library differs from the in-memory function by "
                          f"{check['max_relative_difference']:.3g} relative (limit {check['tolerance']:g}); "
                          f"do not use {library.name}")
+    report(len(items), len(items), "compiling")
     return checks, libraries, error
 
 

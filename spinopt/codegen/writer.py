@@ -39,18 +39,60 @@ import numpy as np
 from .. import native
 from ..checks import check_choice, check_spin_rate, check_whole_number, output_directory
 from ..errors import SpinoptError
-from ..models.sixdof import DEFAULT_STEPS_PER_REVOLUTION, STATE_NAMES, STATE_UNITS
+from ..models.sixdof import DEFAULT_STEPS_PER_REVOLUTION, MAX_STEPS, STATE_NAMES, STATE_UNITS
 from ..options import DEFAULT_PREFIX
 from ..options import EXPORT_FUNCTIONS as FUNCTION_CHOICES
 from ..options import REAL_TYPES as REAL_CHOICES
 from ..problem import Problem, load_problem
+from ..progress import adapt
 from ..vehicle import PARAM_NAMES, PARAM_UNITS
 from .check import EXPORT_FLAGS, compile_and_check
 from .docs import layout_header, readme
-from .exportables import Exportable, build_exportables
+from ..text import format_duration
+from .exportables import Exportable, build_exportables, burn_steps
 from .result import Exported, ExportResult
 
 MANIFEST_FORMAT = 1
+# An exported RK4 burn step through casadi.external: 0.40 ms for 320 steps (README, Speed).
+RK4_SECONDS_PER_STEP = 1.25e-6  # [s]
+# The names export builds from the prefix (``exportables``): each must pass CasADi's rule.
+EXPORTED_NAMES = ("rhs", "burn", "rk4_block", "initial_state", "sigma", "design")
+PREFIX_RULE = ("a function name starts with a letter, followed by letters, digits or single "
+               "underscores (never two in a row), and is not null, jac or hess (CasADi's "
+               "Function::check_name)")
+
+
+def check_prefix(prefix: str) -> tuple[str, list[str]]:
+    """The C prefix to export with, and the warnings: ``prefix`` made a C identifier (other
+    characters become ``_``, as before), then refused unless every function name built from it
+    passes CasADi's name rule (``ca.Function.check_name``): ``__``, ``_x`` or ``a  b`` would
+    otherwise end the export in a CasADi traceback."""
+    if not isinstance(prefix, str):
+        raise SpinoptError(f"must be text such as {DEFAULT_PREFIX!r}; got {prefix!r}", argument="prefix")
+    clean = native.sanitize(prefix) if prefix else ""
+    warnings = []
+    if prefix and clean != prefix:
+        warnings.append(f"prefix {prefix!r} is not a C identifier; using {clean!r}")
+    bad = [clean + name for name in EXPORTED_NAMES if not ca.Function.check_name(clean + name)]
+    if bad:
+        shown = f"{prefix!r}" + (f" (as a C identifier {clean!r})" if clean != prefix else "")
+        raise SpinoptError(f"{shown} gives function names such as {bad[0]!r} that CasADi refuses: "
+                           f"{PREFIX_RULE}; give a prefix such as {DEFAULT_PREFIX!r} or 'stage4_'",
+                           argument="prefix")
+    return clean, warnings
+
+
+def is_export(directory) -> bool:
+    """Whether ``directory`` holds an earlier ``spinopt export`` (its ``manifest.json`` is one this
+    module wrote: the format number, the versions with spinopt's, the functions): only such a
+    directory is written over without ``force``."""
+    try:
+        manifest = json.loads((Path(directory) / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return (isinstance(manifest, dict) and manifest.get("format") == MANIFEST_FORMAT
+            and isinstance(manifest.get("versions"), dict) and "spinopt" in manifest["versions"]
+            and isinstance(manifest.get("functions"), dict) and "layout_header" in manifest)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -99,7 +141,8 @@ def _versions() -> dict:
 def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, compile: bool = False,
            real: str = "double", spin_rate: float | None = None,
            steps_per_revolution: int = DEFAULT_STEPS_PER_REVOLUTION, prefix: str = DEFAULT_PREFIX,
-           flags: Sequence[str] | None = None, log: Callable[[str], None] | None = None) -> ExportResult:
+           flags: Sequence[str] | None = None, log: Callable[[str], None] | None = None,
+           force: bool = False, progress=None) -> ExportResult:
     """Write C code, headers, serialized functions, ``manifest.json`` and ``README.md`` to ``out_dir``.
 
     Parameters
@@ -107,7 +150,9 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
     problem : Problem or path
         The problem, or a path to a problem file.
     out_dir : path
-        Output directory (created if missing).
+        Output directory (created if missing). A directory that holds other files and is not an
+        earlier export (recognised by its ``manifest.json``, ``is_export``) is refused unless
+        ``force``, so nothing a user keeps there is overwritten.
     functions : list or comma string, optional
         Any of ``FUNCTION_CHOICES`` (default all).
     compile : bool
@@ -121,9 +166,15 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
     steps_per_revolution : int
         RK4 steps a turn at that spin.
     prefix : str
-        C symbol and file prefix (sanitised to a C identifier).
+        C symbol and file prefix (sanitised to a C identifier); refused when the function names
+        built from it break CasADi's rule (``check_prefix``).
     log : callable, optional
         Gets progress lines (the command line prints them).
+    force : bool
+        Write into a non-empty directory that is not an earlier export.
+    progress : callable, optional
+        ``progress(done, total, phase)`` over the functions written, then the libraries built and
+        checked (``spinopt.progress``).
 
     Returns
     -------
@@ -144,22 +195,27 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
         raise SpinoptError(f"must be a list of compiler options such as ['-O2', '-fPIC', '-shared'] "
                            f"(each starting with '-', no shell string); got {flags!r}", argument="flags")
     flags = tuple(flags)
-    clean_prefix = native.sanitize(prefix) if prefix else ""
-    warnings: list[str] = []
-    if prefix and clean_prefix != prefix:
-        warnings.append(f"prefix {prefix!r} is not a C identifier; using {clean_prefix!r}")
+    clean_prefix, warnings = check_prefix(prefix)
     keys = _choose_functions(functions)
-    out = output_directory(out_dir)
+    if "burn" in keys:
+        _check_burn_steps(problem, spin_rate, steps_per_revolution)
+    out = output_directory(out_dir, previous=is_export, force=force, force_flag="--force (force=True)")
+    report = adapt(progress) or (lambda *_: None)
     items = build_exportables(problem, keys, clean_prefix, spin_rate, steps_per_revolution)
     files: list[Path] = []
-    entries = {item.key: _write_item(item, out, real, files, warnings, say) for item in items}
+    entries = {}
+    for k, item in enumerate(items):
+        report(k, len(items), "writing")
+        entries[item.key] = _write_item(item, out, real, files, warnings, say)
+    report(len(items), len(items), "writing")
     layout = out / f"{clean_prefix}layout.h"
     layout.write_text(layout_header(clean_prefix, entries.get("burn")))
     files.append(layout)
     manifest = _manifest(problem, real, clean_prefix, flags, entries, layout.name)
     result = ExportResult(out, keys, files, manifest, warnings=warnings)
     if compile:
-        checks, libraries, error = compile_and_check(out, manifest["functions"], items, real, flags, say)
+        checks, libraries, error = compile_and_check(out, manifest["functions"], items, real, flags, say,
+                                                     progress=report)
         result.checks += checks
         result.files += libraries
         if error:
@@ -169,6 +225,18 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
     (out / "README.md").write_text(readme(manifest))
     files += [out / "manifest.json", out / "README.md"]
     return result
+
+
+def _check_burn_steps(problem: Problem, spin_rate, steps_per_revolution: int) -> None:
+    """Refuse an exported burn past the 6-DOF's work bound (``MAX_STEPS`` steps a call), which its
+    check would run and every caller would pay, with the numbers and the fix."""
+    n = burn_steps(problem, spin_rate, steps_per_revolution)
+    if n > MAX_STEPS:
+        raise SpinoptError(f"{steps_per_revolution} steps a revolution give the exported burn {n:.3g} "
+                           f"RK4 steps a call, more than the {MAX_STEPS:.3g} a burn may take (each call "
+                           f"would cost about {format_duration(n * RK4_SECONDS_PER_STEP)}); lower it "
+                           f"(default {DEFAULT_STEPS_PER_REVOLUTION}) or the spin rate it is exported for",
+                           argument="steps_per_revolution")
 
 
 def _write_item(item: Exportable, out: Path, real: str, files: list, warnings: list, say) -> dict:
