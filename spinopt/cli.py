@@ -14,7 +14,11 @@ import os
 import sys
 
 from . import __version__, options
+from .console import (check_output_paths, finite, print_json, print_rows, print_warnings, say,
+                      write_csv, write_plot)
 from .errors import ProblemError, SpinoptError
+from .progress import Progress
+from .text import format_duration
 
 # Python argument names (SpinoptError.argument) -> the flag a command-line user typed.
 FLAGS = {
@@ -28,6 +32,11 @@ FLAGS = {
     "method": "--method", "steps": "--steps",
 }
 RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm], for messages before the units module loads
+PLOT_TYPES = "." + ", .".join(options.PLOT_FORMATS)
+PLOT_HELP = f"write the plot to this file ({PLOT_TYPES}; the directory must exist)"
+PROGRESS_HELP = ("Progress goes to stderr (stdout stays the result, or one JSON object with --json): "
+                 "a bar on a terminal, otherwise a line every 10 s, nothing for a short run. Runs "
+                 "estimated to take more than a few seconds say so first.")
 
 
 def _quantity(text: str, dimension: str, option: str) -> float:
@@ -56,91 +65,51 @@ def _model_options(args, models: list[str]) -> dict:
     return given
 
 
-def _finite(x):
-    """Strict JSON: NaN and infinities become null (the message or warnings say why)."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_finite(v) for v in x]
-    return x
+# The printers live in spinopt.console (every line escaped: text from files cannot drive the terminal).
+_finite, _print_json, _print_rows, _print_warnings = finite, print_json, print_rows, print_warnings
+_write_csv = write_csv
 
 
-def _print_json(data) -> None:
-    print(json.dumps(_finite(data), indent=2, allow_nan=False))
+def _load(args):
+    """The command's problem file, with the plausibility lines held unless --allow-implausible."""
+    from .problem import load_problem
+
+    return load_problem(args.problem, allow_implausible=args.allow_implausible)
 
 
-def _print_rows(rows, plot=None) -> None:
-    """A two-column summary table, and the plot file when one was written."""
-    if plot:
-        rows = rows + [("plot", plot)]
-    width = max(len(k) for k, _ in rows)
-    for k, v in rows:
-        print(f"{k:<{width}}  {v}")
-
-
-def _print_warnings(warnings) -> None:
-    for w in warnings:
-        print(f"warning: {w}", file=sys.stderr)
-
-
-class _Progress:
-    """A one-line progress counter on a terminal; silent when stderr is not a terminal."""
-
-    def __init__(self, label: str):
-        self.label = label
-        self.active = sys.stderr.isatty()
-
-    def __call__(self, done: int, total: int) -> None:
-        if self.active:
-            end = "\n" if done == total else ""
-            print(f"\r{self.label}: {done}/{total}", end=end, file=sys.stderr, flush=True)
-
-
-def _write_csv(traj, path: str) -> None:
-    """The trajectory's scalar histories as CSV, each column with its unit in the header."""
-    import csv
-
-    import numpy as np
-
-    from .models.results import HISTORY_UNITS
-
-    columns = [k for k, v in traj.outputs.items() if np.ndim(v) == 1]
-    angle = {k for k in columns if HISTORY_UNITS.get(k) == "rad"}
-    header = [f"{k} [deg]" if k in angle else f"{k} [{HISTORY_UNITS.get(k, '1')}]" for k in columns]
-    try:
-        with open(path, "w", newline="") as fh:
-            out = csv.writer(fh)
-            out.writerow(header)
-            data = [np.degrees(traj.outputs[k]) if k in angle else traj.outputs[k] for k in columns]
-            for row in zip(*data):
-                out.writerow([f"{x:.10g}" for x in row])
-    except OSError as exc:
-        raise SpinoptError(f"cannot write the CSV file ({exc.strerror or exc})", path=path,
-                           argument="--csv") from None
+def _finish(result, args, printed) -> int:
+    """Write the plot (after the result is computed), print the result and the warnings, and
+    exit by the result's status; a plot that fails after all still leaves the result printed, and
+    exits 2 with the reason."""
+    error = write_plot(result, getattr(args, "plot", None))
+    printed(None if error else getattr(args, "plot", None))
+    _print_warnings(result.warnings)
+    if error is not None:
+        say(f"spinopt: error: {_message(error)}", file=sys.stderr)
+        return 2
+    return 0 if result.success else 1
 
 
 def cmd_simulate(args) -> int:
-    from .problem import load_problem
     from .simulation import simulate
 
-    problem = load_problem(args.problem)
+    check_output_paths(args)
+    problem = _load(args)
     spin = None if args.spin_rate is None else _quantity(args.spin_rate, "angular_rate", "--spin-rate")
     models = _models(args.model)
     if len(models) != 1:
         raise SpinoptError("command line: --model: simulate takes one model (use sweep to compare models)")
-    traj = simulate(problem, spin, model=models[0], **_model_options(args, models))
-    if args.plot:
-        traj.plot(args.plot)
+    with Progress("simulate") as progress:
+        traj = simulate(problem, spin, model=models[0], progress=progress, **_model_options(args, models))
     if args.csv:
         _write_csv(traj, args.csv)
-    if args.json:  # inputs: how each vehicle key was given (thrust: "file motors/x.eng", ...)
-        _print_json({**traj.to_dict(), "inputs": problem.inputs})
-    else:
-        _print_rows(_simulate_rows(problem, traj) + ([("csv", args.csv)] if args.csv else []), args.plot)
-    _print_warnings(traj.warnings)
-    return 0 if traj.success else 1
+
+    def printed(plot):
+        if args.json:  # inputs: how each vehicle key was given (thrust: "file motors/x.eng", ...)
+            _print_json({**traj.to_dict(), "inputs": problem.inputs})
+        else:
+            _print_rows(_simulate_rows(problem, traj) + ([("csv", args.csv)] if args.csv else []), plot)
+    return _finish(traj, args, printed)
 
 
 def _simulate_rows(problem, traj) -> list[tuple[str, str]]:
@@ -165,7 +134,7 @@ def _simulate_rows(problem, traj) -> list[tuple[str, str]]:
         ("peak body tilt", deg("peak_body_tilt_deg")),
         ("peak angle of attack", deg("peak_angle_of_attack_deg")),
         ("speed at burnout", f"{traj.final()['speed']:.6g} m/s"),
-        ("run time", f"{info.seconds * 1e3:.3g} ms"),
+        ("run time", format_duration(info.seconds)),
         ("physics", ", ".join(f"{k} {v}" for k, v in problem.vehicle.options().items())),
     ]
     if traj.model == "r110":  # R-110's tables listed exactly these fitted constants
@@ -185,10 +154,10 @@ def _simulate_rows(problem, traj) -> list[tuple[str, str]]:
 def cmd_sweep(args) -> int:
     import numpy as np
 
-    from .problem import load_problem
-    from .simulation import sweep
+    from .simulation import check_sweep_points, sweep
 
-    problem = load_problem(args.problem)
+    check_output_paths(args)
+    problem = _load(args)
     lo = _quantity(args.spin_range[0], "angular_rate", "--spin-range")
     hi = _quantity(args.spin_range[1], "angular_rate", "--spin-range")
     if not 0 <= lo < hi:
@@ -197,12 +166,16 @@ def cmd_sweep(args) -> int:
     if args.points < 2:
         raise SpinoptError(f"command line: --points: need at least 2 points; got {args.points}")
     models = _models(args.model)
+    check_sweep_points(args.points, models)
     if args.gains and "linear" not in models:
         raise SpinoptError("command line: --gains needs the linear model in --model")
-    result = sweep(problem, np.linspace(lo, hi, args.points), models=models,
-                   progress=_Progress("sweep"), **_model_options(args, models))
-    if args.plot:
-        result.plot(args.plot)
+    with Progress("sweep") as progress:
+        result = sweep(problem, np.linspace(lo, hi, args.points), models=models, progress=progress,
+                       **_model_options(args, models))
+    return _finish(result, args, lambda plot: _print_sweep(args, problem, result, plot))
+
+
+def _print_sweep(args, problem, result, plot) -> None:
     if args.json:
         out = result.to_dict()
         if args.gains:
@@ -215,35 +188,29 @@ def cmd_sweep(args) -> int:
                             for i, name in enumerate(DISTURBANCE_NAMES)}
         _print_json(out)
     else:
-        print(f"{problem.name}: sigma at burnout [deg]")
-        print(f"{'spin [rpm]':>11}" + "".join(f"{m:>14}" for m in result.models))
+        say(f"{problem.name}: sigma at burnout [deg]")
+        say(f"{'spin [rpm]':>11}" + "".join(f"{m:>14}" for m in result.models))
         for i, rpm in enumerate(result.spin_rate_rpm):
-            print(f"{rpm:>11.5g}" + "".join(f"{result.sigma_deg[m][i]:>14.6g}" for m in result.models))
-        if args.plot:
-            print(f"plot: {args.plot}")
+            say(f"{rpm:>11.5g}" + "".join(f"{result.sigma_deg[m][i]:>14.6g}" for m in result.models))
+        if plot:
+            say(f"plot: {plot}")
         if not result.success:
-            print(f"result: {result.message}")
-    _print_warnings(result.warnings)
-    return 0 if result.success else 1
+            say(f"result: {result.message}")
 
 
 def cmd_solve(args) -> int:
     from .design import solve
-    from .problem import load_problem
 
-    problem = load_problem(args.problem)
+    check_output_paths(args)
+    problem = _load(args)
     if problem.design is None:
         raise SpinoptError(f"{args.problem}: design: solve needs a design block, e.g. "
                            "design: {find: min_spin_rate, pointing_tolerance: 0.5 deg} (problems/README.md)")
-    result = solve(problem, verify=False if args.no_verify else None, surrogate=args.surrogate)
-    if args.plot:
-        result.plot(args.plot)
-    if args.json:
-        _print_json(result.to_dict())
-    else:
-        _print_rows(_solve_rows(problem, result), args.plot)
-    _print_warnings(result.warnings)
-    return 0 if result.success else 1
+    with Progress("solve") as progress:
+        result = solve(problem, verify=False if args.no_verify else None, surrogate=args.surrogate,
+                       progress=progress)
+    return _finish(result, args, lambda plot: _print_json(result.to_dict()) if args.json else
+                   _print_rows(_solve_rows(problem, result), plot))
 
 
 def _solve_rows(problem, result) -> list[tuple[str, str]]:
@@ -267,8 +234,8 @@ def _solve_rows(problem, result) -> list[tuple[str, str]]:
     s, t = result.solver, result.timings
     rows.append(("iterations", f"{result.iterations} surrogate solves, {s.ipopt_iterations} IPOPT "
                                f"iterations, {s.sixdof_burns} 6-DOF burns"))
-    rows.append(("time", f"{t.total_seconds:.3g} s (surrogate {t.surrogate_seconds:.3g} s, "
-                         f"6-DOF {t.sixdof_seconds:.3g} s)"))
+    rows.append(("time", f"{format_duration(t.total_seconds)} (surrogate "
+                         f"{format_duration(t.surrogate_seconds)}, 6-DOF {format_duration(t.sixdof_seconds)})"))
     return rows + [("result", result.message)]
 
 
@@ -277,62 +244,48 @@ def cmd_export(args) -> int:
 
     spin = None if args.spin_rate is None else _quantity(args.spin_rate, "angular_rate", "--spin-rate")
     quiet = args.json
-    result = export(args.problem, args.out, functions=args.functions, compile=args.compile,
-                    real=args.real, spin_rate=spin, steps_per_revolution=args.steps_per_revolution,
-                    prefix=args.prefix, log=None if quiet else print)
+    problem = _load(args)
+    with Progress("export") as progress:
+        result = export(problem, args.out, functions=args.functions, compile=args.compile,
+                        real=args.real, spin_rate=spin, steps_per_revolution=args.steps_per_revolution,
+                        prefix=args.prefix, log=None if quiet else say, force=args.force,
+                        progress=progress)
     if quiet:
         _print_json(result.to_dict())
     else:
         burn = result.manifest["functions"].get("burn")
         if burn:
             v = burn["validity"]
-            print(f"burn: {burn['steps']} RK4 steps, valid for spin rates up to "
-                  f"{v['spin_rate_range_rpm'][1]:.5g} rpm (re-export with --spin-rate for faster spin)")
-        print(f"wrote {result.out_dir}/manifest.json and {result.out_dir}/README.md "
-              f"({len(result.files)} files, C code in {result.manifest['real']})")
+            say(f"burn: {burn['steps']} RK4 steps, valid for spin rates up to "
+                f"{v['spin_rate_range_rpm'][1]:.5g} rpm (re-export with --spin-rate for faster spin)")
+        say(f"wrote {result.out_dir}/manifest.json and {result.out_dir}/README.md "
+            f"({len(result.files)} files, C code in {result.manifest['real']})")
         if not result.success:
-            print(f"spinopt: export: {result.message}", file=sys.stderr)
+            say(f"spinopt: export: {result.message}", file=sys.stderr)
     _print_warnings(result.warnings)
     return 0 if result.success else 1
 
 
 def cmd_study(args) -> int:
     from .problem import load_problem
-    from .study import run_study
+    from .study import check_study_points, run_study
 
     if len(args.problems) > 2:
         raise SpinoptError("command line: study takes one or two problem files (the stage for "
                            f"figs. 3-15, then a stage whose I_x/I varies for fig. 16); got {len(args.problems)}")
     if args.points < 5:
         raise SpinoptError(f"command line: --points: need at least 5 spin rates; got {args.points}")
-    problems = [load_problem(p) for p in args.problems]
-    quiet = args.json or not sys.stderr.isatty()
-    study = run_study(problems[0], problems[1] if len(problems) > 1 else None, args.out,
-                      points=args.points, log=(lambda *_: None) if quiet else
-                      (lambda msg: print(msg, file=sys.stderr)))
+    check_study_points(args.points)
+    problems = [load_problem(p, allow_implausible=args.allow_implausible) for p in args.problems]
+    with Progress("study") as progress:
+        study = run_study(problems[0], problems[1] if len(problems) > 1 else None, args.out,
+                          points=args.points, progress=progress)
     if args.json:
         _print_json(study.to_dict())
     else:
-        print(study.report.split("## Figures")[0].rstrip())
-        print(f"\nreport and {len(study.figures)} figures in {args.out}")
+        say(study.report.split("## Figures")[0].rstrip())
+        say(f"\nreport and {len(study.figures)} figures in {args.out}")
     return 0
-
-
-class _Bar:
-    """A progress bar on a terminal (stderr); silent when stderr is not a terminal."""
-
-    WIDTH = 30
-
-    def __init__(self, label: str):
-        self.label = label
-        self.active = sys.stderr.isatty()
-
-    def __call__(self, done: int, total: int) -> None:
-        if self.active:
-            filled = int(self.WIDTH * done / max(total, 1))
-            end = "\n" if done >= total else ""
-            print(f"\r{self.label} [{'#' * filled}{'.' * (self.WIDTH - filled)}] {done}/{total}",
-                  end=end, file=sys.stderr, flush=True)
 
 
 def _percent(text: str, option: str) -> float:
@@ -343,9 +296,8 @@ def _percent(text: str, option: str) -> float:
 
 
 def cmd_montecarlo(args) -> int:
-    from .problem import load_problem
-
-    problem = load_problem(args.problem)
+    check_output_paths(args)
+    problem = _load(args)
     spec = problem.monte_carlo
     pct = (100.0 * _percent(args.percentile, "--percentile") if args.percentile is not None
            else (spec.percentile if spec else options.DEFAULT_PERCENTILE))
@@ -357,19 +309,14 @@ def cmd_montecarlo(args) -> int:
         raise SpinoptError("command line: --resume continues a run written with --out; give --out DIR")
     from .montecarlo import monte_carlo
 
-    result = monte_carlo(problem, samples=args.samples, seed=args.seed, model=args.model,
-                         percentile=pct, confidence=conf, chunk_size=args.chunk_size,
-                         threads=args.threads, scheduler=args.scheduler, workers=args.workers,
-                         out_dir=args.out, resume=args.resume, max_chunks=args.max_chunks,
-                         sensitivity=not args.no_sensitivity, progress=_Bar("montecarlo"))
-    if args.plot:
-        result.plot(args.plot)
-    if args.json:
-        _print_json(result.to_dict())
-    else:
-        _print_rows(_montecarlo_rows(problem, result, args.out), args.plot)
-    _print_warnings(result.warnings)
-    return 0 if result.success else 1
+    with Progress("montecarlo") as progress:
+        result = monte_carlo(problem, samples=args.samples, seed=args.seed, model=args.model,
+                             percentile=pct, confidence=conf, chunk_size=args.chunk_size,
+                             threads=args.threads, scheduler=args.scheduler, workers=args.workers,
+                             out_dir=args.out, resume=args.resume, max_chunks=args.max_chunks,
+                             sensitivity=not args.no_sensitivity, progress=progress)
+    return _finish(result, args, lambda plot: _print_json(result.to_dict()) if args.json else
+                   _print_rows(_montecarlo_rows(problem, result, args.out), plot))
 
 
 def _montecarlo_plan(args, problem, pct: float, conf: float) -> int:
@@ -441,7 +388,7 @@ def _montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
             rows.append(("mean, control variate", f"{math.degrees(c.control_variate_mean):.6g} deg "
                          f"+- {math.degrees(c.control_variate_std_error):.2g} (plain "
                          f"+- {math.degrees(c.plain_std_error):.2g}; {c.linear_samples} linear samples)"))
-    rows.append(("time", f"{info.seconds:.3g} s ({info.samples_per_second:.4g} samples/s on "
+    rows.append(("time", f"{format_duration(info.seconds)} ({info.samples_per_second:.4g} samples/s on "
                          f"{info.scheduler}, {info.workers} worker(s), {info.threads} thread(s))"))
     if out_dir:
         rows.append(("samples written", f"{out_dir} ({info.chunks} chunks, {info.chunks_resumed} resumed)"))
@@ -452,7 +399,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="spinopt",
         description="Spin-rate and misalignment-budget design for spin-stabilised solid-rocket "
-                    "stages (after NASA TR R-110). Problem files: see problems/README.md.")
+                    "stages (after NASA TR R-110). Problem files: see problems/README.md.",
+        epilog=PROGRESS_HELP)
     parser.add_argument("--version", action="version", version=f"spinopt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_simulate(sub)
@@ -462,6 +410,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_export(sub)
     _add_montecarlo(sub)
     return parser
+
+
+def _add_allow_implausible(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--allow-implausible", action="store_true",
+                   help="run a stage past the physical lines (specific impulse outside 50-1000 s, "
+                        "thrust acceleration above 1000 g: usually a unit slip, problems/README.md), "
+                        "with a warning instead of the refusal")
 
 
 def _add_model_options(p: argparse.ArgumentParser) -> None:
@@ -478,7 +433,8 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
                         "method's, " + ", ".join(f"{m} {n}" for m, n in options.STEPS_PER_REVOLUTION.items())
                         + ")")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
-    p.add_argument("--plot", metavar="FILE.png", help="write the plot to this file")
+    p.add_argument("--plot", metavar="FILE.png", help=PLOT_HELP)
+    _add_allow_implausible(p)
     p.add_argument("--r110-fit", choices=options.R110_FIT_METHODS,
                    help="R-110 exponential fits: least squares in log space over the burn "
                         "(default) or exact value and slope at ignition")
@@ -524,6 +480,7 @@ def _add_study(sub) -> None:
                    help="spin rates from 60 to 400 rpm (default %(default)s; more where the ripple "
                         "of sigma against spin needs them)")
     p.add_argument("--json", action="store_true", help="print the conclusions as one JSON object")
+    _add_allow_implausible(p)
     p.set_defaults(func=cmd_study)
 
 
@@ -534,7 +491,9 @@ def _add_solve(sub) -> None:
                                    "if the design is infeasible or fails verification.")
     p.add_argument("problem", metavar="PROBLEM", help="problem file (YAML) with a design block")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
-    p.add_argument("--plot", metavar="FILE.png", help="write sigma against spin for the design here")
+    p.add_argument("--plot", metavar="FILE.png", help="write sigma against spin for the design here "
+                                                      "(" + PLOT_TYPES + ")")
+    _add_allow_implausible(p)
     p.add_argument("--surrogate", choices=options.SURROGATE_CHOICES, default=None,
                    help="override design.surrogate")
     p.add_argument("--no-verify", action="store_true", help="skip the 6-DOF verification")
@@ -563,6 +522,11 @@ def _add_export(sub) -> None:
     p.add_argument("--prefix", default=options.DEFAULT_PREFIX,
                    help="C symbol and file prefix (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of progress lines")
+    p.add_argument("--force", action="store_true",
+                   help="write into --out even when it holds files and is not an earlier spinopt "
+                        "export (recognised by its manifest.json); without it such a directory is "
+                        "refused, so nothing kept there is overwritten")
+    _add_allow_implausible(p)
     p.set_defaults(func=cmd_export)
 
 
@@ -596,7 +560,9 @@ def _add_montecarlo(sub) -> None:
     p.add_argument("--plan", action="store_true",
                    help="print the samples Wilks' formula needs for the bound; no simulation")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
-    p.add_argument("--plot", metavar="FILE.png", help="write the histogram, CDF, gamma-lambda and sensitivity plot")
+    p.add_argument("--plot", metavar="FILE.png", help="write the histogram, CDF, gamma-lambda and "
+                                                      "sensitivity plot (" + PLOT_TYPES + ")")
+    _add_allow_implausible(p)
     p.set_defaults(func=cmd_montecarlo)
 
 
@@ -621,7 +587,7 @@ def main(argv=None) -> int:
             warnings.simplefilter("ignore", RuntimeWarning)
             return args.func(args)
     except SpinoptError as exc:
-        print(f"spinopt: error: {_message(exc)}", file=sys.stderr)
+        say(f"spinopt: error: {_message(exc)}", file=sys.stderr)
         return 2
     except BrokenPipeError:
         # The reader of our output went away (e.g. `spinopt sweep ... | head -1`): stop quietly.
