@@ -20,9 +20,33 @@ from .errors import SpinoptError
 from .models import MODEL_NAMES, RunInfo, get_model
 from .models.results import Peaks
 from .problem import Problem
+from .progress import adapt, estimate
+from .text import format_count, format_duration
 from .units import RPM
 
-__all__ = ["MODEL_NAMES", "Sweep", "Trajectory", "simulate", "sweep"]
+__all__ = ["MODEL_NAMES", "Sweep", "Trajectory", "check_sweep_points", "simulate", "sweep"]
+
+# The most spin rates one sweep may take. A sweep is a curve: the finest ripple of sigma against
+# spin (2.4 rpm on the spherical motor, README) needs about 1100 points over 20-400 rpm, and
+# 100,000 resolve it a hundred times over; past that the count is a slip (1e7 points ran for hours).
+MAX_SWEEP_POINTS = 100_000
+# Wall time a spin rate costs each model, for the estimate printed before a long sweep (measured on
+# the Scout-like stage, 2000 points over 40-400 rpm: 6-DOF 0.1 ms, linear 1.4 ms, R-110 1.0 ms)
+SWEEP_SECONDS_PER_POINT = {"sixdof": 1e-4, "linear": 1.5e-3, "r110": 1.1e-3}  # [s]
+
+
+def check_sweep_points(points: int, models: Sequence[str], argument: str = "points") -> float:
+    """Refuse a sweep of more than ``MAX_SWEEP_POINTS`` spin rates, at once and with the numbers;
+    the estimated wall time [s] otherwise."""
+    seconds = points * sum(SWEEP_SECONDS_PER_POINT.get(m, 1e-3) for m in models)
+    if points > MAX_SWEEP_POINTS:
+        raise SpinoptError(
+            f"{format_count(points)} spin rates are more than the {format_count(MAX_SWEEP_POINTS)} a "
+            f"sweep may take (they would take about {format_duration(seconds)} with "
+            f"{', '.join(models)}); a sweep is a curve, and 1100 points resolve the finest ripple "
+            "of sigma against spin of the examples: take fewer points, or narrow the spin range",
+            argument=argument)
+    return seconds
 
 
 def _finite_or_none(x: float):
@@ -173,7 +197,7 @@ class Sweep:
 
 
 def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "sixdof",
-             **options) -> Trajectory:
+             progress: Callable | None = None, **options) -> Trajectory:
     """Simulate the burn of ``problem`` at ``spin_rate`` [rad/s] (default: the file's spin rate).
 
     Parameters
@@ -189,6 +213,10 @@ def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "
         ``integrator`` (``rk``, fixed steps tied to the fastest rotation, or ``cvodes``,
         adaptive), ``method`` (``dp5_nonrolling`` or ``rk4``), ``steps_per_revolution``, ``steps``
         and ``compile``; for ``r110`` ``fit`` and ``inertia_ratio``.
+    progress : callable, optional
+        ``progress(done, total)`` in steps while a 6-DOF burn is recorded (the surrogates take
+        milliseconds and do not call it); a ``spinopt.progress.Progress`` also hears the run's
+        estimated time first.
 
     Returns
     -------
@@ -198,7 +226,10 @@ def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "
     """
     spec = get_model(model)
     p0 = check_spin_rate(problem.spin_rate if spin_rate is None else spin_rate)
-    run = spec.simulate(problem, p0, **spec.check_options(options))
+    options = spec.check_options(options)
+    if progress is not None and "progress" in spec.options:
+        options["progress"] = progress
+    run = spec.simulate(problem, p0, **options)
     ok = bool(np.isfinite(run.sigma_final)) and all(
         np.all(np.isfinite(v)) for v in run.outputs.values())
     return Trajectory(model, p0, run.outputs["time"], dict(run.outputs), run.sigma_final, ok,
@@ -229,10 +260,15 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     Sweep
         sigma [rad] per model, aligned with ``spin_rates``.
     """
-    spin_rates = check_spin_rates(spin_rates)
     models = tuple(models)
     if not models:
         raise SpinoptError(f"give at least one model of {', '.join(MODEL_NAMES)}", argument="models")
+    if np.size(spin_rates) > MAX_SWEEP_POINTS:
+        check_sweep_points(int(np.size(spin_rates)), models, argument="spin_rates")
+    spin_rates = check_spin_rates(spin_rates)
+    estimate(progress, check_sweep_points(len(spin_rates), models, argument="spin_rates"),
+             f"{len(spin_rates)} spin rates, {', '.join(models)}")
+    progress = adapt(progress)
     specs = [get_model(m) for m in models]
     for key in options:
         if not any(key in s.sweep_options for s in specs):

@@ -11,10 +11,22 @@ from spinopt.errors import SpinoptError
 from spinopt.study import conclusions, run_study
 
 
+PROGRESS = []  # the study's progress calls, (done, total)
+
+
 @pytest.fixture(scope="module")
 def study(scout, spherical, tmp_path_factory):
     out = tmp_path_factory.mktemp("study")
-    return out, run_study(scout, spherical, out, points=15, log=lambda *_: None)
+    return out, run_study(scout, spherical, out, points=15,
+                          progress=lambda done, total: PROGRESS.append((done, total)))
+
+
+def test_study_reports_its_stages_as_progress(study):
+    """Oracle: the progress convention (spinopt.progress): from 0 to the total without going back,
+    one step a stage: the attitude runs, the three disturbances of figs. 7-15, the thrust offset,
+    fig. 16."""
+    assert PROGRESS[0] == (0, 6) and PROGRESS[-1] == (6, 6)
+    assert [d for d, _ in PROGRESS] == list(range(7))
 
 
 def test_study_writes_every_figure_and_the_report(study):

@@ -38,16 +38,20 @@ import numpy as np
 from ..errors import SpinoptError
 from ..models import linear, validity
 from ..models.reference import has_gravity, surrogate_sigma
+from ..montecarlo.cost import check_run_size
 from ..montecarlo.engine import LinearSurrogate
 from ..montecarlo.result import MonteCarloResult
 from ..montecarlo.run import monte_carlo
 from ..montecarlo.sampling import Sampler, screen
 from ..montecarlo.statistics import bound_order_statistic
+from ..options import DEFAULT_CHUNK_SIZE
 from ..problem import Problem
+from ..progress import phased
 from ..units import RPM
 from ..vehicle import DISTURBANCE_NAMES
 from .gains import scan_grid
 from .nlp import dips
+from .solver import check_corrections
 from .result import Design, DesignIteration, DesignTimings, Robustness, SolverStats
 
 DEFAULT_DESIGN_SAMPLES = 4000
@@ -193,6 +197,11 @@ class _ProbabilisticRun:
         self.problem, self.spec = problem, problem.design
         mc = problem.monte_carlo
         self.n = int(samples if samples is not None else (mc.samples if mc is not None else DEFAULT_DESIGN_SAMPLES))
+        check_run_size(model="sixdof", samples=self.n, chunk_size=DEFAULT_CHUNK_SIZE["sixdof"], threads=1,
+                       workers=None, local_cluster=False, sensitivity_runs=0, linear_samples=0,
+                       names={"samples": (None, "samples") if samples is not None else
+                              (problem.path or "problem", "monte_carlo.samples")})
+        self.progress = None
         self.seed = int(seed if seed is not None else (mc.seed if mc is not None else 0))
         self.compile = compile
         self.start = _time.perf_counter()
@@ -284,7 +293,8 @@ class _ProbabilisticRun:
         result = monte_carlo(prob, samples=self.n, seed=self.seed, model="sixdof",
                              percentile=100.0 * self.spec.probability, confidence=self.spec.confidence,
                              spin_rate=spin, tolerance=self.tol, sensitivity=False,
-                             control_variate=False, compile=self.compile)
+                             control_variate=False, compile=self.compile,
+                             progress=phased(self.progress, f"6-DOF Monte Carlo check {len(self.history) + 1}"))
         self.t_six += _time.perf_counter() - t0
         self.burns += result.n_ok + result.n_failed
         return result
@@ -471,7 +481,7 @@ class _ProbabilisticRun:
 
 def solve_probabilistic(problem: Problem, *, verify: bool = True, samples: int | None = None,
                         seed: int | None = None, max_corrections: int = MAX_CORRECTIONS,
-                        compile: str = "now") -> ProbabilisticDesign:
+                        compile: str = "now", progress=None) -> ProbabilisticDesign:
     """Solve ``problem.design`` with ``combine: probability`` (module notes).
 
     Parameters
@@ -485,6 +495,8 @@ def solve_probabilistic(problem: Problem, *, verify: bool = True, samples: int |
         ``monte_carlo.seed``).
     max_corrections : int
         Correction rounds before the design is reported as not verified.
+    progress : callable, optional
+        ``progress(done, total, phase)``: the samples of each 6-DOF Monte Carlo check.
 
     Returns
     -------
@@ -498,7 +510,8 @@ def solve_probabilistic(problem: Problem, *, verify: bool = True, samples: int |
     if problem.dispersions is None:
         raise SpinoptError("combine: probability needs a dispersions section", argument="dispersions")
     run = _ProbabilisticRun(problem, samples, seed, compile)
-    return run.run(verify, max_corrections)
+    run.progress = progress
+    return run.run(verify, check_corrections(max_corrections))
 
 
 __all__ = ["ProbabilisticDesign", "StatisticScan", "solve_probabilistic"]

@@ -22,7 +22,9 @@ from ..models.validity import point_warnings
 from ..problem import Problem
 from ..units import RPM
 from ..vehicle import DISTURBANCE_NAMES
-from .gains import N_DIST, GainModel, check_scan_work, gain_model, scan_grid
+from ..progress import adapt
+from .gains import (N_DIST, SCAN_MAX_POINTS, SCAN_POINTS_PER_RIPPLE, GainModel, check_scan_work, gain_model,
+                    scan_grid)
 from .messages import deg, diagnose_budget, diagnose_min_spin, rpm, success_message
 from .nlp import DesignSetup, SurrogatePoint, budget, dips, fill, min_spin, spin_and_budget
 from .result import Design, DesignIteration, DesignScan, DesignTimings, SolverStats
@@ -36,6 +38,19 @@ VERIFY_MARGIN = 1e-3
 # Correction rounds before giving up (each is one surrogate solve and 4 6-DOF burns; 2 suffice on
 # the examples, since the linear model is within 0.5 % of the 6-DOF there).
 MAX_CORRECTIONS = 6
+# The most correction rounds one may ask for: each is a surrogate solve and a 6-DOF check, and the
+# examples converge in one to three; past this a design that has not converged will not.
+MAX_CORRECTIONS_LIMIT = 100
+
+
+def check_corrections(value) -> int:
+    """``max_corrections`` as a whole number from 0 to ``MAX_CORRECTIONS_LIMIT``."""
+    n = check_whole_number(value, "max_corrections", 0)
+    if n > MAX_CORRECTIONS_LIMIT:
+        raise SpinoptError(f"must be at most {MAX_CORRECTIONS_LIMIT} correction rounds (each is a "
+                           "surrogate solve and a 6-DOF check; designs converge in one to three); "
+                           f"got {n}", argument="max_corrections")
+    return n
 # A 6-DOF azimuth search that beats the sum of single-disturbance sigmas by more than this means
 # the disturbances interact (nonlinear regime); the gains are then scaled up by the excess.
 AZIMUTH_RTOL = 1e-3
@@ -192,7 +207,7 @@ class _DesignRun:
 def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None = None,
           gains: GainModel | None = None, scan_points: int | None = None,
           azimuth_search: bool = True, max_corrections: int = MAX_CORRECTIONS,
-          compile: bool | str = "background") -> Design:
+          compile: bool | str = "background", progress=None) -> Design:
     """Solve ``problem.design`` on the surrogate, then verify and correct it on the 6-DOF.
 
     Parameters
@@ -214,6 +229,9 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
         default: loaded from the disk cache, or, on the first run, compiled in the background for
         the next while this one runs CasADi's virtual machine, about 0.5 s slower), ``True`` (compile
         now, about 10 s once) or ``False`` (the virtual machine); the answer is the same.
+    progress : callable, optional
+        ``progress(done, total, phase)`` (``spinopt.progress``): the correction rounds, and with
+        ``combine: probability`` the samples of each 6-DOF Monte Carlo check.
 
     Returns
     -------
@@ -235,10 +253,14 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
         if (surrogate or spec.surrogate) != "linear" or gains is not None:
             raise SpinoptError("combine: probability solves on the linear surrogate's per-sample "
                                "gains; remove surrogate: r110 (and gains)", argument="surrogate")
-        return solve_probabilistic(problem, verify=verify, max_corrections=max_corrections)
-    if scan_points is not None:
-        check_whole_number(scan_points, "scan_points", 3)
-    max_corrections = check_whole_number(max_corrections, "max_corrections", 0)
+        return solve_probabilistic(problem, verify=verify, max_corrections=max_corrections,
+                                   progress=progress)
+    if scan_points is not None and check_whole_number(scan_points, "scan_points", 3) > SCAN_MAX_POINTS:
+        raise SpinoptError(f"must be at most {SCAN_MAX_POINTS} spins (the default grid resolves the "
+                           f"ripple of sigma with {SCAN_POINTS_PER_RIPPLE} points a period); got "
+                           f"{scan_points}", argument="scan_points")
+    max_corrections = check_corrections(max_corrections)
+    tick = adapt(progress) or (lambda *_: None)
     t0 = _time.perf_counter()
     if gains is None and scan_points is None:
         check_scan_work(problem, surrogate or spec.surrogate)
@@ -247,6 +269,7 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
     run = _DesignRun(problem, model, verify, scan_points, azimuth_search, _time.perf_counter() - t0)
     point, verified, converged = None, None, not verify
     for it in range(max_corrections + 1):
+        tick(it, max_corrections + 1, "surrogate solve and 6-DOF check")
         point = run.surrogate_solve(it)
         if not point.feasible:
             return run.infeasible(it)

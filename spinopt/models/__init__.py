@@ -62,7 +62,8 @@ class Model:
 
 
 MODELS: dict[str, Model] = {
-    "sixdof": Model("sixdof", "6-DOF (truth)", ("integrator", "method", "steps_per_revolution", "steps", "compile"),
+    "sixdof": Model("sixdof", "6-DOF (truth)", ("integrator", "method", "steps_per_revolution", "steps", "compile",
+                                                 "progress"),
                     ("method", "steps_per_revolution", "compile", "threads", "progress"),
                     _runner("sixdof_runs", "simulate_sixdof"), _runner("sixdof_runs", "sweep_sixdof"),
                     small_angle=False),

@@ -625,9 +625,10 @@ class SixDof:
             self._burns[key] = burn.map(count, "thread", threads)
         return self._burns[key]
 
-    def record(self, params, n_steps: int, scales=None, *, every: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    def record(self, params, n_steps: int, scales=None, *, every: int = 1,
+               progress=None) -> tuple[np.ndarray, np.ndarray]:
         """Time [s] and states (13, n_steps / every + 1) every ``every`` steps (``n_steps`` a
-        multiple of it).
+        multiple of it); ``progress(done, total)`` in steps after each call of the recorder.
 
         Steps one at a time: for ``dp5_nonrolling`` the nutation axes then roll at the rate of each
         step's middle rather than the block's, so the burnout differs from ``burn``'s at the
@@ -651,6 +652,8 @@ class SixDof:
             xt = np.array(self._recorder(step, every, k)(x, h, ca.DM(params), scales))
             parts.append(xt)
             x = xt[:, -1]
+            if progress is not None:
+                progress((done + k) * every, n_steps)
         xt = np.hstack(parts)
         return xt[N_STATES], xt[:N_STATES]
 

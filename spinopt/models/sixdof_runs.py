@@ -14,6 +14,7 @@ import numpy as np
 from ..checks import check_choice, check_spin_rate, check_spin_rates, check_whole_number
 from ..errors import SpinoptError
 from ..options import INTEGRATORS, SIXDOF_METHOD, STEPS_PER_REVOLUTION
+from ..progress import adapt, estimate
 from ..vehicle import Disturbances, Vehicle, check_vehicle
 from .reference import undisturbed_velocity
 from .results import ModelRun, ModelSweep, RunInfo
@@ -26,6 +27,10 @@ from .sixdof import (
 # Quaternion norm drift beyond this means the step is far too coarse for the motion (the default
 # step drifts by a few 1e-6 over a burn, and the rotation matrix divides the drift out).
 QUATERNION_DRIFT_LIMIT = 1e-4
+# A recorded step of the compiled 6-DOF (measured: 3.7-3.9 us on the 2-core machine, 14,400 and
+# 144,000 steps); CasADi's virtual machine is about this many times slower (README, Dependencies).
+RECORD_SECONDS_PER_STEP = 4e-6  # [s]
+VM_SLOWDOWN = 6.0
 # A recorded dp5_nonrolling burn takes at least this many steps a revolution of the spin, so the
 # histories (the attitude plots of R-110 figs. 3, 5, 6) are smooth; sigma only gets more accurate.
 RECORDED_STEPS_PER_REVOLUTION = 24
@@ -70,7 +75,7 @@ def blow_up(time: np.ndarray, states: np.ndarray) -> str | None:
 def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: float, *,
                     gravity=(0.0, 0.0, 0.0), integrator: str = "rk", method: str = SIXDOF_METHOD,
                     steps_per_revolution: int | None = None, steps: int | None = None,
-                    compile: bool | str = True) -> ModelRun:
+                    compile: bool | str = True, progress=None) -> ModelRun:
     """One recorded burn of the 6-DOF at ``spin_rate`` [rad/s].
 
     ``integrator``: ``rk`` (the fixed-step ``method``, recorded at every step; at least
@@ -104,7 +109,9 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
         sim = sixdof_model(vehicle, tuple(gravity), compile, method)
         if sim.warning:
             warnings.append(sim.warning)
-        t, states = sim.record(params, n, every=every)
+        estimate(progress, n * RECORD_SECONDS_PER_STEP * (1 if sim.compiled else VM_SLOWDOWN),
+                 f"{n:.3g} steps of {method} over {vehicle.burn_time:.4g} s of burn")
+        t, states = sim.record(params, n, every=every, progress=adapt(progress))
         compiled = sim.compiled
     else:
         t, states = _cvodes_record(vehicle, gravity, params, n)

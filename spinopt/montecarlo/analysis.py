@@ -98,9 +98,11 @@ def linear_shares(problem: Problem, surrogate: LinearSurrogate, nominal_spin: fl
                        seconds=time.perf_counter() - t0, warnings=tuple(warnings))
 
 
-def sobol(problem: Problem, evaluator: ChunkEvaluator, n: int, seed: int) -> Sensitivity | None:
+def sobol(problem: Problem, evaluator: ChunkEvaluator, n: int, seed: int,
+          progress=None) -> Sensitivity | None:
     """Grouped Sobol' indices of sigma on a Saltelli design of ``n`` rows (``n (g + 2)`` runs of
-    the evaluator's model), the inputs mapped by the same inverse CDFs as the samples."""
+    the evaluator's model), the inputs mapped by the same inverse CDFs as the samples;
+    ``progress(done, total)`` in runs."""
     t0 = time.perf_counter()
     sampler: Sampler = evaluator.sampler
     groups = sampler.dispersed_columns()
@@ -122,6 +124,8 @@ def sobol(problem: Problem, evaluator: ChunkEvaluator, n: int, seed: int) -> Sen
     for a in range(0, len(points), chunk):
         inputs = sampler.from_uniforms(u[a:a + chunk])
         sigma[a:a + chunk] = evaluator.evaluate(inputs).columns["sigma"]
+        if progress is not None:
+            progress(min(a + chunk, len(points)), len(points))
     runs = len(points)
     bad = int(np.count_nonzero(~np.isfinite(sigma)))
     if bad:

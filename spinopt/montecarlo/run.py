@@ -24,6 +24,8 @@ from ..models.validity import TIERS
 from ..options import DEFAULT_CHUNK_SIZE, MONTE_CARLO_MODELS
 from ..problem import Problem
 from . import analysis
+from ..progress import estimate, phased
+from .cost import run_size
 from .engine import Chunk, ChunkEvaluator, input_columns
 from .result import MonteCarloInfo, MonteCarloResult
 from .sampling import FAILED, REASONS, SCHEME
@@ -136,6 +138,10 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
                     out_dir=out_dir, resume=resume, max_chunks=max_chunks,
                     sensitivity_rows=sensitivity_rows)
     n = run.samples
+    linear = min(max(CONTROL_VARIATE_FACTOR * n, CONTROL_VARIATE_MIN), CONTROL_VARIATE_MAX)
+    estimate(progress, run_size(problem, run, scheduler, samples is None, chunk_size is None, sensitivity,
+                                linear if run.model == "sixdof" and control_variate else 0),
+             f"{n} samples on the {run.model} model")
     evaluator = ChunkEvaluator(problem, run.seed, run.model, run.nominal_spin, threads=run.threads,
                                compile=compile)
     chunks = [(a, min(a + run.chunk_size, n)) for a in range(0, n, run.chunk_size)]
@@ -172,7 +178,7 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
     sens = surrogate = None
     if complete and columns:
         if sensitivity:
-            sens = _sensitivity(problem, run, evaluator, warnings)
+            sens = _sensitivity(problem, run, evaluator, warnings, phased(progress, "sensitivity"))
         if run.model == "sixdof" and control_variate:
             big = min(max(CONTROL_VARIATE_FACTOR * n, CONTROL_VARIATE_MIN), CONTROL_VARIATE_MAX)
             lin_sigma, lin_status = _linear_extension(evaluator, columns, n, big)
@@ -322,14 +328,15 @@ def _evaluate(evaluator: ChunkEvaluator, todo: list, record, scheduler, workers)
     return runner.workers, time.perf_counter() - t0
 
 
-def _sensitivity(problem: Problem, run: _Settings, evaluator: ChunkEvaluator, warnings: list):
+def _sensitivity(problem: Problem, run: _Settings, evaluator: ChunkEvaluator, warnings: list,
+                 progress=None):
     """Which input drives sigma: the exact linear shares where they apply, else Sobol' indices;
     their warnings are appended to ``warnings``."""
     exact, why = analysis.exact_shares_apply(problem)
     if run.model == "linear" and exact:
         sens = analysis.linear_shares(problem, evaluator.surrogate, run.nominal_spin)
     else:
-        sens = analysis.sobol(problem, evaluator, run.sensitivity_rows, run.seed)
+        sens = analysis.sobol(problem, evaluator, run.sensitivity_rows, run.seed, progress=progress)
         if sens is None:
             warnings.append("sensitivity: only one input is dispersed, so it drives all of sigma")
         elif run.model == "linear":

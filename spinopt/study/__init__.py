@@ -9,9 +9,10 @@ in each disturbance, jet damping reduces sigma, and the closed form degrades as 
 
 from .report import conclusions, envelope, error_table, linear_warns, relative_errors
 from .run import (
-    DEFAULT_POINTS, MODELS, STUDY_MAGNITUDES, Study, run_study, study_problem, study_spin_rates,
+    DEFAULT_POINTS, MAX_STUDY_POINTS, MODELS, STUDY_MAGNITUDES, Study, check_study_points, run_study,
+    study_problem, study_spin_rates,
 )
 
-__all__ = ["DEFAULT_POINTS", "MODELS", "STUDY_MAGNITUDES", "Study", "conclusions", "envelope",
+__all__ = ["DEFAULT_POINTS", "MAX_STUDY_POINTS", "MODELS", "check_study_points", "STUDY_MAGNITUDES", "Study", "conclusions", "envelope",
            "error_table", "linear_warns", "relative_errors", "run_study", "study_problem",
            "study_spin_rates"]

@@ -8,10 +8,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..checks import check_whole_number, output_directory
+from ..errors import SpinoptError
 from ..design.gains import scan_grid
 from ..options import STUDY_POINTS
 from ..problem import Problem
-from ..simulation import Sweep, Trajectory, simulate, sweep
+from ..progress import adapt, estimate
+from ..simulation import SWEEP_SECONDS_PER_POINT, Sweep, Trajectory, simulate, sweep
+from ..text import format_count, format_duration
 from ..units import DEG, RPM
 from ..vehicle import Disturbance, Disturbances
 from .report import FIGURES, LABELS, conclusions, render_report
@@ -31,6 +34,26 @@ DEFAULT_SPIN_RANGE_RPM = (60.0, 400.0)
 ATTITUDE_SPIN_RPM = 80.0  # R-110's attitude figures (3 to 6)
 LINEARITY_SPINS_RPM = (80.0, 160.0, 320.0)
 LINEARITY_SCALES = (0.0, 0.5, 1.0, 1.5, 2.0)  # times the study magnitude
+# The most spin rates the study's sweeps may take: its grid already follows the ripple of sigma
+# against spin (``study_spin_rates``; 1114 on the spherical motor), so 10,000 is nine times the
+# finest the examples need; a study at it takes about 5 minutes (9 three-model sweeps a point).
+MAX_STUDY_POINTS = 10_000
+STUDY_FIXED_SECONDS = 5.0  # [s] the attitude runs, the linearity burns and the figures
+
+
+def check_study_points(points: int, argument: str = "points") -> int:
+    """``points`` as a whole number from 5 to ``MAX_STUDY_POINTS``; past it, refused at once with
+    what it would cost."""
+    n = check_whole_number(points, argument, 5)
+    if n > MAX_STUDY_POINTS:
+        seconds = 9 * n * sum(SWEEP_SECONDS_PER_POINT[m] for m in MODELS)
+        raise SpinoptError(f"{format_count(n)} spin rates are more than the "
+                           f"{format_count(MAX_STUDY_POINTS)} the study may take (its nine "
+                           f"three-model sweeps would take about {format_duration(seconds)}); the "
+                           "study adds spin rates itself where the ripple of sigma needs them: take "
+                           f"the default {DEFAULT_POINTS}, or fewer than {MAX_STUDY_POINTS}",
+                           argument=argument)
+    return n
 
 
 def study_problem(problem: Problem, name: str, damped: bool, scale: float = 1.0) -> Problem:
@@ -94,20 +117,32 @@ class Study:
 
 
 def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int = DEFAULT_POINTS,
-              spin_range_rpm=DEFAULT_SPIN_RANGE_RPM, log=print) -> Study:
+              spin_range_rpm=DEFAULT_SPIN_RANGE_RPM, log=None, progress=None) -> Study:
     """Write R-110 figs. 3-16 counterparts and ``report.md`` into ``out_dir``; return the numbers.
 
     ``scout`` carries figs. 3 to 15; ``spherical`` (a stage whose I_x/I varies, optional) fig. 16.
-    ``points`` spin rates (at least 5) over ``spin_range_rpm``, more where the ripple needs them.
+    ``points`` spin rates (5 to ``MAX_STUDY_POINTS``) over ``spin_range_rpm``, more where the
+    ripple needs them. ``log`` gets a line as each group of figures is done, ``progress(done,
+    total)`` counts the study's stages (the attitude runs, each disturbance's sweeps and
+    linearity, the thrust offset, fig. 16); nothing is printed.
     """
     from .. import plots
 
-    check_whole_number(points, "points", 5)
+    check_study_points(points)
+    log = log or (lambda _msg: None)
     start = time.perf_counter()
     out = output_directory(out_dir)
     study = Study((scout.name, spherical.name if spherical else None),
                   study_spin_rates(scout, spin_range_rpm, points), out_dir=str(out))
     figs = study.figure_titles
+    total = 2 + len(FIGURES) + (spherical is not None)
+    tick = adapt(progress) or (lambda *_: None)
+    rates = len(study.spin_rates) * (2 * len(FIGURES) + 2)
+    if spherical is not None:
+        rates += len(study_spin_rates(spherical, spin_range_rpm, points))
+    estimate(progress, STUDY_FIXED_SECONDS + rates * sum(SWEEP_SECONDS_PER_POINT[m] for m in MODELS),
+             f"{rates} spin rates in {2 * len(FIGURES) + 2 + (spherical is not None)} three-model sweeps")
+    tick(0, total)
 
     # Figs. 3-6: attitude, sigma and Euler angles at 80 rpm, thrust misalignment, undamped.
     base = study_problem(scout, "thrust_misalignment", damped=False)
@@ -117,6 +152,7 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
         fig = plots.plot_history_comparison(study.attitude, key, fig_no)
         figs.append(plots.save(fig, out, f"fig{fig_no:02d}_{key}_time.png"))
     log(f"figs. 3-6 done ({time.perf_counter() - start:.1f} s)")
+    tick(1, total)
 
     # Figs. 7-15: sigma against spin, each disturbance, undamped and damped; linearity.
     for name, first in FIGURES.items():
@@ -139,11 +175,14 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
                                    f"{label} [{unit}]", first + 2, label)
         figs.append(plots.save(fig, out, f"fig{first + 2:02d}_{name}_linearity.png"))
         log(f"figs. {first}-{first + 2} ({label}) done ({time.perf_counter() - start:.1f} s)")
+        tick(2 + list(FIGURES).index(name), total)
 
     # Thrust offset, beyond R-110, in the same form (report table only).
     for damped in (False, True):
         study.sweeps[(scout.name, "thrust_offset", damped)] = sweep(
             study_problem(scout, "thrust_offset", damped), study.spin_rates, models=MODELS)
+
+    tick(1 + len(FIGURES) + 1, total)
 
     # Fig. 16: the spherical motor (I_x/I from 0.82 to 0.32), thrust misalignment, undamped.
     if spherical is not None:
@@ -154,6 +193,7 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
                  "alone, undamped")
         figs.append(plots.save(plots.plot_sweep(res, title=title), out, "fig16_spherical_motor.png"))
         log(f"fig. 16 done ({time.perf_counter() - start:.1f} s)")
+        tick(total, total)
 
     study.seconds = time.perf_counter() - start
     study.report = render_report(study, scout, spherical)
