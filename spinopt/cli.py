@@ -520,7 +520,8 @@ def _add_export(sub) -> None:
     p.add_argument("--steps-per-revolution", type=int, default=options.DEFAULT_STEPS_PER_REVOLUTION,
                    metavar="N", help="RK4 steps per revolution at that spin (default %(default)s)")
     p.add_argument("--prefix", default=options.DEFAULT_PREFIX,
-                   help="C symbol and file prefix (default %(default)s)")
+                   help="C symbol and file prefix: a letter, then letters, digits or single "
+                        "underscores (CasADi's rule for function names; default %(default)s)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of progress lines")
     p.add_argument("--force", action="store_true",
                    help="write into --out even when it holds files and is not an earlier spinopt "

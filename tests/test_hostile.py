@@ -361,6 +361,8 @@ def test_the_python_api_refuses_the_same_counts(scout, tmp_path):
     big.write_text(MC.read_text().replace("samples: 10000", "samples: 1000000000000"))
     with pytest.raises(SpinoptError, match=rf"^{re.escape(str(big))}: monte_carlo\.samples: 1e\+12 samples"):
         monte_carlo(load_problem(big))
+    with pytest.raises(SpinoptError, match=r"sensitivity_rows: a Saltelli design of 7\.56e\+11 runs needs"):
+        monte_carlo(mc, sensitivity_rows=2 ** 36)  # 11 groups of 9 dispersed inputs + 2, 200 bytes a run
     with pytest.raises(SpinoptError, match=r"spin_rates: 200,001 spin rates are more than the 100,000"):
         sweep(scout, np.linspace(1.0, 40.0, 200_001), models=["linear"])
     design = load_problem(ROOT / "problems" / "scout_min_spin.yaml")

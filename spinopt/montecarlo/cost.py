@@ -90,6 +90,13 @@ def check_run_size(*, model: str, samples: int, chunk_size: int, threads: int, w
     time = seconds(model, samples, threads, sensitivity_runs, linear_samples)
     if kept + work > bound:
         fits = max(1, int((bound - work) // BYTES_PER_SAMPLE))
+        saltelli = sensitivity_runs * SALTELLI_BYTES_PER_RUN
+        if saltelli > bound / 2 and "sensitivity_rows" in names:
+            fail("sensitivity_rows", f"a Saltelli design of {format_count(sensitivity_runs)} runs needs "
+                 f"about {format_bytes(saltelli)} and would take about "
+                 f"{format_duration(seconds(model, 0, threads, sensitivity_runs))}, more than the "
+                 f"{format_bytes(bound)} a run may keep: give fewer rows (the default, 1024, ranks "
+                 "the inputs; 4 times as many halve the indices' noise)")
         if chunk_bytes > bound / 2:  # the chunk, not the samples, is what does not fit
             fail("chunk_size", f"a chunk of {format_count(chunk)} {model} samples needs about "
                  f"{format_bytes(chunk_bytes)} of work memory, and the run "
@@ -125,4 +132,5 @@ def run_size(problem, run, scheduler, samples_from_file: bool, chunk_from_file: 
                           threads=run.threads, workers=run.workers,
                           local_cluster=scheduler == "local", sensitivity_runs=runs,
                           linear_samples=linear_samples,
-                          names={k: name(k) for k in ("samples", "chunk_size", "threads", "workers")})
+                          names={k: name(k) for k in ("samples", "chunk_size", "threads", "workers",
+                                                      "sensitivity_rows")})
