@@ -8,7 +8,6 @@ Exit codes: 0 success, 1 a result that failed (numerically, or an infeasible des
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys

@@ -25,7 +25,7 @@ from .plausibility import (  # noqa: F401  (re-exported: the lines were defined 
 )
 from .options import (COMBINE_CHOICES, DEFAULT_CONFIDENCE, FIND_CHOICES, JET_DAMPING_MODELS,
                       ROLL_MODELS, SURROGATE_CHOICES)
-from .units import (DIMENSIONS, RPM, display_unit, echo, format_number, format_quantity,
+from .units import (DIMENSIONS, RPM, display_unit, echo, format_quantity,
                     parse_quantity, shorten)
 from .vehicle import (DISTURBANCE_NAMES, Disturbance, Disturbances, Profile, Vehicle,
                       inertia_is_physical, inertia_violation, max_principal_axis_misalignment)
