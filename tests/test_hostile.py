@@ -388,7 +388,7 @@ def test_the_bounds_leave_real_runs_alone(monkeypatch):
     common = dict(threads=2, workers=None, local_cluster=False, sensitivity_runs=0, linear_samples=0,
                   names=names)
     seconds = cost.check_run_size(model="linear", samples=10 ** 7, chunk_size=100_000, **common)
-    assert seconds == pytest.approx(10 ** 7 * 3e-6 / min(2, __import__("os").cpu_count()))
+    assert seconds == pytest.approx(10 ** 7 * 3e-6)  # the linear surrogate runs in one thread
     with pytest.raises(SpinoptError, match=r"1e\+08 samples would keep about 26 GB") as exc:
         cost.check_run_size(model="linear", samples=10 ** 8, chunk_size=100_000, **common)
     assert exc.value.argument == "samples"

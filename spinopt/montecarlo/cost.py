@@ -53,8 +53,9 @@ def memory_bound() -> float:
 
 def seconds(model: str, samples: int, threads: int, sensitivity_runs: int = 0,
             linear_samples: int = 0) -> float:
-    """Estimated wall time [s] of a run in this process."""
-    per = SECONDS_PER_SAMPLE[model] / max(1, min(threads, os.cpu_count() or 1))
+    """Estimated wall time [s] of a run in this process (the 6-DOF's burns spread over the
+    threads, up to the cores; the linear surrogate runs in one)."""
+    per = SECONDS_PER_SAMPLE[model] / (max(1, min(threads, os.cpu_count() or 1)) if model == "sixdof" else 1)
     return (samples + sensitivity_runs) * per + linear_samples * SECONDS_PER_SAMPLE["linear"]
 
 
