@@ -16,15 +16,15 @@ PACKAGE = Path(__file__).resolve().parent.parent / "spinopt"
 # Layers from the bottom up: a module may import, at module level, only from its own layer or
 # below. The public-API module (spinopt/__init__.py) is on top and imports lazily.
 LAYERS = [
-    {"_compat", "cache", "errors", "options", "status", "units", "checks", "native"},
-    {"vehicle", "dispersions", "problem", "yaml_reader", "motors", "vehicle_forms", "trajectory_spec"},
+    {"_compat", "cache", "errors", "options", "status", "text", "progress", "units", "checks", "native"},
+    {"vehicle", "dispersions", "problem", "yaml_reader", "motors", "vehicle_forms", "trajectory_spec", "plausibility"},
     {"models"},
     {"simulation"},
     {"montecarlo"},
     {"design"},
     {"study"},
     {"codegen", "plots"},
-    {"cli"},
+    {"cli", "console"},
 ]
 LAYER_OF = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 

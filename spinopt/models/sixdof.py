@@ -616,10 +616,11 @@ class SixDof:
         return self._burns[key]
 
     def record(self, params, n_steps: int, scales=None, *, every: int = 1,
-               with_error: bool = False) -> tuple:
+               with_error: bool = False, progress=None) -> tuple:
         """Time [s] and states (13, k) of the burn at ``n_steps`` (``schedule``), recorded every
         ``every`` steps of each run and at every run's end; ``with_error``: also the estimate of
-        sigma's integration error at burnout [rad] (NaN for rk4, ``sixdof_error``).
+        sigma's integration error at burnout [rad] (NaN for rk4, ``sixdof_error``);
+        ``progress(done, total)`` in steps after each call of the recorder.
 
         Steps one at a time: for ``dp5_nonrolling`` the nutation axes then roll at the rate of each
         step's middle rather than the block's, so the burnout differs from ``burn``'s at the
@@ -635,7 +636,9 @@ class SixDof:
         # and one call over a 1.4e7-step recording took more than 6 GB.
         x = np.concatenate([x0, np.zeros(1 + self.error_states)])
         parts = [x[:, None]]
-        for n, h in self.schedule(n_steps).runs:
+        runs = self.schedule(n_steps).runs
+        total, finished = sum(n for n, _ in runs), 0
+        for n, h in runs:
             count, rest = divmod(n, every)
             for size, number in ((every, count), (rest, 1)):
                 if not (size and number):
@@ -646,6 +649,9 @@ class SixDof:
                     xt = np.array(self._recorder(step, size, k)(x, time_scale * h, ca.DM(params), scales))
                     parts.append(xt)
                     x = xt[:, -1]
+                    finished += k * size
+                    if progress is not None:
+                        progress(finished, total)
         xt = np.hstack(parts)
         if not with_error:
             return xt[N_STATES], xt[:N_STATES]

@@ -14,6 +14,7 @@ import numpy as np
 from ..checks import check_choice, check_spin_rate, check_spin_rates, check_whole_number
 from ..errors import SpinoptError
 from ..options import INTEGRATORS, SIXDOF_METHOD, STEPS_PER_REVOLUTION
+from ..progress import adapt, estimate as say_estimate
 from ..vehicle import Disturbances, Vehicle, check_vehicle
 from .reference import angle_between, undisturbed_velocity
 from . import sixdof_error
@@ -27,6 +28,10 @@ from .sixdof import (
 # Quaternion norm drift beyond this means the step is far too coarse for the motion (the default
 # step drifts by a few 1e-6 over a burn, and the rotation matrix divides the drift out).
 QUATERNION_DRIFT_LIMIT = 1e-4
+# A recorded step of the compiled 6-DOF (measured: 3.7-3.9 us on the 2-core machine, 14,400 and
+# 144,000 steps); CasADi's virtual machine is about this many times slower (README, Dependencies).
+RECORD_SECONDS_PER_STEP = 4e-6  # [s]
+VM_SLOWDOWN = 6.0
 # A recorded dp5_nonrolling burn takes at least this many steps a revolution of the spin, so the
 # histories (the attitude plots of R-110 figs. 3, 5, 6) are smooth; sigma only gets more accurate.
 RECORDED_STEPS_PER_REVOLUTION = 24
@@ -71,7 +76,7 @@ def blow_up(time: np.ndarray, states: np.ndarray) -> str | None:
 def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: float, *,
                     gravity=(0.0, 0.0, 0.0), integrator: str = "rk", method: str = SIXDOF_METHOD,
                     steps_per_revolution: int | None = None, steps: int | None = None,
-                    compile: bool | str = True) -> ModelRun:
+                    compile: bool | str = True, progress=None) -> ModelRun:
     """One recorded burn of the 6-DOF at ``spin_rate`` [rad/s].
 
     ``integrator``: ``rk`` (the fixed-step ``method``, recorded at every step; at least
@@ -110,7 +115,10 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
         every = max(1, math.ceil(taken / MAX_RECORDED_STEPS))
         if sim.warning:
             warnings.append(sim.warning)
-        t, states, estimate = sim.record(params, n, every=every, with_error=True)
+        say_estimate(progress, taken * RECORD_SECONDS_PER_STEP * (1 if sim.compiled else VM_SLOWDOWN),
+                     f"{taken:.3g} steps of {method} over {vehicle.burn_time:.4g} s of burn")
+        t, states, estimate = sim.record(params, n, every=every, with_error=True,
+                                         progress=adapt(progress))
         compiled = sim.compiled
         resolution, n = n, taken
     else:
