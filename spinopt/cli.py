@@ -1,8 +1,10 @@
 """The ``spinopt`` command line: a thin layer over the Python API.
 
-Exit codes: 0 success, 1 a result that failed (numerically, or an infeasible design), 2 bad input
-(the message says what and how to fix it; no traceback). The numerics import on first use, so
-``spinopt --help`` answers at once.
+Exit codes (``spinopt.status``): 0 success, 1 a result that does not meet the request (failed
+numerically, an infeasible design), 2 bad input (the message says what and how to fix it; no
+traceback), 4 partial (a Monte Carlo that lost work: resume it), 130 interrupted (Ctrl-C: one line
+says what is kept and how to continue). The numerics import on first use, so ``spinopt --help``
+answers at once.
 """
 
 from __future__ import annotations
@@ -13,8 +15,8 @@ import math
 import os
 import sys
 
-from . import __version__, options
-from .errors import ProblemError, SpinoptError
+from . import __version__, options, status
+from .errors import Interrupted, ProblemError, SpinoptError
 
 # Python argument names (SpinoptError.argument) -> the flag a command-line user typed.
 FLAGS = {
@@ -369,7 +371,9 @@ def cmd_montecarlo(args) -> int:
     else:
         _print_rows(_montecarlo_rows(problem, result, args.out), args.plot)
     _print_warnings(result.warnings)
-    return 0 if result.success else 1
+    if not result.success:  # on stderr too, for a script that reads only the exit code and stderr
+        print(f"spinopt: montecarlo: {result.status}: {result.message}", file=sys.stderr)
+    return status.exit_code(result.status)
 
 
 def _montecarlo_plan(args, problem, pct: float, conf: float) -> int:
@@ -407,7 +411,8 @@ def _montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
         model += f" ({used.min()} to {used.max()} RK4 steps a burn)"
     rows = [("problem", problem.name), ("model", model),
             ("samples", f"{result.samples} drawn (seed {result.seed}): {result.n_ok} ok, "
-                        f"{result.n_rejected} rejected, {result.n_failed} failed"),
+                        f"{result.n_rejected} rejected, {result.n_failed} failed"
+                        + (f", {result.lost} lost by the cluster" if result.lost else "")),
             ("spin rate", f"{result.spin_rate_rpm:.6g} rpm nominal")]
     if s is not None:
         deg = math.degrees
@@ -441,18 +446,20 @@ def _montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
             rows.append(("mean, control variate", f"{math.degrees(c.control_variate_mean):.6g} deg "
                          f"+- {math.degrees(c.control_variate_std_error):.2g} (plain "
                          f"+- {math.degrees(c.plain_std_error):.2g}; {c.linear_samples} linear samples)"))
+    gone = f", {info.workers_lost} lost" if info.workers_lost else ""
     rows.append(("time", f"{info.seconds:.3g} s ({info.samples_per_second:.4g} samples/s on "
-                         f"{info.scheduler}, {info.workers} worker(s), {info.threads} thread(s))"))
+                         f"{info.scheduler}, {info.workers} worker(s){gone}, {info.threads} thread(s))"))
     if out_dir:
         rows.append(("samples written", f"{out_dir} ({info.chunks} chunks, {info.chunks_resumed} resumed)"))
-    return rows + [("result", result.message)]
+    return rows + [("status", str(result.status)), ("result", result.message)]
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="spinopt",
         description="Spin-rate and misalignment-budget design for spin-stabilised solid-rocket "
-                    "stages (after NASA TR R-110). Problem files: see problems/README.md.")
+                    "stages (after NASA TR R-110). Problem files: see problems/README.md.",
+        epilog=status.EXIT_CODES_HELP)
     parser.add_argument("--version", action="version", version=f"spinopt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_simulate(sub)
@@ -571,8 +578,10 @@ def _add_montecarlo(sub) -> None:
                        description="Draw the problem's dispersions, run the 6-DOF (or the linear "
                                    "surrogate) on every sample and report sigma's percentile with its "
                                    "upper confidence bound, the probability of exceeding the pointing "
-                                   "tolerance and which input drives sigma. Exit 1 if the run did not "
-                                   "complete.")
+                                   "tolerance and which input drives sigma. Samples a Dask cluster "
+                                   "loses are retried on the workers left, else reported lost (exit 4: "
+                                   "--resume with the same --out computes exactly those).",
+                       epilog=status.EXIT_CODES_HELP)
     p.add_argument("problem", metavar="PROBLEM", help="problem file (YAML) with a dispersions section")
     p.add_argument("--samples", type=int, default=None, metavar="N", help="samples (default: monte_carlo.samples)")
     p.add_argument("--seed", type=int, default=None, metavar="S", help="seed (default: monte_carlo.seed)")
@@ -622,7 +631,13 @@ def main(argv=None) -> int:
             return args.func(args)
     except SpinoptError as exc:
         print(f"spinopt: error: {_message(exc)}", file=sys.stderr)
-        return 2
+        return status.EXIT_BAD_INPUT
+    except KeyboardInterrupt as exc:  # Ctrl-C: the run stopped cleanly; say what is kept, no traceback
+        if sys.stderr.isatty():
+            print(file=sys.stderr)  # off a progress bar's line
+        kept = exc.kept if isinstance(exc, Interrupted) else "nothing of this command is kept"
+        print(f"spinopt: interrupted: {kept}", file=sys.stderr)
+        return status.EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader of our output went away (e.g. `spinopt sweep ... | head -1`): stop quietly.
         devnull = os.open(os.devnull, os.O_WRONLY)

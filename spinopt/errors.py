@@ -25,3 +25,15 @@ class ProblemError(SpinoptError):
     def __init__(self, message: str, *, path: str | None = None, key: str | None = None):
         self.key = key
         super().__init__(message, path=path, argument=key)
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during a long run, once the run has stopped cleanly (its outstanding work cancelled,
+    any cluster it started closed). A ``KeyboardInterrupt``, so code that does not know it still
+    stops; ``kept`` says what was finished and kept and how to continue (one sentence), and the
+    command line prints it and exits 130 (``status.EXIT_INTERRUPTED``).
+    """
+
+    def __init__(self, kept: str):
+        self.kept = kept
+        super().__init__(kept)

@@ -323,7 +323,7 @@ def test_unphysical_samples_are_rejected_and_reported():
     r = monte_carlo(p, samples=3000, model="linear", sensitivity=False)
     eps = r["principal_axis_misalignment"]
     physical = inertia_is_physical(p.vehicle, eps)
-    np.testing.assert_array_equal(r.status == 1, ~physical)
+    np.testing.assert_array_equal(r["status"] == 1, ~physical)
     assert r.n_rejected == int((~physical).sum()) > 0
     assert r.statistics.n == 3000 - r.n_rejected
     assert np.all(np.isnan(r.sigma[~physical]))

@@ -1,22 +1,61 @@
-"""Chunks on a Dask cluster (``pip install "spinopt[dask]"``).
+"""Chunks on a Dask cluster (``pip install "spinopt[dask]"``), and what happens when it fails.
 
 ``scheduler="local"`` starts a ``dask.distributed.LocalCluster`` of worker processes on this
 machine; ``"tcp://HOST:PORT"`` connects to a running scheduler. The chunk evaluator
 (``engine.ChunkEvaluator``: the problem, the sampler, the linear surrogate's gain table and the
-6-DOF's vehicle and options) is scattered to every worker once; each worker builds the 6-DOF on
-its first chunk, its compiled library from spinopt's content-hash cache (``native.load_or_compile``;
-a cache directory the workers share, ``SPINOPT_CACHE``, saves each a compile) and evaluates whole chunks, which stream
-back as they finish. A worker evaluates a chunk exactly as the local process would, so the samples
-are the same bit for bit.
+6-DOF's vehicle and options, about 14 kB pickled) enters the cluster once, as a task whose input is
+its pickle, so the scheduler can compute it again when every worker holding it dies (scattered
+data cannot be: that is how a run with every worker killed once lost 90 % of its samples). Each
+worker builds the 6-DOF on its first chunk, its compiled library from spinopt's content-hash cache
+(``native.load_or_compile``; a cache directory the workers share, ``SPINOPT_CACHE``, saves each a
+compile) and evaluates whole chunks, which stream back as they finish. A worker evaluates a chunk
+exactly as the local process would (``engine.evaluate_or_fail``), so the samples are the same bit
+for bit.
+
+Faults. A model failure is the chunk's own: it comes back as a chunk of failed samples with its
+real reason. An exception raised by a chunk's future is therefore the cluster's, told apart by its
+type (``lost_work_types``: a cancelled future, a ``KilledWorker``, a closed comm, a timeout, the
+scheduler gone): that chunk is lost work, never a failure of its samples. Lost work is submitted
+again on the workers left (``MAX_RESUBMITS``); when it cannot be (the scheduler is gone, no worker
+is alive for ``REPLACEMENT_WAIT``, the retries are spent, or the scheduler already reran it until it
+gave up with ``KilledWorker``), ``run`` returns it as lost, and the run is partial: nothing lost is
+recorded or stored, so a resume computes exactly those chunks.
 """
 
 from __future__ import annotations
 
-import copy
+import asyncio
+import concurrent.futures
+import logging
+import pickle
+import time
 from typing import Callable, Iterable
 
 from ..errors import SpinoptError
-from .engine import Chunk, ChunkEvaluator
+from .engine import Chunk, ChunkEvaluator, evaluate_or_fail
+
+# A scheduler answers a connection in milliseconds; this leaves room for a loaded machine or a slow
+# network, and says "nothing listening" in 5 s rather than after distributed's default 30 s.
+CONNECT_TIMEOUT = 5.0  # [s]
+# A scheduler with no worker: workers that are running register within a second of connecting;
+# waiting this long for a first one covers a cluster still starting, and then the run stops and
+# says so (distributed itself would wait 30 s and raise "No valid workers found").
+WORKER_WAIT = 5.0  # [s]
+# Mid-run, every worker gone: a nanny restarts a killed worker in 1 to 2 s, and a LocalCluster
+# worker took up to 7 s to come back on a loaded 2-core machine (measured); a cluster with no
+# worker for this long is not coming back by itself, so the chunks still outstanding are lost.
+REPLACEMENT_WAIT = 30.0  # [s]
+# How many times a chunk whose future was lost is submitted again. The scheduler already reruns a
+# task whose worker died (distributed.scheduler.allowed-failures, 3 by default) and gives up with
+# KilledWorker, which is not retried here (the chunk may be what kills the workers); what reaches
+# this loop is a cancelled future or a lost connection: one retry covers a transient loss, a
+# second a loss during the retry itself, and more would keep feeding a cluster that is going away.
+MAX_RESUBMITS = 2
+POLL_SECONDS = 0.5  # how often the run looks at the cluster while no chunk finishes [s]
+# A finished chunk's result is fetched from its worker in well under a second (at most a few MB);
+# a fetch that takes this long has lost its worker, and the chunk is submitted again.
+RESULT_TIMEOUT = 60.0  # [s]
+CLOSE_TIMEOUT = 10.0  # closing the client and a local cluster, also after Ctrl-C [s]
 
 
 def _dask():
@@ -28,57 +67,223 @@ def _dask():
     return distributed
 
 
-def check_scheduler(scheduler: str) -> str:
-    if scheduler == "local" or (isinstance(scheduler, str) and scheduler.startswith("tcp://")
-                                and len(scheduler) > len("tcp://")):
+def lost_work_types(distributed) -> tuple[type, ...]:
+    """The exceptions a chunk's future raises when the cluster lost the work, not the model:
+    a cancelled future (``FutureCancelledError`` is a ``concurrent.futures.CancelledError``; the
+    reason is "already forgotten" when its input died with its workers, "scheduler-connection-lost"
+    when the scheduler went away), ``KilledWorker`` (its workers died running it, past the
+    scheduler's retries), ``CommClosedError`` and every other ``OSError`` of the comm, and timeouts.
+    """
+    try:
+        killed = distributed.KilledWorker
+    except AttributeError:  # older releases export it from the scheduler module only
+        from distributed.scheduler import KilledWorker as killed
+    from distributed.comm import CommClosedError
+
+    return (concurrent.futures.CancelledError, asyncio.CancelledError, killed, CommClosedError,
+            OSError, TimeoutError, asyncio.TimeoutError)
+
+
+def check_scheduler(scheduler) -> str:
+    """``local`` or ``tcp://HOST:PORT`` with a port number, checked before anything starts."""
+    if scheduler == "local":
         return scheduler
+    if isinstance(scheduler, str) and scheduler.startswith("tcp://"):
+        host, _, port = scheduler[len("tcp://"):].rpartition(":")
+        if host and port.isdigit() and 0 < int(port) < 65536:
+            return scheduler
     raise SpinoptError(f"must be local (a cluster on this machine) or the address of a running Dask "
-                       f"scheduler such as tcp://10.0.0.5:8786; got {scheduler!r}", argument="scheduler")
+                       f"scheduler, tcp://HOST:PORT with a port number 1 to 65535, such as "
+                       f"tcp://10.0.0.5:8786; got {scheduler!r}", argument="scheduler")
+
+
+def _describe(exc: BaseException, killed: type | None = None) -> str:
+    """Why a chunk was lost, the same for every chunk lost the same way (no task keys)."""
+    name = type(exc).__name__
+    if killed is not None and isinstance(exc, killed):
+        return f"{name}: the workers running it died, past the scheduler's retries"
+    reason = getattr(exc, "reason", None)
+    if isinstance(exc, (concurrent.futures.CancelledError, asyncio.CancelledError)):
+        return f"{name}: cancelled ({reason or 'no reason given'})"
+    text = f"{name}: {exc}".strip()
+    return text if len(text) <= 200 else text[:197] + "..."
 
 
 class DaskRunner:
-    """A Dask client for one run: ``run(evaluator, chunks, on_chunk)``; ``close()`` stops the
-    cluster it started (a tcp:// cluster is left running)."""
+    """A Dask client for one run: ``run(evaluator, chunks, on_chunk, on_error)`` returns the lost
+    chunks; ``close()`` cancels what is outstanding and stops the cluster it started (a tcp://
+    cluster is left running). ``workers``: alive at the last look; ``workers_most``: the most seen
+    at once; ``workers_lost``: seen during the run and gone by its end."""
 
     def __init__(self, scheduler: str, workers: int | None = None):
         distributed = _dask()
-        check_scheduler(scheduler)
-        self.cluster = None
+        self.scheduler = check_scheduler(scheduler)
+        self.cluster = self.client = None
+        self._pending: dict = {}
+        self._quiet = _Quiet()
         if scheduler == "local":
             # one thread a worker: the parallelism is the processes (CasADi's map threads stay at 1)
             self.cluster = distributed.LocalCluster(n_workers=workers or 2, threads_per_worker=1,
                                                     processes=True, dashboard_address=None)
             self.client = distributed.Client(self.cluster)
         else:
-            try:
-                self.client = distributed.Client(scheduler, timeout="20s")
-            except (OSError, TimeoutError) as exc:
-                raise SpinoptError(f"cannot reach the Dask scheduler at {scheduler} ({exc}); start "
-                                   "one (dask scheduler) or use local", argument="scheduler") from None
-        self.workers = len(self.client.scheduler_info().get("workers", {})) or (workers or 1)
+            self.client = self._connect(distributed, scheduler)
+        self.seen: set[str] = set()
+        self.alive: set[str] = set()
+        self.workers_most = 0
+        self._census()
+
+    def _connect(self, distributed, scheduler: str):
+        try:
+            client = distributed.Client(scheduler, timeout=f"{CONNECT_TIMEOUT}s")
+        except (OSError, TimeoutError, asyncio.TimeoutError, ValueError) as exc:
+            raise SpinoptError(
+                f"cannot reach a Dask scheduler at {scheduler} within {CONNECT_TIMEOUT:g} s "
+                f"({_describe(exc)}): check the host and port, start one there (dask scheduler, "
+                f"then dask worker {scheduler}), or use local", argument="scheduler") from None
+        try:
+            client.wait_for_workers(1, timeout=WORKER_WAIT)
+        except (OSError, TimeoutError, asyncio.TimeoutError):
+            self._close_quietly(client)
+            raise SpinoptError(
+                f"the Dask scheduler at {scheduler} has no workers: none joined within "
+                f"{WORKER_WAIT:g} s; start some (dask worker {scheduler}) and run again, or use "
+                "local", argument="scheduler") from None
+        return client
+
+    @property
+    def workers(self) -> int:
+        return len(self.alive)
+
+    @property
+    def workers_lost(self) -> int:
+        return len(self.seen - self.alive)
+
+    def _gone(self) -> bool:
+        """The scheduler is gone (the client lost its connection and is not running)."""
+        return self.client.status != "running"
+
+    def _census(self) -> None:
+        if self._gone():
+            self.alive = set()
+            return
+        try:
+            alive = set(self.client.nthreads())
+        except (OSError, TimeoutError, asyncio.TimeoutError):
+            self.alive = set()
+            return
+        self.seen |= alive
+        self.alive = alive
+        self.workers_most = max(self.workers_most, len(alive))
 
     def run(self, evaluator: ChunkEvaluator, chunks: Iterable[tuple[int, int]],
-            on_chunk: Callable[[Chunk], None], on_error: Callable[[int, int, str], None]) -> None:
+            on_chunk: Callable[[Chunk], None], on_error: Callable[[int, int, str], None]
+            ) -> dict[tuple[int, int], str]:
+        """Every chunk through ``on_chunk`` (``on_error(start, stop, message)`` for a task that
+        raised something that is not lost work), or returned as lost, {(start, stop): why}."""
         distributed = _dask()
-        remote = copy.copy(evaluator)
+        lost_types = lost_work_types(distributed)
+        killed = lost_types[2]
+        remote = ChunkEvaluator.__new__(ChunkEvaluator)
+        remote.__dict__.update(evaluator.__dict__)
         remote.threads = 1
-        shared = self.client.scatter(remote, broadcast=True, hash=False)  # one key per run
-        futures = {self.client.submit(_evaluate, shared, a, b, pure=False): (a, b) for a, b in chunks}
-        for future in distributed.as_completed(futures):
-            a, b = futures[future]
+        payload = pickle.dumps(remote, protocol=pickle.HIGHEST_PROTOCOL)
+        shared = None
+
+        def submit(c):
+            nonlocal shared
+            if shared is None or shared.status in ("error", "cancelled", "lost"):
+                shared = self.client.submit(pickle.loads, payload, pure=False)
+            self._pending[self.client.submit(_evaluate, shared, c[0], c[1], pure=False)] = c
+
+        attempts: dict[tuple[int, int], int] = {}
+        lost: dict[tuple[int, int], str] = {}
+        for c in chunks:
+            submit(c)
+        last_alive = last_look = time.monotonic()
+        while self._pending:
             try:
-                chunk = future.result()
-            except Exception as exc:  # a worker lost or a task that raised: record, carry on
-                on_error(a, b, f"{type(exc).__name__}: {exc}")
+                distributed.wait(list(self._pending), timeout=POLL_SECONDS, return_when="FIRST_COMPLETED")
+            except lost_types:  # a timeout, or futures cancelled: their states are read below
+                pass
+            now = time.monotonic()
+            if now - last_look >= POLL_SECONDS:
+                self._census()
+                last_look = now
+            for future in [f for f in self._pending if f.done()]:
+                c = self._pending.pop(future)
+                try:
+                    chunk = future.result(timeout=RESULT_TIMEOUT)
+                except lost_types as exc:
+                    attempts[c] = attempts.get(c, 0) + 1
+                    if self._gone() or isinstance(exc, killed) or attempts[c] > MAX_RESUBMITS:
+                        lost[c] = _describe(exc, killed)
+                    else:
+                        submit(c)
+                except Exception as exc:  # raised by the task, yet not by the model (unpickling)
+                    on_error(c[0], c[1], _describe(exc))
+                else:
+                    on_chunk(chunk)
+                future.release()
+            if not self._pending:
+                break
+            if self._gone():
+                why = f"the scheduler at {self.scheduler} went away"
+            elif self.alive:
+                last_alive = now
+                continue
+            elif now - last_alive > REPLACEMENT_WAIT:
+                why = f"no worker was alive for {REPLACEMENT_WAIT:g} s"
             else:
-                on_chunk(chunk)
-            future.release()
+                continue
+            lost.update({c: why for c in self._pending.values()})
+            self._cancel()
+        self._census()
+        return lost
+
+    def _cancel(self) -> None:
+        futures, self._pending = list(self._pending), {}
+        if futures and not self._gone():
+            try:
+                self.client.cancel(futures, force=True)
+            except Exception:  # a cluster going away: nothing is left to cancel
+                pass
 
     def close(self) -> None:
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        """Cancel what is outstanding, close the client and any cluster this runner started;
+        bounded, quiet (a dead scheduler or a Ctrl-C must not end in a cascade of tracebacks)."""
+        with self._quiet:
+            self._cancel()
+            self._close_quietly(self.client)
+            if self.cluster is not None:
+                try:
+                    self.cluster.close(timeout=CLOSE_TIMEOUT)
+                except Exception:  # its workers may already be dead (killed, or Ctrl-C)
+                    pass
+
+    @staticmethod
+    def _close_quietly(client) -> None:
+        if client is None:
+            return
+        try:
+            client.close(timeout=CLOSE_TIMEOUT)
+        except Exception:  # a dead scheduler cannot be told goodbye
+            pass
+
+
+class _Quiet:
+    """Silences distributed's own logging while a cluster shuts down after a fault: its tracebacks
+    of connections refused by a dead scheduler would bury the run's one message."""
+
+    def __enter__(self):
+        self.logger = logging.getLogger("distributed")
+        self.level = self.logger.level
+        self.logger.setLevel(logging.CRITICAL)
+
+    def __exit__(self, *exc):
+        self.logger.setLevel(self.level)
+        return False
 
 
 def _evaluate(evaluator: ChunkEvaluator, start: int, stop: int) -> Chunk:
-    return evaluator(start, stop)
+    return evaluate_or_fail(evaluator, start, stop)

@@ -405,6 +405,31 @@ class ChunkEvaluator:
         out["_raised"] = raised
 
 
+def failed_chunk(evaluator: ChunkEvaluator, start: int, stop: int, message: str) -> Chunk:
+    """The record of a chunk whose evaluation raised as a whole: every sample failed (reason 7,
+    the model raised), its inputs kept, the exception's type and text in its messages."""
+    inputs = evaluator.sampler.draw(start, stop)
+    n = inputs.n
+    cols = input_columns(inputs, evaluator.nominal_spin)
+    cols.update(status=np.full(n, FAILED, np.int8), reason=np.full(n, 7, np.int8),
+                **{k: np.full(n, np.nan) for k in ("sigma", "gamma", "lambda", "speed", "linear_sigma",
+                                                   "peak_body_tilt_bound")},
+                steps=np.zeros(n, np.int64), validity_tier=np.full(n, -1, np.int8))
+    return Chunk(start, stop, cols, [f"samples {start} to {stop - 1}: {message}"], 0.0)
+
+
+def evaluate_or_fail(evaluator: ChunkEvaluator, start: int, stop: int) -> Chunk:
+    """``evaluator(start, stop)``, or, when the evaluation itself raises, the chunk's samples
+    failed with the exception's real reason (``failed_chunk``). An in-process run and a Dask
+    worker both call this, so a model failure is recorded the same way in both, and an exception
+    that reaches a Dask client from a task is never the model's: it is the cluster's (lost work).
+    """
+    try:
+        return evaluator(start, stop)
+    except Exception as exc:  # the model's failure: these samples failed, the run goes on
+        return failed_chunk(evaluator, start, stop, f"{type(exc).__name__}: {exc}")
+
+
 __all__ = ["Chunk", "ChunkEvaluator", "LinearSurrogate", "OUTPUT_COLUMNS", "SixDofEngine",
-           "burnout_angles", "evaluate_sixdof", "input_columns", "linear_surrogate_for",
-           "undisturbed_velocity"]
+           "burnout_angles", "evaluate_or_fail", "evaluate_sixdof", "failed_chunk", "input_columns",
+           "linear_surrogate_for", "undisturbed_velocity"]

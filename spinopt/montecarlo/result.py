@@ -9,6 +9,7 @@ import numpy as np
 
 from ..models.results import json_plain
 from ..problem import Problem
+from ..status import Status
 from ..units import RPM
 from .sampling import FAILED, OK, REJECTED
 from .statistics import ExceedanceProbability, PercentileBound
@@ -154,11 +155,16 @@ class MonteCarloInfo:
     setup_seconds: float = 0.0
     evaluation_seconds: float = 0.0  # the chunks evaluated in this call (not those resumed)
     samples_per_second: float = 0.0  # evaluated in this call, over evaluation_seconds
+    samples_evaluated: int = 0  # in this call (a resume computes only what is not on disk)
     chunks: int = 0
-    chunks_resumed: int = 0
+    chunks_resumed: int = 0  # read back from out_dir
+    chunks_lost: int = 0  # lost by the cluster in this call: not recorded, not stored
+    chunks_damaged: int = 0  # found damaged in out_dir and computed again
     chunk_size: int = 0
     scheduler: str = "threads"
-    workers: int = 1
+    workers: int = 1  # alive at the end of the run
+    workers_most: int = 1  # the most alive at once
+    workers_lost: int = 0  # seen during the run and gone by its end (killed, crashed or retired)
     threads: int = 1
     compiled: bool | None = None
     method: str | None = None  # the 6-DOF's integration method (None: the linear model)
@@ -177,9 +183,14 @@ class MonteCarloResult:
     (``REASONS``), ``sigma``, ``gamma`` and ``lambda`` at burnout (R-110 eq. A14), ``speed``
     [m/s], ``steps`` (6-DOF), ``linear_sigma``, ``peak_body_tilt_bound`` (the linear model's bound
     on the peak body tilt, all responses aligned) and ``validity_tier``. ``statistics`` are the sign-off numbers.
+
+    ``status`` (``spinopt.status.Status``): ``ok`` for a complete run, ``partial`` when samples
+    were lost by the cluster (``lost`` of them, not in ``columns``) or the run was stopped early
+    (``max_chunks``): resume it; ``failed`` when no sample could be evaluated. ``success`` is
+    ``status is Status.OK``. The per-sample status is the column, ``result["status"]``.
     """
 
-    success: bool
+    status: Status
     message: str
     model: str
     samples: int
@@ -195,6 +206,11 @@ class MonteCarloResult:
     warnings: list[str] = field(default_factory=list)
     info: MonteCarloInfo = field(default_factory=MonteCarloInfo)
     problem: Problem | None = None
+    lost: int = 0  # samples the cluster lost (status partial): a resume computes exactly these
+
+    @property
+    def success(self) -> bool:
+        return self.status is Status.OK
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name]
@@ -212,13 +228,13 @@ class MonteCarloResult:
     def lambda_(self) -> np.ndarray:
         return self.columns["lambda"]
 
-    @property
-    def status(self) -> np.ndarray:
-        return self.columns["status"]
+    def _sample_status(self) -> np.ndarray:
+        # no columns when no chunk was evaluated (every one lost, or max_chunks = 0)
+        return self.columns.get("status", np.zeros(0, np.int8))
 
     @property
     def ok(self) -> np.ndarray:
-        return self.status == OK
+        return self._sample_status() == OK
 
     @property
     def n_ok(self) -> int:
@@ -226,11 +242,11 @@ class MonteCarloResult:
 
     @property
     def n_rejected(self) -> int:
-        return int(np.count_nonzero(self.status == REJECTED))
+        return int(np.count_nonzero(self._sample_status() == REJECTED))
 
     @property
     def n_failed(self) -> int:
-        return int(np.count_nonzero(self.status == FAILED))
+        return int(np.count_nonzero(self._sample_status() == FAILED))
 
     @property
     def sigma_deg(self) -> np.ndarray:
@@ -246,7 +262,9 @@ class MonteCarloResult:
         s = self.statistics
         out = {
             "success": self.success,
+            "status": str(self.status),
             "message": self.message,
+            "lost": self.lost,
             "samples": self.samples,
             "seed": self.seed,
             "model": self.model,
@@ -285,7 +303,7 @@ class MonteCarloResult:
             return f"{head}: no statistics; {self.message})"
         bound = ("no bound" if s.percentile_upper_bound is None else
                  f"upper bound {math.degrees(s.percentile_upper_bound):.4g} deg at {100 * s.confidence:g} %")
-        tail = "" if self.success else f"; FAILED: {self.message}"
+        tail = "" if self.success else f"; {str(self.status).upper()}: {self.message}"
         return (f"{head}: sigma mean {math.degrees(s.mean):.4g} deg, {s.percentile:g}th percentile "
                 f"{math.degrees(s.percentile_estimate):.4g} deg ({bound}); {self.n_rejected} rejected, "
                 f"{self.n_failed} failed, {len(self.warnings)} warnings{tail})")

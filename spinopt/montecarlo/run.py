@@ -19,15 +19,17 @@ import numpy as np
 
 from ..checks import check_choice
 from ..dispersions import MonteCarloSpec
-from ..errors import SpinoptError
+from ..errors import Interrupted, SpinoptError
 from ..models.validity import TIERS
 from ..options import DEFAULT_CHUNK_SIZE, MONTE_CARLO_MODELS
 from ..problem import Problem
 from . import analysis
-from .engine import Chunk, ChunkEvaluator, input_columns
+from ..status import Status
+from .engine import Chunk, ChunkEvaluator, evaluate_or_fail, failed_chunk, input_columns
 from .result import MonteCarloInfo, MonteCarloResult
 from .sampling import FAILED, REASONS, SCHEME
 from .statistics import check_confidence, wilks_sample_size
+from .store import DamagedChunk
 
 # A share of samples outside the linear model's validity above this is worth a warning.
 VALIDITY_SHARE_WARNING = 0.01
@@ -60,18 +62,6 @@ def plan(percentile: float, confidence: float, rank: int = 1):
     """The samples Wilks' formula needs for the ``rank``-th largest to bound the percentile at the
     confidence (``statistics.wilks_sample_size``): no simulation."""
     return wilks_sample_size(_percentile(percentile), check_confidence(confidence), rank)
-
-
-def _failed_chunk(evaluator: ChunkEvaluator, start: int, stop: int, message: str) -> Chunk:
-    """A chunk whose evaluation raised as a whole (a lost worker): every sample failed, inputs kept."""
-    inputs = evaluator.sampler.draw(start, stop)
-    n = inputs.n
-    cols = input_columns(inputs, evaluator.nominal_spin)
-    cols.update(status=np.full(n, FAILED, np.int8), reason=np.full(n, 7, np.int8),
-                **{k: np.full(n, np.nan) for k in ("sigma", "gamma", "lambda", "speed", "linear_sigma",
-                                                   "peak_body_tilt_bound")},
-                steps=np.zeros(n, np.int64), validity_tier=np.full(n, -1, np.int8))
-    return Chunk(start, stop, cols, [f"samples {start} to {stop - 1}: {message}"], 0.0)
 
 
 def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | None = None,
@@ -127,7 +117,16 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
     -------
     MonteCarloResult
         Per-sample columns, ``statistics`` (``SigmaStatistics``), ``sensitivity``, ``surrogate``
-        (6-DOF runs), ``warnings`` and ``info`` (timings, samples per second).
+        (6-DOF runs), ``warnings``, ``info`` (timings, samples per second, workers) and ``status``:
+        ``ok`` (complete), ``partial`` (samples lost by the cluster, or a run stopped by
+        ``max_chunks``: resume it), ``failed`` (no sample could be evaluated).
+
+    Raises
+    ------
+    SpinoptError
+        A bad argument, or a scheduler that cannot be reached or has no workers.
+    spinopt.errors.Interrupted
+        Ctrl-C: the outstanding work cancelled, the cluster closed; ``kept`` says what is kept.
     """
     t_start = time.perf_counter()
     run = _settings(problem, samples=samples, seed=seed, model=model, percentile=percentile,
@@ -140,17 +139,26 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
                                compile=compile)
     chunks = [(a, min(a + run.chunk_size, n)) for a in range(0, n, run.chunk_size)]
     store = _open_store(problem, run, out_dir, resume) if out_dir is not None else None
-    done = set(store.done()) & set(chunks) if store is not None else set()
+    collected = _Collector(n, store, progress)
+    damaged = []
+    for c in sorted(set(store.done()) & set(chunks)) if store is not None else ():
+        try:  # a damaged chunk is reported once and computed again
+            collected.place(_read_chunk(store, evaluator, c))
+        except DamagedChunk as exc:
+            damaged.append(f"{exc.path.name} in {exc.path.parent} is damaged ({exc.what}): its "
+                           f"samples {c[0]} to {c[1] - 1} are computed again")
+    done = set(collected.messages)
     todo = [c for c in chunks if c not in done]
     if run.max_chunks is not None:
         todo = todo[:run.max_chunks]
     setup_seconds = time.perf_counter() - t_start
 
-    collected = _Collector(n, store, progress)
-    for c in sorted(done):
-        collected.place(store.read(*c))
-    worker_count, eval_seconds = _evaluate(evaluator, todo, collected.record, scheduler, run.workers)
-    evaluated = sum(b - a for a, b in todo)
+    try:
+        cluster = _evaluate(evaluator, todo, collected.record, scheduler, run.workers)
+    except KeyboardInterrupt:
+        raise Interrupted(_kept(collected, n, store)) from None
+    evaluated = sum(b - a for a, b in todo if (a, b) in collected.messages)
+    lost = sum(b - a for a, b in cluster.lost)
 
     present = [c for c in chunks if c in collected.messages]
     complete = len(present) == len(chunks)
@@ -158,7 +166,7 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
     if columns and not complete:  # an interrupted run: the samples so far, in order
         rows = np.concatenate([np.arange(a, b) for a, b in present])
         columns = {k: v[rows] for k, v in columns.items()}
-    warnings: list[str] = list(problem.warnings)
+    warnings: list[str] = list(problem.warnings) + damaged
     for c in present:
         warnings += [m for m in collected.messages[c] if m not in warnings]
     stats = (analysis.sigma_statistics(columns["sigma"], columns["status"], run.percentile,
@@ -179,33 +187,72 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
             surrogate = analysis.surrogate_check(columns, lin_sigma, lin_status, run.percentile,
                                                  bool(problem.dispersions.vehicle_names))
 
-    if not columns:
-        success, message = False, "no chunk evaluated (max_chunks = 0)"
-    elif not complete:
-        success = False
-        message = (f"stopped after {len(present)} of {len(chunks)} chunks "
-                   f"({len(columns['sigma'])} of {n} samples): continue with resume"
-                   + (" (--resume)" if store is not None else ""))
-    elif stats is None:
-        success, message = False, f"no sample could be run: {', '.join(reasons) or 'all failed'}"
-    else:
-        success, message = True, _message(stats)
+    status, message = _verdict(cluster.lost, lost, n, len(present), len(chunks), columns, stats,
+                               reasons, store)
     info = MonteCarloInfo(
         seconds=time.perf_counter() - t_start, setup_seconds=setup_seconds,
-        evaluation_seconds=eval_seconds,
-        samples_per_second=evaluated / eval_seconds if eval_seconds > 0 and evaluated else 0.0,
-        chunks=len(chunks), chunks_resumed=len(done), chunk_size=run.chunk_size,
-        scheduler="threads" if scheduler is None else scheduler, workers=worker_count,
+        evaluation_seconds=cluster.seconds,
+        samples_per_second=evaluated / cluster.seconds if cluster.seconds > 0 and evaluated else 0.0,
+        samples_evaluated=evaluated, chunks=len(chunks), chunks_resumed=len(done),
+        chunks_lost=len(cluster.lost), chunks_damaged=len(damaged), chunk_size=run.chunk_size,
+        scheduler="threads" if scheduler is None else scheduler, workers=cluster.workers,
+        workers_most=cluster.workers_most, workers_lost=cluster.workers_lost,
         threads=run.threads if scheduler is None else 1,
         compiled=evaluator.sixdof.compiled if evaluator.sixdof is not None else None,
         method=evaluator.sixdof.method if evaluator.sixdof is not None else None,
         sampling_scheme=SCHEME, out_dir=None if store is None else str(store.directory),
         sensitivity_runs=sens.runs if sens is not None else 0)
-    return MonteCarloResult(success, message, model=run.model, samples=n, seed=run.seed,
+    return MonteCarloResult(status, message, model=run.model, samples=n, seed=run.seed,
                             spin_rate=run.nominal_spin, percentile=run.percentile,
                             confidence=run.confidence, columns=columns, statistics=stats,
                             sensitivity=sens, surrogate=surrogate, reasons=reasons,
-                            warnings=warnings, info=info, problem=problem)
+                            warnings=warnings, info=info, problem=problem, lost=lost)
+
+
+def _verdict(lost_chunks: dict, lost: int, n: int, present: int, total: int, columns: dict, stats,
+             reasons: dict, store) -> tuple[Status, str]:
+    """The run's status and message: partial (samples lost, or stopped early), failed, or ok."""
+    if lost_chunks:
+        why = sorted(set(lost_chunks.values()))
+        shown = "; ".join(why[:3]) + (f"; and {len(why) - 3} more" if len(why) > 3 else "")
+        if store is not None:
+            how = (f"continue with resume (--resume) and the same out_dir (--out {store.directory}): "
+                   "it computes exactly the lost samples")
+        else:
+            how = ("nothing was written to disk, so run again, and give out_dir (--out DIR) to keep "
+                   "finished chunks so that a resume can continue a run")
+        return Status.PARTIAL, (f"{lost} of {n} samples were lost by the cluster, not by the model "
+                                f"({shown}); they are not counted or stored: {how}")
+    if not columns:
+        return Status.PARTIAL, "no chunk evaluated (max_chunks = 0)"
+    if present < total:
+        return Status.PARTIAL, (f"stopped after {present} of {total} chunks ({len(columns['sigma'])} "
+                                f"of {n} samples): continue with resume"
+                                + (" (--resume)" if store is not None else ""))
+    if stats is None:
+        return Status.FAILED, f"no sample could be run: {', '.join(reasons) or 'all failed'}"
+    return Status.OK, _message(stats)
+
+
+def _read_chunk(store, evaluator: ChunkEvaluator, c: tuple[int, int]):
+    """Chunk ``c`` from disk, checked by the store and against this run's own draws of its inputs
+    (a garbled input column would otherwise pass as another sample)."""
+    chunk = store.read(*c)
+    fresh = input_columns(evaluator.sampler.draw(*c), evaluator.nominal_spin)
+    bad = [k for k, v in fresh.items() if not np.array_equal(chunk.columns[k], v, equal_nan=True)]
+    if bad:
+        raise DamagedChunk(store.chunk_path(*c), f"its inputs ({', '.join(bad[:3])}) are not the "
+                                                 "samples this run draws")
+    return chunk
+
+
+def _kept(collected: "_Collector", n: int, store) -> str:
+    """What an interrupted run keeps and how to continue it (``errors.Interrupted.kept``)."""
+    if store is not None:
+        return (f"{collected.done} of {n} samples are kept in {store.directory}: continue the run "
+                f"with --resume --out {store.directory} (resume=True in Python)")
+    return (f"{collected.done} of {n} samples were finished, but nothing is kept without --out "
+            "(out_dir): run again, with --out DIR to make the run resumable")
 
 
 @dataclass(frozen=True)
@@ -299,27 +346,38 @@ class _Collector:
         self.place(chunk)
 
 
-def _evaluate(evaluator: ChunkEvaluator, todo: list, record, scheduler, workers) -> tuple[int, float]:
-    """Every chunk of ``todo`` through ``record``, here or on Dask: (workers, seconds). A chunk
-    that raises as a whole is recorded as failed samples; it never stops the run."""
+@dataclass(frozen=True)
+class _ClusterRun:
+    """How the chunks of one call went: the lost ones {(start, stop): why}, the wall time of the
+    evaluation [s], and the workers (alive at the end, the most at once, gone by the end)."""
+
+    lost: dict
+    seconds: float
+    workers: int = 1
+    workers_most: int = 1
+    workers_lost: int = 0
+
+
+def _evaluate(evaluator: ChunkEvaluator, todo: list, record, scheduler, workers) -> _ClusterRun:
+    """Every chunk of ``todo`` through ``record``, here or on Dask. A chunk whose evaluation raises
+    is recorded as failed samples (``engine.evaluate_or_fail``) and never stops the run; a chunk
+    the cluster loses is not recorded at all (``distributed``): it is returned as lost."""
     if scheduler is None:
         t0 = time.perf_counter()
         for a, b in todo:
-            try:
-                chunk = evaluator(a, b)
-            except Exception as exc:
-                chunk = _failed_chunk(evaluator, a, b, f"{type(exc).__name__}: {exc}")
-            record(chunk)
-        return 1, time.perf_counter() - t0
+            record(evaluate_or_fail(evaluator, a, b))
+        return _ClusterRun({}, time.perf_counter() - t0)
     from .distributed import DaskRunner
 
     runner = DaskRunner(scheduler, workers)  # started before the clock: throughput only
     t0 = time.perf_counter()
     try:
-        runner.run(evaluator, todo, record, lambda a, b, msg: record(_failed_chunk(evaluator, a, b, msg)))
+        lost = runner.run(evaluator, todo, record,
+                          lambda a, b, msg: record(failed_chunk(evaluator, a, b, msg)))
     finally:
         runner.close()
-    return runner.workers, time.perf_counter() - t0
+    return _ClusterRun(lost, time.perf_counter() - t0, runner.workers, runner.workers_most,
+                       runner.workers_lost)
 
 
 def _sensitivity(problem: Problem, run: _Settings, evaluator: ChunkEvaluator, warnings: list):

@@ -4,9 +4,17 @@
 the model, the nominal spin, the chunking, the sampling scheme) and the versions that made them;
 ``DIR/chunk_<start>_<stop>.parquet`` holds the samples ``[start, stop)``, one row each, with the
 columns of ``engine.Chunk`` (SI; units in the manifest). A chunk file appears atomically (written
-beside and renamed), so an interrupted run leaves only whole chunks, and a resumed run recomputes
-exactly the missing ones: sample ``i`` is the same in any chunking (``sampling``), so the resumed
-answer is the uninterrupted one.
+under a temporary name unique to the process, flushed to the disk, then renamed), so a run killed
+mid-write leaves only whole chunks (and a temporary that the next ``open`` removes once its process
+is gone), and a resumed run recomputes exactly the missing ones: sample ``i`` is the same in any
+chunking (``sampling``), so the resumed answer is the uninterrupted one.
+
+A chunk is checked when it is read back (``read``): a readable Parquet file, the columns and
+dtypes of a chunk, one row a sample of its range in order, and the SHA-256 of its columns written
+with it (a flipped bit in a float would otherwise change the answer without a sign). A chunk that
+fails raises ``DamagedChunk`` (the run warns, naming the file and the fault, and recomputes it).
+Values are written without dictionary encoding, so each reads back bit for bit (a dictionary
+would merge -0.0 with 0.0).
 """
 
 from __future__ import annotations
@@ -25,9 +33,13 @@ from ..problem import Problem
 from ..vehicle import DISTURBANCE_NAMES, DISTURBANCE_SI_UNITS, SCALE_NAMES
 from .engine import Chunk
 
-FORMAT = "spinopt-montecarlo-1"
+FORMAT = "spinopt-montecarlo-1"  # chunk checksums were added within it: a chunk without one is read unchecked
 MANIFEST = "manifest.json"
 _CHUNK_FILE = re.compile(r"chunk_(\d+)_(\d+)\.parquet")
+_TEMPORARY = re.compile(r"\.(?:chunk_\d+_\d+\.parquet|manifest\.json)\.(\d+)\.tmp")
+# The columns a chunk holds that are not float64 (``engine.input_columns``, ``OUTPUT_COLUMNS``).
+_INTEGER_COLUMNS = {"sample": np.int64, "status": np.int8, "reason": np.int8, "steps": np.int64,
+                    "validity_tier": np.int8}
 # What must match for a resumed run to continue the samples on disk.
 IDENTITY = ("format", "problem_hash", "seed", "model", "nominal_spin_rate", "chunk_size", "sampling_scheme")
 
@@ -81,6 +93,49 @@ def _pyarrow():
     return pyarrow, pyarrow.parquet
 
 
+class DamagedChunk(Exception):
+    """A chunk file on disk that cannot be used: ``path``, and ``what`` is wrong with it."""
+
+    def __init__(self, path: Path, what: str):
+        self.path, self.what = Path(path), what
+        super().__init__(f"{path}: {what}")
+
+
+def checksum(columns: dict, messages: list) -> str:
+    """SHA-256 of a chunk's columns (names, dtypes and bytes, in name order) and its messages."""
+    h = hashlib.sha256()
+    for name in sorted(columns):
+        a = np.ascontiguousarray(columns[name])
+        h.update(f"{name}:{a.dtype.str}:{a.shape}".encode())
+        h.update(a.tobytes())
+    h.update(json.dumps(list(messages)).encode())
+    return h.hexdigest()
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process: alive
+        return True
+    return True
+
+
+def _fsync_directory(directory: Path) -> None:
+    """Make a rename in ``directory`` durable (where the system allows opening a directory)."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
 class RunStore:
     """The directory of one run (module notes). ``open`` checks a resumed run is the same run."""
 
@@ -113,13 +168,31 @@ class RunStore:
             raise SpinoptError("holds chunk files but no manifest.json; choose an empty directory",
                                path=directory, argument="out_dir")
         store = cls(directory, manifest)
+        store.remove_stale_temporaries()
         store.write_manifest()
         return store
+
+    def remove_stale_temporaries(self) -> None:
+        """Remove the temporaries of writers that died mid-write (their process is gone)."""
+        for p in self.directory.glob(".*.tmp"):
+            m = _TEMPORARY.fullmatch(p.name)
+            if m and int(m.group(1)) != os.getpid() and not _process_alive(int(m.group(1))):
+                try:
+                    p.unlink()
+                except OSError:  # removed by another resume meanwhile, or not ours to remove
+                    pass
+
+    def _replace(self, tmp: Path, path: Path) -> None:
+        """``tmp`` flushed to the disk, then renamed to ``path``: the file appears whole or not at all."""
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+        _fsync_directory(self.directory)
 
     def write_manifest(self) -> None:
         tmp = self.directory / f".{MANIFEST}.{os.getpid()}.tmp"
         tmp.write_text(json.dumps(self.manifest, indent=2))
-        os.replace(tmp, self.directory / MANIFEST)
+        self._replace(tmp, self.directory / MANIFEST)
 
     def chunk_path(self, start: int, stop: int) -> Path:
         return self.directory / f"chunk_{start:012d}_{stop:012d}.parquet"
@@ -135,17 +208,54 @@ class RunStore:
 
     def write(self, chunk: Chunk) -> None:
         pa, pq = _pyarrow()
-        table = pa.table({k: np.asarray(v) for k, v in chunk.columns.items()})
-        meta = {b"spinopt": json.dumps({"messages": chunk.messages, "seconds": chunk.seconds}).encode()}
-        table = table.replace_schema_metadata(meta)
+        columns = {k: np.asarray(v) for k, v in chunk.columns.items()}
+        table = pa.table(columns)
+        meta = {"messages": chunk.messages, "seconds": chunk.seconds,
+                "sha256": checksum(columns, chunk.messages)}
+        table = table.replace_schema_metadata({b"spinopt": json.dumps(meta).encode()})
         path = self.chunk_path(chunk.start, chunk.stop)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        pq.write_table(table, tmp)
-        os.replace(tmp, path)
+        pq.write_table(table, tmp, use_dictionary=False)
+        self._replace(tmp, path)
 
     def read(self, start: int, stop: int) -> Chunk:
+        """The chunk of samples ``[start, stop)``, checked (module notes); ``DamagedChunk`` if not."""
         _, pq = _pyarrow()
-        table = pq.read_table(self.chunk_path(start, stop))
-        meta = json.loads((table.schema.metadata or {}).get(b"spinopt", b"{}"))
-        columns = {name: table.column(name).to_numpy() for name in table.column_names}
-        return Chunk(start, stop, columns, list(meta.get("messages", [])), float(meta.get("seconds", 0.0)))
+        path = self.chunk_path(start, stop)
+        try:
+            table = pq.read_table(path)
+        except Exception as exc:  # whatever pyarrow raises on a damaged file: the file is the cause
+            what = "empty" if path.exists() and path.stat().st_size == 0 else "not a readable Parquet file"
+            raise DamagedChunk(path, f"{what} ({type(exc).__name__}: {str(exc)[:120]})") from None
+        try:
+            meta = json.loads((table.schema.metadata or {}).get(b"spinopt", b"{}"))
+            messages = [str(m) for m in meta.get("messages", [])]
+            seconds = float(meta.get("seconds", 0.0))
+        except (ValueError, TypeError, AttributeError) as exc:
+            raise DamagedChunk(path, f"its spinopt metadata cannot be read ({exc})") from None
+        expected = set(column_units())
+        names = set(table.column_names)
+        if names != expected:
+            parts = []
+            if expected - names:
+                parts.append("missing " + ", ".join(sorted(expected - names)))
+            if names - expected:
+                parts.append("unexpected " + ", ".join(sorted(names - expected)))
+            raise DamagedChunk(path, "not the columns of a chunk (" + "; ".join(parts) + ")")
+        if table.num_rows != stop - start:
+            raise DamagedChunk(path, f"{table.num_rows} rows for the {stop - start} samples {start} to {stop - 1}")
+        columns = {}
+        for name in table.column_names:
+            try:
+                a = table.column(name).to_numpy()
+            except Exception as exc:  # a column pyarrow decodes but cannot hand over (nulls)
+                raise DamagedChunk(path, f"column {name} cannot be read ({type(exc).__name__})") from None
+            want = np.dtype(_INTEGER_COLUMNS.get(name, np.float64))
+            if a.dtype != want:
+                raise DamagedChunk(path, f"column {name} is {a.dtype}, not {want}")
+            columns[name] = a
+        if not np.array_equal(columns["sample"], np.arange(start, stop)):
+            raise DamagedChunk(path, f"its sample column is not the samples {start} to {stop - 1} in order")
+        if "sha256" in meta and meta["sha256"] != checksum(columns, messages):
+            raise DamagedChunk(path, "its data do not match the SHA-256 written with them")
+        return Chunk(start, stop, columns, messages, seconds)

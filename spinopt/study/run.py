@@ -9,6 +9,7 @@ import numpy as np
 
 from ..checks import check_whole_number, output_directory
 from ..design.gains import scan_grid
+from ..errors import Interrupted
 from ..options import STUDY_POINTS
 from ..problem import Problem
 from ..simulation import Sweep, Trajectory, simulate, sweep
@@ -99,14 +100,30 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
 
     ``scout`` carries figs. 3 to 15; ``spherical`` (a stage whose I_x/I varies, optional) fig. 16.
     ``points`` spin rates (at least 5) over ``spin_range_rpm``, more where the ripple needs them.
+    Ctrl-C raises ``spinopt.errors.Interrupted`` (the figures written so far are kept).
     """
-    from .. import plots
-
     check_whole_number(points, "points", 5)
     start = time.perf_counter()
     out = output_directory(out_dir)
     study = Study((scout.name, spherical.name if spherical else None),
                   study_spin_rates(scout, spin_range_rpm, points), out_dir=str(out))
+    try:
+        _compute(study, scout, spherical, out, points, spin_range_rpm, log, start)
+    except KeyboardInterrupt:  # Ctrl-C: the figures written so far stay; the study does not resume
+        raise Interrupted(f"the {len(study.figures)} figures finished are kept in {out} (report.md "
+                          "is written at the end); the study does not resume: run it again to "
+                          "finish") from None
+    study.seconds = time.perf_counter() - start
+    study.report = render_report(study, scout, spherical)
+    (out / "report.md").write_text(study.report)
+    return study
+
+
+def _compute(study: Study, scout: Problem, spherical: Problem | None, out, points: int,
+             spin_range_rpm, log, start: float) -> None:
+    """The study's sweeps, runs and figures, into ``study`` and ``out`` as each is done."""
+    from .. import plots
+
     figs = study.figure_titles
 
     # Figs. 3-6: attitude, sigma and Euler angles at 80 rpm, thrust misalignment, undamped.
@@ -154,8 +171,3 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
                  "alone, undamped")
         figs.append(plots.save(plots.plot_sweep(res, title=title), out, "fig16_spherical_motor.png"))
         log(f"fig. 16 done ({time.perf_counter() - start:.1f} s)")
-
-    study.seconds = time.perf_counter() - start
-    study.report = render_report(study, scout, spherical)
-    (out / "report.md").write_text(study.report)
-    return study
