@@ -1,6 +1,13 @@
-"""Exceptions a user can cause. Bad input is an exception; a numerical failure is a result."""
+"""Exceptions a user can cause. Bad input is an exception; a numerical failure is a result.
+
+And Ctrl-C: ``Interrupted`` says what a stopped run kept; ``DeferredInterrupt`` holds a Ctrl-C back
+until a step that must be whole (a file written, a cluster closed) is done.
+"""
 
 from __future__ import annotations
+
+import signal
+import threading
 
 
 class SpinoptError(ValueError):
@@ -37,3 +44,37 @@ class Interrupted(KeyboardInterrupt):
     def __init__(self, kept: str):
         self.kept = kept
         super().__init__(kept)
+
+
+class DeferredInterrupt:
+    """Inside ``with DeferredInterrupt() as interrupt``, in the main thread, SIGINT only sets a flag;
+    ``interrupt.check()`` raises the KeyboardInterrupt at a point of the caller's choosing, and
+    leaving the block raises it if it is still pending. A chunk or a figure is then written whole,
+    a Ctrl-C never lands inside a call into Dask (whose cleanup of an interrupted call logs
+    tracebacks), and a second Ctrl-C cannot cut a cluster's shutdown short. Outside the main
+    thread, or where SIGINT is ignored, it changes nothing."""
+
+    def __init__(self):
+        self.hit = False
+        self._previous = None
+
+    def __enter__(self) -> "DeferredInterrupt":
+        if threading.current_thread() is threading.main_thread():
+            previous = signal.getsignal(signal.SIGINT)
+            if previous is signal.default_int_handler:
+                signal.signal(signal.SIGINT, self._handler)
+                self._previous = previous
+        return self
+
+    def _handler(self, signum, frame) -> None:
+        self.hit = True
+
+    def check(self) -> None:
+        if self.hit:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc) -> bool:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        self.check()  # a Ctrl-C held back to here still stops the command
+        return False

@@ -26,12 +26,15 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
+import copy
 import logging
 import pickle
+import signal
+import threading
 import time
 from typing import Callable, Iterable
 
-from ..errors import SpinoptError
+from ..errors import DeferredInterrupt, SpinoptError
 from .engine import Chunk, ChunkEvaluator, evaluate_or_fail
 
 # A scheduler answers a connection in milliseconds; this leaves room for a loaded machine or a slow
@@ -52,9 +55,7 @@ REPLACEMENT_WAIT = 30.0  # [s]
 # second a loss during the retry itself, and more would keep feeding a cluster that is going away.
 MAX_RESUBMITS = 2
 POLL_SECONDS = 0.5  # how often the run looks at the cluster while no chunk finishes [s]
-# A finished chunk's result is fetched from its worker in well under a second (at most a few MB);
-# a fetch that takes this long has lost its worker, and the chunk is submitted again.
-RESULT_TIMEOUT = 60.0  # [s]
+WAIT_SLICE = 0.05  # the loop's sleep while no chunk is ready: a Ctrl-C is acted on this fast [s]
 CLOSE_TIMEOUT = 10.0  # closing the client and a local cluster, also after Ctrl-C [s]
 
 
@@ -97,6 +98,16 @@ def check_scheduler(scheduler) -> str:
                        f"tcp://10.0.0.5:8786; got {scheduler!r}", argument="scheduler")
 
 
+def _exception_of(future, value) -> BaseException | None:
+    """The exception an as_completed item carries (None for a result): an erred future's is the
+    (type, exception, traceback) of the task, a cancelled one's the CancelledError itself."""
+    if isinstance(value, BaseException):
+        return value
+    if future.status == "error":
+        return value[1] if isinstance(value, tuple) and len(value) == 3 else RuntimeError(repr(value))
+    return None
+
+
 def _describe(exc: BaseException, killed: type | None = None) -> str:
     """Why a chunk was lost, the same for every chunk lost the same way (no task keys)."""
     name = type(exc).__name__
@@ -123,8 +134,10 @@ class DaskRunner:
         self._quiet = _Quiet()
         if scheduler == "local":
             # one thread a worker: the parallelism is the processes (CasADi's map threads stay at 1)
+            # preload: each worker process runs this module's dask_setup (ignore Ctrl-C)
             self.cluster = distributed.LocalCluster(n_workers=workers or 2, threads_per_worker=1,
-                                                    processes=True, dashboard_address=None)
+                                                    processes=True, dashboard_address=None,
+                                                    preload=[__name__])
             self.client = distributed.Client(self.cluster)
         else:
             self.client = self._connect(distributed, scheduler)
@@ -161,7 +174,10 @@ class DaskRunner:
 
     def _gone(self) -> bool:
         """The scheduler is gone (the client lost its connection and is not running)."""
-        return self.client.status != "running"
+        if self.client.status == "running":
+            return False
+        self._quiet.on()  # the client's reconnection attempts would log a traceback each
+        return True
 
     def _census(self) -> None:
         if self._gone():
@@ -177,24 +193,32 @@ class DaskRunner:
         self.workers_most = max(self.workers_most, len(alive))
 
     def run(self, evaluator: ChunkEvaluator, chunks: Iterable[tuple[int, int]],
-            on_chunk: Callable[[Chunk], None], on_error: Callable[[int, int, str], None]
-            ) -> dict[tuple[int, int], str]:
+            on_chunk: Callable[[Chunk], None], on_error: Callable[[int, int, str], None],
+            interrupt: DeferredInterrupt | None = None) -> dict[tuple[int, int], str]:
         """Every chunk through ``on_chunk`` (``on_error(start, stop, message)`` for a task that
-        raised something that is not lost work), or returned as lost, {(start, stop): why}."""
+        raised something that is not lost work), or returned as lost, {(start, stop): why}.
+        ``interrupt``: a Ctrl-C it caught raises KeyboardInterrupt here, between calls."""
+        interrupt = interrupt or DeferredInterrupt()
         distributed = _dask()
         lost_types = lost_work_types(distributed)
         killed = lost_types[2]
-        remote = ChunkEvaluator.__new__(ChunkEvaluator)
-        remote.__dict__.update(evaluator.__dict__)
+        remote = copy.copy(evaluator)
         remote.threads = 1
         payload = pickle.dumps(remote, protocol=pickle.HIGHEST_PROTOCOL)
         shared = None
+
+        # as_completed fetches each result in the background as its task finishes (a fetch from a
+        # worker that died with the result waits for the scheduler to compute it again; this loop
+        # never blocks on one), and hands over cancelled and erred futures with their exceptions
+        done = distributed.as_completed(loop=self.client.loop, with_results=True, raise_errors=False)
 
         def submit(c):
             nonlocal shared
             if shared is None or shared.status in ("error", "cancelled", "lost"):
                 shared = self.client.submit(pickle.loads, payload, pure=False)
-            self._pending[self.client.submit(_evaluate, shared, c[0], c[1], pure=False)] = c
+            future = self.client.submit(_evaluate, shared, c[0], c[1], pure=False)
+            self._pending[future] = c
+            done.add(future)
 
         attempts: dict[tuple[int, int], int] = {}
         lost: dict[tuple[int, int], str] = {}
@@ -202,29 +226,31 @@ class DaskRunner:
             submit(c)
         last_alive = last_look = time.monotonic()
         while self._pending:
-            try:
-                distributed.wait(list(self._pending), timeout=POLL_SECONDS, return_when="FIRST_COMPLETED")
-            except lost_types:  # a timeout, or futures cancelled: their states are read below
-                pass
+            interrupt.check()
+            batch = done.next_batch(block=False)
+            if not batch:
+                time.sleep(WAIT_SLICE)
             now = time.monotonic()
             if now - last_look >= POLL_SECONDS:
                 self._census()
                 last_look = now
-            for future in [f for f in self._pending if f.done()]:
-                c = self._pending.pop(future)
-                try:
-                    chunk = future.result(timeout=RESULT_TIMEOUT)
-                except lost_types as exc:
+            for future, value in batch:
+                c = self._pending.pop(future, None)
+                if c is None:  # already counted lost (the cluster went away meanwhile)
+                    continue
+                exc = _exception_of(future, value)
+                if exc is None:
+                    on_chunk(value)
+                elif isinstance(exc, lost_types):
                     attempts[c] = attempts.get(c, 0) + 1
                     if self._gone() or isinstance(exc, killed) or attempts[c] > MAX_RESUBMITS:
                         lost[c] = _describe(exc, killed)
                     else:
                         submit(c)
-                except Exception as exc:  # raised by the task, yet not by the model (unpickling)
+                else:  # raised by the task, yet not by the model (unpickling on the worker)
                     on_error(c[0], c[1], _describe(exc))
-                else:
-                    on_chunk(chunk)
                 future.release()
+                interrupt.check()
             if not self._pending:
                 break
             if self._gone():
@@ -252,7 +278,8 @@ class DaskRunner:
     def close(self) -> None:
         """Cancel what is outstanding, close the client and any cluster this runner started;
         bounded, quiet (a dead scheduler or a Ctrl-C must not end in a cascade of tracebacks)."""
-        with self._quiet:
+        self._quiet.on()
+        try:
             self._cancel()
             self._close_quietly(self.client)
             if self.cluster is not None:
@@ -260,6 +287,8 @@ class DaskRunner:
                     self.cluster.close(timeout=CLOSE_TIMEOUT)
                 except Exception:  # its workers may already be dead (killed, or Ctrl-C)
                     pass
+        finally:
+            self._quiet.off()
 
     @staticmethod
     def _close_quietly(client) -> None:
@@ -272,18 +301,36 @@ class DaskRunner:
 
 
 class _Quiet:
-    """Silences distributed's own logging while a cluster shuts down after a fault: its tracebacks
-    of connections refused by a dead scheduler would bury the run's one message."""
+    """Silences distributed's own logging once the scheduler is gone and while a cluster shuts
+    down: its tracebacks of connections refused by a dead scheduler would bury the run's one
+    message, which says what happened. ``on`` is idempotent; ``off`` restores every level."""
 
-    def __enter__(self):
-        self.logger = logging.getLogger("distributed")
-        self.level = self.logger.level
-        self.logger.setLevel(logging.CRITICAL)
+    def __init__(self):
+        self._levels: dict[str, int] | None = None
 
-    def __exit__(self, *exc):
-        self.logger.setLevel(self.level)
-        return False
+    def on(self) -> None:
+        if self._levels is not None:
+            return
+        names = ["distributed"] + [n for n in logging.root.manager.loggerDict
+                                   if n.startswith("distributed.")]
+        self._levels = {n: logging.getLogger(n).level for n in names}
+        for n in names:  # a child with its own level ignores its parent's
+            logging.getLogger(n).setLevel(logging.CRITICAL)
+
+    def off(self) -> None:
+        for n, level in (self._levels or {}).items():
+            logging.getLogger(n).setLevel(level)
+        self._levels = None
 
 
 def _evaluate(evaluator: ChunkEvaluator, start: int, stop: int) -> Chunk:
     return evaluate_or_fail(evaluator, start, stop)
+
+
+def dask_setup(worker) -> None:
+    """Run by each worker process of a local cluster as it starts (``preload``), restarted ones
+    too: ignore SIGINT. A Ctrl-C in a terminal reaches every process of its group, and only the
+    client must act on it (it cancels the work and closes the cluster); workers that caught it
+    would die first, each printing a traceback."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)

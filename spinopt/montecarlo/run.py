@@ -19,7 +19,7 @@ import numpy as np
 
 from ..checks import check_choice
 from ..dispersions import MonteCarloSpec
-from ..errors import Interrupted, SpinoptError
+from ..errors import DeferredInterrupt, Interrupted, SpinoptError
 from ..models.validity import TIERS
 from ..options import DEFAULT_CHUNK_SIZE, MONTE_CARLO_MODELS
 from ..problem import Problem
@@ -140,73 +140,73 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
     chunks = [(a, min(a + run.chunk_size, n)) for a in range(0, n, run.chunk_size)]
     store = _open_store(problem, run, out_dir, resume) if out_dir is not None else None
     collected = _Collector(n, store, progress)
-    damaged = []
-    for c in sorted(set(store.done()) & set(chunks)) if store is not None else ():
-        try:  # a damaged chunk is reported once and computed again
-            collected.place(_read_chunk(store, evaluator, c))
-        except DamagedChunk as exc:
-            damaged.append(f"{exc.path.name} in {exc.path.parent} is damaged ({exc.what}): its "
-                           f"samples {c[0]} to {c[1] - 1} are computed again")
-    done = set(collected.messages)
-    todo = [c for c in chunks if c not in done]
-    if run.max_chunks is not None:
-        todo = todo[:run.max_chunks]
-    setup_seconds = time.perf_counter() - t_start
+    try:  # Ctrl-C: what is finished is kept (on disk with out_dir); say so and how to go on
+        damaged = []
+        for c in sorted(set(store.done()) & set(chunks)) if store is not None else ():
+            try:  # a damaged chunk is reported once and computed again
+                collected.place(_read_chunk(store, evaluator, c))
+            except DamagedChunk as exc:
+                damaged.append(f"{exc.path.name} in {exc.path.parent} is damaged ({exc.what}): its "
+                               f"samples {c[0]} to {c[1] - 1} are computed again")
+        done = set(collected.messages)
+        todo = [c for c in chunks if c not in done]
+        if run.max_chunks is not None:
+            todo = todo[:run.max_chunks]
+        setup_seconds = time.perf_counter() - t_start
 
-    try:
         cluster = _evaluate(evaluator, todo, collected.record, scheduler, run.workers)
+        evaluated = sum(b - a for a, b in todo if (a, b) in collected.messages)
+        lost = sum(b - a for a, b in cluster.lost)
+
+        present = [c for c in chunks if c in collected.messages]
+        complete = len(present) == len(chunks)
+        columns = collected.columns
+        if columns and not complete:  # an interrupted run: the samples so far, in order
+            rows = np.concatenate([np.arange(a, b) for a, b in present])
+            columns = {k: v[rows] for k, v in columns.items()}
+        warnings: list[str] = list(problem.warnings) + damaged
+        for c in present:
+            warnings += [m for m in collected.messages[c] if m not in warnings]
+        stats = (analysis.sigma_statistics(columns["sigma"], columns["status"], run.percentile,
+                                           run.confidence, run.tolerance) if columns else None)
+        reasons = {}
+        if columns:
+            codes, counts = np.unique(columns["reason"], return_counts=True)
+            reasons = {REASONS[int(c)]: int(k) for c, k in zip(codes, counts) if c != 0}
+        warnings += _run_warnings(problem, run.model, columns, stats)
+
+        sens = surrogate = None
+        if complete and columns:
+            if sensitivity:
+                sens = _sensitivity(problem, run, evaluator, warnings)
+            if run.model == "sixdof" and control_variate:
+                big = min(max(CONTROL_VARIATE_FACTOR * n, CONTROL_VARIATE_MIN), CONTROL_VARIATE_MAX)
+                lin_sigma, lin_status = _linear_extension(evaluator, columns, n, big)
+                surrogate = analysis.surrogate_check(columns, lin_sigma, lin_status, run.percentile,
+                                                     bool(problem.dispersions.vehicle_names))
+
+        status, message = _verdict(cluster.lost, lost, n, len(present), len(chunks), columns, stats,
+                                   reasons, store)
+        info = MonteCarloInfo(
+            seconds=time.perf_counter() - t_start, setup_seconds=setup_seconds,
+            evaluation_seconds=cluster.seconds,
+            samples_per_second=evaluated / cluster.seconds if cluster.seconds > 0 and evaluated else 0.0,
+            samples_evaluated=evaluated, chunks=len(chunks), chunks_resumed=len(done),
+            chunks_lost=len(cluster.lost), chunks_damaged=len(damaged), chunk_size=run.chunk_size,
+            scheduler="threads" if scheduler is None else scheduler, workers=cluster.workers,
+            workers_most=cluster.workers_most, workers_lost=cluster.workers_lost,
+            threads=run.threads if scheduler is None else 1,
+            compiled=evaluator.sixdof.compiled if evaluator.sixdof is not None else None,
+            method=evaluator.sixdof.method if evaluator.sixdof is not None else None,
+            sampling_scheme=SCHEME, out_dir=None if store is None else str(store.directory),
+            sensitivity_runs=sens.runs if sens is not None else 0)
+        return MonteCarloResult(status, message, model=run.model, samples=n, seed=run.seed,
+                                spin_rate=run.nominal_spin, percentile=run.percentile,
+                                confidence=run.confidence, columns=columns, statistics=stats,
+                                sensitivity=sens, surrogate=surrogate, reasons=reasons,
+                                warnings=warnings, info=info, problem=problem, lost=lost)
     except KeyboardInterrupt:
         raise Interrupted(_kept(collected, n, store)) from None
-    evaluated = sum(b - a for a, b in todo if (a, b) in collected.messages)
-    lost = sum(b - a for a, b in cluster.lost)
-
-    present = [c for c in chunks if c in collected.messages]
-    complete = len(present) == len(chunks)
-    columns = collected.columns
-    if columns and not complete:  # an interrupted run: the samples so far, in order
-        rows = np.concatenate([np.arange(a, b) for a, b in present])
-        columns = {k: v[rows] for k, v in columns.items()}
-    warnings: list[str] = list(problem.warnings) + damaged
-    for c in present:
-        warnings += [m for m in collected.messages[c] if m not in warnings]
-    stats = (analysis.sigma_statistics(columns["sigma"], columns["status"], run.percentile,
-                                       run.confidence, run.tolerance) if columns else None)
-    reasons = {}
-    if columns:
-        codes, counts = np.unique(columns["reason"], return_counts=True)
-        reasons = {REASONS[int(c)]: int(k) for c, k in zip(codes, counts) if c != 0}
-    warnings += _run_warnings(problem, run.model, columns, stats)
-
-    sens = surrogate = None
-    if complete and columns:
-        if sensitivity:
-            sens = _sensitivity(problem, run, evaluator, warnings)
-        if run.model == "sixdof" and control_variate:
-            big = min(max(CONTROL_VARIATE_FACTOR * n, CONTROL_VARIATE_MIN), CONTROL_VARIATE_MAX)
-            lin_sigma, lin_status = _linear_extension(evaluator, columns, n, big)
-            surrogate = analysis.surrogate_check(columns, lin_sigma, lin_status, run.percentile,
-                                                 bool(problem.dispersions.vehicle_names))
-
-    status, message = _verdict(cluster.lost, lost, n, len(present), len(chunks), columns, stats,
-                               reasons, store)
-    info = MonteCarloInfo(
-        seconds=time.perf_counter() - t_start, setup_seconds=setup_seconds,
-        evaluation_seconds=cluster.seconds,
-        samples_per_second=evaluated / cluster.seconds if cluster.seconds > 0 and evaluated else 0.0,
-        samples_evaluated=evaluated, chunks=len(chunks), chunks_resumed=len(done),
-        chunks_lost=len(cluster.lost), chunks_damaged=len(damaged), chunk_size=run.chunk_size,
-        scheduler="threads" if scheduler is None else scheduler, workers=cluster.workers,
-        workers_most=cluster.workers_most, workers_lost=cluster.workers_lost,
-        threads=run.threads if scheduler is None else 1,
-        compiled=evaluator.sixdof.compiled if evaluator.sixdof is not None else None,
-        method=evaluator.sixdof.method if evaluator.sixdof is not None else None,
-        sampling_scheme=SCHEME, out_dir=None if store is None else str(store.directory),
-        sensitivity_runs=sens.runs if sens is not None else 0)
-    return MonteCarloResult(status, message, model=run.model, samples=n, seed=run.seed,
-                            spin_rate=run.nominal_spin, percentile=run.percentile,
-                            confidence=run.confidence, columns=columns, statistics=stats,
-                            sensitivity=sens, surrogate=surrogate, reasons=reasons,
-                            warnings=warnings, info=info, problem=problem, lost=lost)
 
 
 def _verdict(lost_chunks: dict, lost: int, n: int, present: int, total: int, columns: dict, stats,
@@ -364,18 +364,22 @@ def _evaluate(evaluator: ChunkEvaluator, todo: list, record, scheduler, workers)
     the cluster loses is not recorded at all (``distributed``): it is returned as lost."""
     if scheduler is None:
         t0 = time.perf_counter()
-        for a, b in todo:
-            record(evaluate_or_fail(evaluator, a, b))
+        with DeferredInterrupt() as interrupt:  # a chunk is written and counted whole, or not at all
+            for a, b in todo:
+                interrupt.check()
+                record(evaluate_or_fail(evaluator, a, b))
         return _ClusterRun({}, time.perf_counter() - t0)
     from .distributed import DaskRunner
 
-    runner = DaskRunner(scheduler, workers)  # started before the clock: throughput only
-    t0 = time.perf_counter()
-    try:
-        lost = runner.run(evaluator, todo, record,
-                          lambda a, b, msg: record(failed_chunk(evaluator, a, b, msg)))
-    finally:
-        runner.close()
+    with DeferredInterrupt() as interrupt:  # Ctrl-C: stop between distributed's calls, then close
+        runner = DaskRunner(scheduler, workers)  # started before the clock: throughput only
+        t0 = time.perf_counter()
+        try:
+            interrupt.check()
+            lost = runner.run(evaluator, todo, record,
+                              lambda a, b, msg: record(failed_chunk(evaluator, a, b, msg)), interrupt)
+        finally:
+            runner.close()
     return _ClusterRun(lost, time.perf_counter() - t0, runner.workers, runner.workers_most,
                        runner.workers_lost)
 

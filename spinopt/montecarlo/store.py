@@ -173,10 +173,12 @@ class RunStore:
         return store
 
     def remove_stale_temporaries(self) -> None:
-        """Remove the temporaries of writers that died mid-write (their process is gone)."""
+        """Remove the temporaries of writers that died mid-write (their process is gone), and this
+        process's own (left by an interrupted write: it writes none while opening a run)."""
         for p in self.directory.glob(".*.tmp"):
             m = _TEMPORARY.fullmatch(p.name)
-            if m and int(m.group(1)) != os.getpid() and not _process_alive(int(m.group(1))):
+            pid = int(m.group(1)) if m else None
+            if pid is not None and (pid == os.getpid() or not _process_alive(pid)):
                 try:
                     p.unlink()
                 except OSError:  # removed by another resume meanwhile, or not ours to remove

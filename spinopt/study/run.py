@@ -9,7 +9,7 @@ import numpy as np
 
 from ..checks import check_whole_number, output_directory
 from ..design.gains import scan_grid
-from ..errors import Interrupted
+from ..errors import DeferredInterrupt, Interrupted
 from ..options import STUDY_POINTS
 from ..problem import Problem
 from ..simulation import Sweep, Trajectory, simulate, sweep
@@ -119,6 +119,14 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
     return study
 
 
+def _save(figs: list, fig, out, name: str) -> None:
+    """Write one figure and count it: whole, or not at all (a Ctrl-C waits for the write)."""
+    from .. import plots
+
+    with DeferredInterrupt():
+        figs.append(plots.save(fig, out, name))
+
+
 def _compute(study: Study, scout: Problem, spherical: Problem | None, out, points: int,
              spin_range_rpm, log, start: float) -> None:
     """The study's sweeps, runs and figures, into ``study`` and ``out`` as each is done."""
@@ -129,10 +137,10 @@ def _compute(study: Study, scout: Problem, spherical: Problem | None, out, point
     # Figs. 3-6: attitude, sigma and Euler angles at 80 rpm, thrust misalignment, undamped.
     base = study_problem(scout, "thrust_misalignment", damped=False)
     study.attitude = {m: simulate(base, ATTITUDE_SPIN_RPM * RPM, model=m) for m in MODELS}
-    figs.append(plots.save(plots.plot_attitude_comparison(study.attitude), out, "fig03_attitude.png"))
+    _save(figs, plots.plot_attitude_comparison(study.attitude), out, "fig03_attitude.png")
     for fig_no, key in ((4, "sigma"), (5, "pitch"), (6, "yaw")):
         fig = plots.plot_history_comparison(study.attitude, key, fig_no)
-        figs.append(plots.save(fig, out, f"fig{fig_no:02d}_{key}_time.png"))
+        _save(figs, fig, out, f"fig{fig_no:02d}_{key}_time.png")
     log(f"figs. 3-6 done ({time.perf_counter() - start:.1f} s)")
 
     # Figs. 7-15: sigma against spin, each disturbance, undamped and damped; linearity.
@@ -145,7 +153,7 @@ def _compute(study: Study, scout: Problem, spherical: Problem | None, out, point
                      f"{STUDY_MAGNITUDES[name] * DISPLAY[name]:g} {unit} alone, "
                      f"{'damped (mass flow)' if damped else 'undamped'}")
             fname = f"fig{first + k:02d}_{name}_{'damped' if damped else 'undamped'}.png"
-            figs.append(plots.save(plots.plot_sweep(res, title=title), out, fname))
+            _save(figs, plots.plot_sweep(res, title=title), out, fname)
         sig = {rpm: np.array([simulate(study_problem(scout, name, False, s), rpm * RPM).sigma_final
                               for s in LINEARITY_SCALES]) for rpm in LINEARITY_SPINS_RPM}
         scales = np.asarray(LINEARITY_SCALES)
@@ -154,7 +162,7 @@ def _compute(study: Study, scout: Problem, spherical: Problem | None, out, point
                                  for rpm, s in sig.items()}
         fig = plots.plot_linearity(scales * STUDY_MAGNITUDES[name] * DISPLAY[name], sig,
                                    f"{label} [{unit}]", first + 2, label)
-        figs.append(plots.save(fig, out, f"fig{first + 2:02d}_{name}_linearity.png"))
+        _save(figs, fig, out, f"fig{first + 2:02d}_{name}_linearity.png")
         log(f"figs. {first}-{first + 2} ({label}) done ({time.perf_counter() - start:.1f} s)")
 
     # Thrust offset, beyond R-110, in the same form (report table only).
@@ -169,5 +177,5 @@ def _compute(study: Study, scout: Problem, spherical: Problem | None, out, point
         study.sweeps[(spherical.name, "thrust_misalignment", False)] = res
         title = ("R-110 fig. 16: spherical motor, sigma against spin; thrust misalignment 0.1 deg "
                  "alone, undamped")
-        figs.append(plots.save(plots.plot_sweep(res, title=title), out, "fig16_spherical_motor.png"))
+        _save(figs, plots.plot_sweep(res, title=title), out, "fig16_spherical_motor.png")
         log(f"fig. 16 done ({time.perf_counter() - start:.1f} s)")
