@@ -523,7 +523,9 @@ def _add_study(sub) -> None:
     p = sub.add_parser("study", help="the R-110 study: figs. 3-16 and a Markdown report",
                        description="Reproduce the study of NASA TR R-110 on the given stages: "
                                    "counterparts of its figs. 3 to 16 with the three models, and "
-                                   "report.md checking its conclusions against the numbers.")
+                                   "report.md checking its conclusions against the numbers. Ctrl-C "
+                                   "keeps the figures written so far (exit 130).",
+                       epilog=status.EXIT_CODES_HELP)
     p.add_argument("problems", nargs="+", metavar="PROBLEM",
                    help="the stage for figs. 3-15, then optionally a stage whose I_x/I varies (fig. 16)")
     p.add_argument("--out", required=True, metavar="DIR", help="directory for the figures and report.md")
