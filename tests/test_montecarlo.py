@@ -110,7 +110,7 @@ def test_resume_after_an_interruption_gives_the_uninterrupted_answer(tmp_path, f
     same samples and statistics as one uninterrupted run (in memory)."""
     common = dict(samples=200, seed=2, chunk_size=50, sensitivity=False, control_variate=False)
     stopped = monte_carlo(full, out_dir=tmp_path, max_chunks=2, **common)
-    assert not stopped.success and "resume" in stopped.message
+    assert not stopped.success and stopped.status == "partial" and "resume" in stopped.message
     assert len(list(tmp_path.glob("chunk_*.parquet"))) == 2
     resumed = monte_carlo(full, out_dir=tmp_path, resume=True, **common)
     whole = monte_carlo(full, **common)

@@ -23,7 +23,7 @@ from spinopt.cli import main
 from spinopt.errors import Interrupted
 from spinopt.montecarlo import monte_carlo
 from spinopt.problem import problem_from_dict
-from spinopt.status import EXIT_INTERRUPTED, Status
+from spinopt.status import EXIT_INTERRUPTED, EXIT_PARTIAL, Status
 
 pytest.importorskip("pyarrow")
 import pyarrow as pa  # noqa: E402
@@ -96,8 +96,9 @@ def test_damaged_chunks_are_reported_and_computed_again(problem, tmp_path):
 
 
 def test_a_damaged_chunk_through_the_command_line_is_a_warning(tmp_path, capsys):
-    """Oracle: the CLI contract: a resume over a truncated chunk exits 0 with one warning naming
-    the file on stderr, no traceback, and the JSON of the uninterrupted run."""
+    """Oracle: the CLI contract (spinopt.status): a run stopped by --max-chunks is partial, exit 4;
+    a resume over a truncated chunk exits 0 with one warning naming the file on stderr, no
+    traceback, and the JSON of the uninterrupted run."""
     f = tmp_path / "stage.yaml"
     f.write_text(STAGE)
     args = ["montecarlo", str(f), "--samples", "200", "--chunk-size", "50", "--no-sensitivity",
@@ -105,7 +106,12 @@ def test_a_damaged_chunk_through_the_command_line_is_a_warning(tmp_path, capsys)
     assert main(args) == 0
     whole = json.loads(capsys.readouterr().out)
     out = tmp_path / "run"
-    assert main(args + ["--out", str(out)]) == 0
+    assert main(args + ["--out", str(out), "--max-chunks", "2"]) == EXIT_PARTIAL  # stopped early
+    captured = capsys.readouterr()
+    stopped = json.loads(captured.out)
+    assert (stopped["status"], stopped["success"], stopped["lost"]) == ("partial", False, 0)
+    assert "spinopt: montecarlo: partial: stopped after 2 of 4 chunks" in captured.err
+    assert main(args + ["--out", str(out), "--resume"]) == 0
     capsys.readouterr()
     chunk_file(out, 100, 150).write_bytes(chunk_file(out, 100, 150).read_bytes()[:100])
     assert main(args + ["--out", str(out), "--resume"]) == 0

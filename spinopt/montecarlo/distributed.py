@@ -75,14 +75,19 @@ def lost_work_types(distributed) -> tuple[type, ...]:
     when the scheduler went away), ``KilledWorker`` (its workers died running it, past the
     scheduler's retries), ``CommClosedError`` and every other ``OSError`` of the comm, and timeouts.
     """
-    try:
-        killed = distributed.KilledWorker
-    except AttributeError:  # older releases export it from the scheduler module only
-        from distributed.scheduler import KilledWorker as killed
     from distributed.comm import CommClosedError
 
-    return (concurrent.futures.CancelledError, asyncio.CancelledError, killed, CommClosedError,
-            OSError, TimeoutError, asyncio.TimeoutError)
+    return (concurrent.futures.CancelledError, asyncio.CancelledError, _killed_worker(distributed),
+            CommClosedError, OSError, TimeoutError, asyncio.TimeoutError)
+
+
+def _killed_worker(distributed) -> type:
+    try:
+        return distributed.KilledWorker
+    except AttributeError:  # older releases export it from the scheduler module only
+        from distributed.scheduler import KilledWorker
+
+        return KilledWorker
 
 
 def check_scheduler(scheduler) -> str:
@@ -201,7 +206,7 @@ class DaskRunner:
         interrupt = interrupt or DeferredInterrupt()
         distributed = _dask()
         lost_types = lost_work_types(distributed)
-        killed = lost_types[2]
+        killed = _killed_worker(distributed)
         remote = copy.copy(evaluator)
         remote.threads = 1
         payload = pickle.dumps(remote, protocol=pickle.HIGHEST_PROTOCOL)
