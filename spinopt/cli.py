@@ -1,8 +1,10 @@
 """The ``spinopt`` command line: a thin layer over the Python API.
 
-Exit codes: 0 success, 1 a result that failed (numerically, or an infeasible design), 2 bad input
-(the message says what and how to fix it; no traceback). The numerics import on first use, so
-``spinopt --help`` answers at once.
+Exit codes (``spinopt.status``): 0 success, 1 a result that does not meet the request (failed
+numerically, an infeasible design), 2 bad input (the message says what and how to fix it; no
+traceback), 4 partial (a Monte Carlo that lost work: resume it), 130 interrupted (Ctrl-C: one line
+says what is kept and how to continue). The numerics import on first use, so ``spinopt --help``
+answers at once.
 """
 
 from __future__ import annotations
@@ -12,10 +14,10 @@ import math
 import os
 import sys
 
-from . import __version__, options
+from . import __version__, options, status
 from .console import (check_output_paths, finite, print_json, print_rows, print_warnings, say,
                       write_csv, write_plot)
-from .errors import ProblemError, SpinoptError
+from .errors import Interrupted, ProblemError, SpinoptError
 from .progress import Progress
 from .text import format_duration
 
@@ -85,8 +87,13 @@ def _finish(result, args, printed) -> int:
     _print_warnings(result.warnings)
     if error is not None:
         say(f"spinopt: error: {_message(error)}", file=sys.stderr)
-        return 2
-    return 0 if result.success else 1
+        return status.EXIT_BAD_INPUT
+    result_status = getattr(result, "status", None)
+    if result_status is None:  # a result type without a status yet
+        return status.EXIT_OK if result.success else status.EXIT_NOT_MET
+    if not result.success:  # on stderr too, for a script that reads only the exit code and stderr
+        say(f"spinopt: {args.command}: {result_status}: {result.message}", file=sys.stderr)
+    return status.exit_code(result_status)
 
 
 def cmd_simulate(args) -> int:
@@ -353,7 +360,8 @@ def _montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
         model += f" ({used.min()} to {used.max()} RK4 steps a burn)"
     rows = [("problem", problem.name), ("model", model),
             ("samples", f"{result.samples} drawn (seed {result.seed}): {result.n_ok} ok, "
-                        f"{result.n_rejected} rejected, {result.n_failed} failed"),
+                        f"{result.n_rejected} rejected, {result.n_failed} failed"
+                        + (f", {result.lost} lost by the cluster" if result.lost else "")),
             ("spin rate", f"{result.spin_rate_rpm:.6g} rpm nominal")]
     if s is not None:
         deg = math.degrees
@@ -387,11 +395,12 @@ def _montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
             rows.append(("mean, control variate", f"{math.degrees(c.control_variate_mean):.6g} deg "
                          f"+- {math.degrees(c.control_variate_std_error):.2g} (plain "
                          f"+- {math.degrees(c.plain_std_error):.2g}; {c.linear_samples} linear samples)"))
+    gone = f", {info.workers_lost} lost" if info.workers_lost else ""
     rows.append(("time", f"{format_duration(info.seconds)} ({info.samples_per_second:.4g} samples/s on "
-                         f"{info.scheduler}, {info.workers} worker(s), {info.threads} thread(s))"))
+                         f"{info.scheduler}, {info.workers} worker(s){gone}, {info.threads} thread(s))"))
     if out_dir:
         rows.append(("samples written", f"{out_dir} ({info.chunks} chunks, {info.chunks_resumed} resumed)"))
-    return rows + [("result", result.message)]
+    return rows + [("status", str(result.status)), ("result", result.message)]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -399,7 +408,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="spinopt",
         description="Spin-rate and misalignment-budget design for spin-stabilised solid-rocket "
                     "stages (after NASA TR R-110). Problem files: see problems/README.md.",
-        epilog=PROGRESS_HELP)
+        epilog=PROGRESS_HELP + "\n\n" + status.EXIT_CODES_HELP)
     parser.add_argument("--version", action="version", version=f"spinopt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_simulate(sub)
@@ -471,7 +480,9 @@ def _add_study(sub) -> None:
     p = sub.add_parser("study", help="the R-110 study: figs. 3-16 and a Markdown report",
                        description="Reproduce the study of NASA TR R-110 on the given stages: "
                                    "counterparts of its figs. 3 to 16 with the three models, and "
-                                   "report.md checking its conclusions against the numbers.")
+                                   "report.md checking its conclusions against the numbers. Ctrl-C "
+                                   "keeps the figures written so far (exit 130).",
+                       epilog=status.EXIT_CODES_HELP)
     p.add_argument("problems", nargs="+", metavar="PROBLEM",
                    help="the stage for figs. 3-15, then optionally a stage whose I_x/I varies (fig. 16)")
     p.add_argument("--out", required=True, metavar="DIR", help="directory for the figures and report.md")
@@ -535,8 +546,10 @@ def _add_montecarlo(sub) -> None:
                        description="Draw the problem's dispersions, run the 6-DOF (or the linear "
                                    "surrogate) on every sample and report sigma's percentile with its "
                                    "upper confidence bound, the probability of exceeding the pointing "
-                                   "tolerance and which input drives sigma. Exit 1 if the run did not "
-                                   "complete.")
+                                   "tolerance and which input drives sigma. Samples a Dask cluster "
+                                   "loses are retried on the workers left, else reported lost (exit 4: "
+                                   "--resume with the same --out computes exactly those).",
+                       epilog=status.EXIT_CODES_HELP)
     p.add_argument("problem", metavar="PROBLEM", help="problem file (YAML) with a dispersions section")
     p.add_argument("--samples", type=int, default=None, metavar="N", help="samples (default: monte_carlo.samples)")
     p.add_argument("--seed", type=int, default=None, metavar="S", help="seed (default: monte_carlo.seed)")
@@ -588,7 +601,13 @@ def main(argv=None) -> int:
             return args.func(args)
     except SpinoptError as exc:
         say(f"spinopt: error: {_message(exc)}", file=sys.stderr)
-        return 2
+        return status.EXIT_BAD_INPUT
+    except KeyboardInterrupt as exc:  # Ctrl-C: the run stopped cleanly; say what is kept, no traceback
+        if sys.stderr.isatty():
+            print(file=sys.stderr)  # off a progress bar's line
+        kept = exc.kept if isinstance(exc, Interrupted) else "nothing of this command is kept"
+        say(f"spinopt: interrupted: {kept}", file=sys.stderr)
+        return status.EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader of our output went away (e.g. `spinopt sweep ... | head -1`): stop quietly.
         devnull = os.open(os.devnull, os.O_WRONLY)

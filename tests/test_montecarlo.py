@@ -110,7 +110,7 @@ def test_resume_after_an_interruption_gives_the_uninterrupted_answer(tmp_path, f
     same samples and statistics as one uninterrupted run (in memory)."""
     common = dict(samples=200, seed=2, chunk_size=50, sensitivity=False, control_variate=False)
     stopped = monte_carlo(full, out_dir=tmp_path, max_chunks=2, **common)
-    assert not stopped.success and "resume" in stopped.message
+    assert not stopped.success and stopped.status == "partial" and "resume" in stopped.message
     assert len(list(tmp_path.glob("chunk_*.parquet"))) == 2
     resumed = monte_carlo(full, out_dir=tmp_path, resume=True, **common)
     whole = monte_carlo(full, **common)
@@ -323,7 +323,7 @@ def test_unphysical_samples_are_rejected_and_reported():
     r = monte_carlo(p, samples=3000, model="linear", sensitivity=False)
     eps = r["principal_axis_misalignment"]
     physical = inertia_is_physical(p.vehicle, eps)
-    np.testing.assert_array_equal(r.status == 1, ~physical)
+    np.testing.assert_array_equal(r["status"] == 1, ~physical)
     assert r.n_rejected == int((~physical).sum()) > 0
     assert r.statistics.n == 3000 - r.n_rejected
     assert np.all(np.isnan(r.sigma[~physical]))

@@ -8,8 +8,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..checks import check_whole_number, output_directory
-from ..errors import SpinoptError
 from ..design.gains import scan_grid
+from ..errors import DeferredInterrupt, Interrupted, SpinoptError
 from ..options import STUDY_POINTS
 from ..problem import Problem
 from ..progress import adapt, estimate
@@ -124,16 +124,40 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
     ``points`` spin rates (5 to ``MAX_STUDY_POINTS``) over ``spin_range_rpm``, more where the
     ripple needs them. ``log`` gets a line as each group of figures is done, ``progress(done,
     total)`` counts the study's stages (the attitude runs, each disturbance's sweeps and
-    linearity, the thrust offset, fig. 16); nothing is printed.
+    linearity, the thrust offset, fig. 16); nothing is printed. Ctrl-C raises
+    ``spinopt.errors.Interrupted`` (the figures written so far are kept).
     """
-    from .. import plots
-
     check_study_points(points)
     log = log or (lambda _msg: None)
     start = time.perf_counter()
     out = output_directory(out_dir)
     study = Study((scout.name, spherical.name if spherical else None),
                   study_spin_rates(scout, spin_range_rpm, points), out_dir=str(out))
+    try:
+        _compute(study, scout, spherical, out, points, spin_range_rpm, log, start, progress)
+    except KeyboardInterrupt:  # Ctrl-C: the figures written so far stay; the study does not resume
+        raise Interrupted(f"the {len(study.figures)} figures finished are kept in {out} (report.md "
+                          "is written at the end); the study does not resume: run it again to "
+                          "finish") from None
+    study.seconds = time.perf_counter() - start
+    study.report = render_report(study, scout, spherical)
+    (out / "report.md").write_text(study.report)
+    return study
+
+
+def _save(figs: list, fig, out, name: str) -> None:
+    """Write one figure and count it: whole, or not at all (a Ctrl-C waits for the write)."""
+    from .. import plots
+
+    with DeferredInterrupt():
+        figs.append(plots.save(fig, out, name))
+
+
+def _compute(study: Study, scout: Problem, spherical: Problem | None, out, points: int,
+             spin_range_rpm, log, start: float, progress=None) -> None:
+    """The study's sweeps, runs and figures, into ``study`` and ``out`` as each is done."""
+    from .. import plots
+
     figs = study.figure_titles
     total = 2 + len(FIGURES) + (spherical is not None)
     tick = adapt(progress) or (lambda *_: None)
@@ -147,10 +171,10 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
     # Figs. 3-6: attitude, sigma and Euler angles at 80 rpm, thrust misalignment, undamped.
     base = study_problem(scout, "thrust_misalignment", damped=False)
     study.attitude = {m: simulate(base, ATTITUDE_SPIN_RPM * RPM, model=m) for m in MODELS}
-    figs.append(plots.save(plots.plot_attitude_comparison(study.attitude), out, "fig03_attitude.png"))
+    _save(figs, plots.plot_attitude_comparison(study.attitude), out, "fig03_attitude.png")
     for fig_no, key in ((4, "sigma"), (5, "pitch"), (6, "yaw")):
         fig = plots.plot_history_comparison(study.attitude, key, fig_no)
-        figs.append(plots.save(fig, out, f"fig{fig_no:02d}_{key}_time.png"))
+        _save(figs, fig, out, f"fig{fig_no:02d}_{key}_time.png")
     log(f"figs. 3-6 done ({time.perf_counter() - start:.1f} s)")
     tick(1, total)
 
@@ -164,7 +188,7 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
                      f"{STUDY_MAGNITUDES[name] * DISPLAY[name]:g} {unit} alone, "
                      f"{'damped (mass flow)' if damped else 'undamped'}")
             fname = f"fig{first + k:02d}_{name}_{'damped' if damped else 'undamped'}.png"
-            figs.append(plots.save(plots.plot_sweep(res, title=title), out, fname))
+            _save(figs, plots.plot_sweep(res, title=title), out, fname)
         sig = {rpm: np.array([simulate(study_problem(scout, name, False, s), rpm * RPM).sigma_final
                               for s in LINEARITY_SCALES]) for rpm in LINEARITY_SPINS_RPM}
         scales = np.asarray(LINEARITY_SCALES)
@@ -173,7 +197,7 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
                                  for rpm, s in sig.items()}
         fig = plots.plot_linearity(scales * STUDY_MAGNITUDES[name] * DISPLAY[name], sig,
                                    f"{label} [{unit}]", first + 2, label)
-        figs.append(plots.save(fig, out, f"fig{first + 2:02d}_{name}_linearity.png"))
+        _save(figs, fig, out, f"fig{first + 2:02d}_{name}_linearity.png")
         log(f"figs. {first}-{first + 2} ({label}) done ({time.perf_counter() - start:.1f} s)")
         tick(2 + list(FIGURES).index(name), total)
 
@@ -191,11 +215,6 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
         study.sweeps[(spherical.name, "thrust_misalignment", False)] = res
         title = ("R-110 fig. 16: spherical motor, sigma against spin; thrust misalignment 0.1 deg "
                  "alone, undamped")
-        figs.append(plots.save(plots.plot_sweep(res, title=title), out, "fig16_spherical_motor.png"))
+        _save(figs, plots.plot_sweep(res, title=title), out, "fig16_spherical_motor.png")
         log(f"fig. 16 done ({time.perf_counter() - start:.1f} s)")
-        tick(total, total)
-
-    study.seconds = time.perf_counter() - start
-    study.report = render_report(study, scout, spherical)
-    (out / "report.md").write_text(study.report)
-    return study
+    tick(total, total)
