@@ -282,7 +282,7 @@ def test_monte_carlo_column_and_summary(short_table):
 
     r = monte_carlo(short_table, samples=16, seed=2, sensitivity=False, control_variate=False)
     err = r.columns["integration_error"]
-    ok = r.status == 0
+    ok = r["status"] == 0
     assert np.all(np.isfinite(err[ok])) and np.all(err[ok] > 0)
     summary = r.to_dict()["integration_error"]
     rel = err[ok] / np.maximum(r.sigma[ok], sixdof_error.SIGMA_FLOOR)

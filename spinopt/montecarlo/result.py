@@ -264,7 +264,7 @@ class MonteCarloResult:
         from ..models import sixdof_error
 
         err = self.columns.get("integration_error")
-        ok = self.status == 0
+        ok = self.columns["status"] == 0
         if err is None or not ok.any():
             return None
         worst = sixdof_error.worst(self.sigma[ok], err[ok])
