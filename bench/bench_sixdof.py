@@ -35,6 +35,7 @@ from scipy.integrate import solve_ivp
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from spinopt.backend import Backend  # noqa: E402
 from spinopt import load_problem  # noqa: E402
 from spinopt.models import runge_kutta as rk  # noqa: E402
 from spinopt.native import DEFAULT_FLAGS, compile_functions, simd_flags  # noqa: E402
@@ -282,7 +283,7 @@ def main():
         plain = SixDof.build(veh, problem.gravity, method=method, flags=DEFAULT_FLAGS).burn(n)
         add(f"{method}, -O2 only", method + " O2", lambda b=plain: b(x0, params), float(plain(x0, params)[1]),
             "no FMA/AVX2 flags")
-        vm = SixDof.build(veh, problem.gravity, method=method, compile=False).burn(n)
+        vm = SixDof.build(veh, problem.gravity, method=method, backend=Backend(compile="vm")).burn(n)
         add(f"{method}, CasADi VM", method + " vm", lambda b=vm: b(x0, params), float(vm(x0, params)[1]),
             "same function, not compiled")
         if method == "dp5_nonrolling":

@@ -10,6 +10,7 @@ The public API, imported on first use (so ``import spinopt`` and the command lin
     design = spinopt.solve(problem)             # Design
     spinopt.export(problem, "out/")             # ExportResult
     mc = spinopt.monte_carlo(problem)           # MonteCarloResult (needs a dispersions section)
+    spinopt.simulate(problem, backend=spinopt.Backend(compile="vm"))  # how native code runs
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ _API = {
     "DISTURBANCE_NAMES": "vehicle", "PARAM_NAMES": "vehicle",
     "MODELS": "models", "MODEL_NAMES": "models", "ModelRun": "models", "ModelSweep": "models",
     "RunInfo": "models",
+    "Backend": "backend",
     "simulate": "simulation", "sweep": "simulation", "Trajectory": "simulation", "Sweep": "simulation",
     "solve": "design", "Design": "design", "GainModel": "design", "SolverStats": "design",
     "DesignTimings": "design", "Robustness": "design", "DesignScan": "design",

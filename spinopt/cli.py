@@ -1,8 +1,10 @@
 """The ``spinopt`` command line: a thin layer over the Python API.
 
 Exit codes: 0 success, 1 a result that failed (numerically, or an infeasible design), 2 bad input
-(the message says what and how to fix it; no traceback). The numerics import on first use, so
-``spinopt --help`` answers at once.
+(the message says what and how to fix it; no traceback), 130 interrupted. The numerics import on
+first use, so ``spinopt --help`` answers at once. Every command runs with one
+``spinopt.Backend(background=True)`` (``NATIVE_HELP``): what is not compiled yet runs in CasADi's
+virtual machine while it builds, and the command waits for those builds before it exits.
 """
 
 from __future__ import annotations
@@ -28,6 +30,16 @@ FLAGS = {
     "method": "--method", "steps": "--steps",
 }
 RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm], for messages before the units module loads
+NATIVE_HELP = """\
+native code:
+  The 6-DOF and the design's gain function run as C built with the system compiler (gcc or
+  clang; $CC), cached in $SPINOPT_CACHE (default $XDG_CACHE_HOME/spinopt or ~/.cache/spinopt;
+  docs/cache.md). From an empty cache a command runs in CasADi's virtual machine (the same
+  answer to rounding, slower) while the libraries build in its own threads for the next run; it
+  waits for those builds before it exits, saying so on stderr when that takes more than a
+  moment. Ctrl-C stops them (and removes their files): the next run builds them again. A Monte
+  Carlo builds first, as it runs thousands of burns. SPINOPT_NO_COMPILE=1 runs the virtual
+  machine only. A cache another user could write to is not loaded from (a warning says so)."""
 
 
 def _quantity(text: str, dimension: str, option: str) -> float:
@@ -130,7 +142,7 @@ def cmd_simulate(args) -> int:
     models = _models(args.model)
     if len(models) != 1:
         raise SpinoptError("command line: --model: simulate takes one model (use sweep to compare models)")
-    traj = simulate(problem, spin, model=models[0], **_model_options(args, models))
+    traj = simulate(problem, spin, model=models[0], backend=args.backend, **_model_options(args, models))
     if args.plot:
         traj.plot(args.plot)
     if args.csv:
@@ -200,7 +212,7 @@ def cmd_sweep(args) -> int:
     if args.gains and "linear" not in models:
         raise SpinoptError("command line: --gains needs the linear model in --model")
     result = sweep(problem, np.linspace(lo, hi, args.points), models=models,
-                   progress=_Progress("sweep"), **_model_options(args, models))
+                   progress=_Progress("sweep"), backend=args.backend, **_model_options(args, models))
     if args.plot:
         result.plot(args.plot)
     if args.json:
@@ -235,7 +247,8 @@ def cmd_solve(args) -> int:
     if problem.design is None:
         raise SpinoptError(f"{args.problem}: design: solve needs a design block, e.g. "
                            "design: {find: min_spin_rate, pointing_tolerance: 0.5 deg} (problems/README.md)")
-    result = solve(problem, verify=False if args.no_verify else None, surrogate=args.surrogate)
+    result = solve(problem, verify=False if args.no_verify else None, surrogate=args.surrogate,
+                   backend=args.backend)
     if args.plot:
         result.plot(args.plot)
     if args.json:
@@ -279,7 +292,7 @@ def cmd_export(args) -> int:
     quiet = args.json
     result = export(args.problem, args.out, functions=args.functions, compile=args.compile,
                     real=args.real, spin_rate=spin, steps_per_revolution=args.steps_per_revolution,
-                    prefix=args.prefix, log=None if quiet else print)
+                    prefix=args.prefix, log=None if quiet else print, backend=args.backend)
     if quiet:
         _print_json(result.to_dict())
     else:
@@ -309,7 +322,7 @@ def cmd_study(args) -> int:
     quiet = args.json or not sys.stderr.isatty()
     study = run_study(problems[0], problems[1] if len(problems) > 1 else None, args.out,
                       points=args.points, log=(lambda *_: None) if quiet else
-                      (lambda msg: print(msg, file=sys.stderr)))
+                      (lambda msg: print(msg, file=sys.stderr)), backend=args.backend)
     if args.json:
         _print_json(study.to_dict())
     else:
@@ -361,7 +374,8 @@ def cmd_montecarlo(args) -> int:
                          percentile=pct, confidence=conf, chunk_size=args.chunk_size,
                          threads=args.threads, scheduler=args.scheduler, workers=args.workers,
                          out_dir=args.out, resume=args.resume, max_chunks=args.max_chunks,
-                         sensitivity=not args.no_sensitivity, progress=_Bar("montecarlo"))
+                         sensitivity=not args.no_sensitivity, progress=_Bar("montecarlo"),
+                         backend=args.backend)
     if args.plot:
         result.plot(args.plot)
     if args.json:
@@ -450,7 +464,7 @@ def _montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="spinopt",
+        prog="spinopt", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=NATIVE_HELP,
         description="Spin-rate and misalignment-budget design for spin-stabilised solid-rocket "
                     "stages (after NASA TR R-110). Problem files: see problems/README.md.")
     parser.add_argument("--version", action="version", version=f"spinopt {__version__}")
@@ -584,7 +598,8 @@ def _add_montecarlo(sub) -> None:
                    help="local (a Dask cluster on this machine) or tcp://HOST:PORT (a running Dask "
                         "scheduler); default: threads in this process")
     p.add_argument("--workers", type=int, default=None, metavar="K", help="worker processes of --scheduler local")
-    p.add_argument("--threads", type=int, default=2, metavar="K", help="threads in this process (default %(default)s)")
+    p.add_argument("--threads", type=int, default=None, metavar="K",
+                   help="threads in this process (default: the CPUs it may use)")
     p.add_argument("--chunk-size", type=int, default=None, metavar="N",
                    help=f"samples a chunk (default {options.DEFAULT_CHUNK_SIZE['sixdof']} for the 6-DOF, "
                         f"{options.DEFAULT_CHUNK_SIZE['linear']} for the linear model)")
@@ -609,25 +624,63 @@ def _message(exc: SpinoptError) -> str:
     return f"{where}: {flag}: {exc.detail}"
 
 
+def _backend(args):
+    """The one runtime object of this command: builds in the background, the threads asked for."""
+    from .backend import Backend
+
+    return Backend(background=True, threads=getattr(args, "threads", None))
+
+
+def _finish_builds() -> None:
+    """Wait for the command's background builds (one line on stderr if that takes a while) and
+    report the ones that failed."""
+    native = sys.modules.get("spinopt.native")
+    if native is None:  # nothing numeric ran
+        return
+
+    def tell(names):
+        print(f"spinopt: finishing {len(names)} native build{'s' if len(names) > 1 else ''} for the "
+              "next run (Ctrl-C stops them; the next run builds them again)", file=sys.stderr, flush=True)
+
+    _print_warnings(native.finish_builds(on_wait=tell))
+
+
+def _cancel_builds() -> None:
+    native = sys.modules.get("spinopt.native")
+    if native is not None:
+        native.cancel_builds()
+
+
 def main(argv=None) -> int:
     import warnings
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    finished = False
     try:
+        args.backend = _backend(args)
         with warnings.catch_warnings():
             # Numerical edge cases (overflow, 0/0) are reported in the results themselves
             # (success, message, warnings); NumPy's own RuntimeWarnings would only repeat them.
             warnings.simplefilter("ignore", RuntimeWarning)
-            return args.func(args)
+            code = args.func(args)
+        _finish_builds()
+        finished = True
+        return code
     except SpinoptError as exc:
         print(f"spinopt: error: {_message(exc)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("spinopt: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:
         # The reader of our output went away (e.g. `spinopt sweep ... | head -1`): stop quietly.
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 1
+    finally:
+        if not finished:  # an error or Ctrl-C: stop the builds and remove their files
+            _cancel_builds()
 
 
 if __name__ == "__main__":

@@ -1,35 +1,60 @@
 """Compile CasADi functions to native code with the system C compiler, cached on disk.
 
 CasADi's virtual machine interprets an expression graph; the same graph generated as C and built
-with ``-O2`` runs tens of times faster. ``load_or_compile`` names a library by the SHA-256 of what
-its functions depend on (a key the caller gives, such as the vehicle, plus spinopt's own source,
-the CasADi version and the flags), so a second run loads it without even building the symbolic
-graph; ``compile_functions`` names it by its C source. Either way two vehicles never collide.
-Without a compiler the caller gets the uncompiled functions and a warning. A compile can also run
-in the background (``mode="background"``): this run uses CasADi's virtual machine and the next
-one loads the library.
+runs several times faster (``VM_SLOWDOWN``). Every library spinopt builds for itself goes through
+``obtain`` (docs/cache.md):
+
+- an entry of the cache (``Entry``) is ``<stem>_<digest>.so`` with ``<stem>_<digest>.json``
+  beside it: the functions it exports, the SHA-256 and size of the library recorded when it was
+  built, and what built it. The digest hashes what the functions depend on (a key the caller
+  gives, such as the vehicle, plus spinopt's own source, the CasADi version and the flags), so
+  two vehicles never collide and a second run loads the library without building the graph;
+- an entry is loaded only when its directory and files pass the ownership and permission checks
+  of ``spinopt.cache`` and the library's checksum matches: a truncated or edited library, or
+  metadata that is not spinopt's, is reported once (the warning names the entry) and rebuilt;
+- one process builds an entry at a time, under ``fcntl.flock`` on ``<entry>.lock`` (the kernel
+  drops the lock of a process that dies, so no marker can go stale); the others wait for it
+  (foreground) or run the virtual machine meanwhile (background);
+- a build works in ``<entry>.<pid>.tmp/`` (the C source, the compiler's own temporaries, the
+  library) and publishes with ``os.replace``, the library first and its metadata last, so a
+  reader never sees half a file; the temporaries of a process that died are removed at once;
+- the compiler runs in its own process group, killed with its parent (``PR_SET_PDEATHSIG`` on
+  Linux) and by ``cancel_builds``; a background build runs in a thread of this process
+  (``finish_builds`` waits for them), never in a process that outlives it;
+- an unusable cache (read-only, full, missing HOME) or an untrusted one gives the virtual machine
+  and one warning that says why and what to do.
 """
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import os
 import platform
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 import casadi as ca
 
-from .cache import cache_dir
+from .backend import Backend, usable_cpus
+from .cache import prepare_directory, untrusted_file, untrusted_message, unusable_message
 from .errors import SpinoptError
+
+try:
+    import fcntl
+except ImportError:  # Windows: builds are still atomic, but not locked against each other
+    fcntl = None
 
 # -O2 rather than -O3: measured on the 6-DOF block, -O3 compiles slower and runs no faster.
 DEFAULT_FLAGS = ("-O2", "-fPIC", "-shared")
@@ -44,8 +69,17 @@ LANE_LEVELS = (
     (8, ("-mavx512f", "-mavx2", "-mfma"), frozenset({"avx512f", "avx2", "fma"})),
     (4, SIMD_FLAGS, frozenset({"avx2", "fma"})),
 )
-NO_COMPILER = ("no C compiler found: running CasADi's virtual machine, about 20x slower; "
+# How much slower the virtual machine runs a 6-DOF burn than the compiled code (measured with
+# bench/bench_sixdof.py: 0.86 ms against 0.14 ms on the Scout-like stage; README and docs quote it).
+VM_SLOWDOWN = "about 6 times slower"
+NO_COMPILER = (f"no C compiler found: running CasADi's virtual machine, {VM_SLOWDOWN}; "
                "install gcc (or set CC) for compiled speed")
+META_FORMAT = 1  # of the metadata .json beside each library
+MAX_META_BYTES = 1 << 16
+# A foreground run waits this long for another process's build of the same entry before running
+# the virtual machine instead.
+LOCK_WAIT_SECONDS = 120.0
+LOCK_POLL_SECONDS = 0.05
 
 
 def cpu_features() -> frozenset[str]:
@@ -93,6 +127,14 @@ def sanitize(name: str) -> str:
     return out if out and not out[0].isdigit() else "f_" + out
 
 
+def c_source(functions: list[ca.Function], stem: str, *, real: str = "double") -> str:
+    """C source of ``functions`` as text (nothing is written)."""
+    cg = ca.CodeGenerator(sanitize(stem) + ".c", {"casadi_real": real})
+    for f in functions:
+        cg.add(f)
+    return cg.dump()
+
+
 def generate_c(functions: list[ca.Function], stem: str, *, real: str = "double",
                with_header: bool = False, directory: str | Path | None = None) -> Path:
     """Write C source for ``functions`` as ``stem.c`` (and ``stem.h``) in ``directory``."""
@@ -110,9 +152,69 @@ def generate_c(functions: list[ca.Function], stem: str, *, real: str = "double",
     return directory / (sanitize(stem) + ".c")
 
 
+# ----------------------------------------------------------------------------------------------
+# Running the compiler
+
+
+@lru_cache(maxsize=1)
+def _prctl():
+    """libc's prctl on Linux (to tie the compiler's life to ours), else None."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        import ctypes
+
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+
+
+def _compiler_preexec(prctl):
+    def die_with_parent():  # in the child, before exec: SIGKILL when the thread that started it dies
+        prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    return die_with_parent
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError, AttributeError, OSError):
+        try:
+            proc.kill()
+        except OSError:
+            pass
+
+
+def _run_compiler(cmd: list[str], workdir: Path, started: Callable[[subprocess.Popen], None] | None = None
+                  ) -> subprocess.CompletedProcess:
+    """Run the compiler in ``workdir`` (its temporaries there too, ``TMPDIR``), in its own process
+    group and killed with its parent; on any exception here (Ctrl-C included) the group is killed
+    before the exception goes on."""
+    prctl = _prctl()
+    env = dict(os.environ, TMPDIR=str(workdir), TMP=str(workdir), TEMP=str(workdir))
+    proc = subprocess.Popen(cmd, cwd=workdir, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=os.name == "posix",
+                            preexec_fn=_compiler_preexec(prctl) if prctl else None)
+    if started:
+        started(proc)
+    try:
+        out, err = proc.communicate()
+    except BaseException:
+        _kill_group(proc)
+        proc.wait()
+        raise
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
+
+def _compile_failed(cmd: list[str], stderr: str) -> str:
+    return f"C compiler failed ({' '.join(cmd)}):\n{stderr.strip()[:2000]}"
+
+
 def build_shared_library(source: Path, library: Path, compiler: str | None = None,
                          flags: tuple[str, ...] = DEFAULT_FLAGS) -> Path:
-    """Compile ``source`` into ``library``; arguments go as a list, never through a shell."""
+    """Compile ``source`` into ``library`` (``export --compile``): arguments go as a list, never
+    through a shell; the compiler works in a private temporary directory beside ``library`` and
+    the result is moved into place atomically, so nothing half-written is ever left there."""
     compiler = compiler or find_compiler()
     if compiler is None:
         raise SpinoptError(
@@ -120,64 +222,21 @@ def build_shared_library(source: Path, library: Path, compiler: str | None = Non
             "'apt-get install gcc' on Debian or Ubuntu, or set CC to its path"
         )
     library.parent.mkdir(parents=True, exist_ok=True)
-    tmp = library.with_suffix(f".{os.getpid()}.tmp")
-    cmd = [compiler, *flags, str(source), "-o", str(tmp), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise SpinoptError(f"C compiler failed ({' '.join(cmd)}):\n{proc.stderr.strip()[:2000]}")
-    os.replace(tmp, library)  # atomic, so concurrent processes never load a half-written file
+    work = Path(tempfile.mkdtemp(prefix=f".{library.name}.", suffix=".tmp", dir=library.parent))
+    try:
+        tmp = work / library.name
+        cmd = [compiler, *flags, str(Path(source).absolute()), "-o", str(tmp), "-lm"]
+        proc = _run_compiler(cmd, work)
+        if proc.returncode != 0:
+            raise SpinoptError(_compile_failed(cmd, proc.stderr))
+        os.replace(tmp, library)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
     return library
 
 
-def compile_functions(functions: list[ca.Function], stem: str, *, flags: tuple[str, ...] = DEFAULT_FLAGS
-                      ) -> tuple[dict[str, ca.Function], str | None]:
-    """Native versions of ``functions`` by name, loaded from the disk cache or compiled now.
-
-    Returns ``(functions_by_name, warning)``. The warning is ``None`` on success; when no compiler
-    is found or compilation fails the original (virtual-machine) functions come back with it.
-    """
-    vm = {f.name(): f for f in functions}
-    if os.environ.get("SPINOPT_NO_COMPILE"):
-        return vm, None
-    if find_compiler() is None:
-        return vm, NO_COMPILER
-    with tempfile.TemporaryDirectory(prefix="spinopt_") as tmp:
-        source = generate_c(functions, stem, directory=tmp).read_text()
-    library, warning = compile_source(source, stem, flags=flags)
-    if warning:
-        return vm, f"compilation failed, running CasADi's virtual machine instead: {warning}"
-    return {name: ca.external(name, str(library)) for name in vm}, None
-
-
-def compile_source(source: str, stem: str, *, flags: tuple[str, ...] = DEFAULT_FLAGS,
-                   library: Path | None = None) -> tuple[Path | None, str | None]:
-    """A shared library built from C ``source``, from the disk cache or compiled now.
-
-    The library's name hashes the source and ``flags`` together, unless ``library`` names it
-    (a ``library_for`` path). Returns ``(path, None)``, or ``(None, reason)`` when no compiler is
-    found or compilation fails.
-    """
-    compiler = find_compiler()
-    if compiler is None:
-        return None, NO_COMPILER
-    if library is None:
-        digest = hashlib.sha256(source.encode() + " ".join(flags).encode()).hexdigest()[:20]
-        library = cache_dir() / f"{sanitize(stem)}_{digest}.so"
-    if not library.exists():
-        with tempfile.TemporaryDirectory(prefix="spinopt_") as tmp:
-            path = Path(tmp) / (sanitize(stem) + ".c")
-            path.write_text(source)
-            try:
-                build_shared_library(path, library, compiler, flags)
-            except (SpinoptError, OSError) as exc:
-                return None, str(exc)
-    return library, None
-
-
-COMPILE_MODES = ("now", "background", "off")
-# A background build older than this is taken as dead (killed, machine rebooted) and started again.
-BACKGROUND_STALE_SECONDS = 600.0
-_DETACHED: list = []  # background builders on Windows, kept so none is collected while it runs
+# ----------------------------------------------------------------------------------------------
+# Cache entries
 
 
 @lru_cache(maxsize=1)
@@ -191,94 +250,465 @@ def source_digest() -> str:
     return h.hexdigest()
 
 
-def library_for(stem: str, key: str, flags: tuple[str, ...] = DEFAULT_FLAGS) -> Path:
-    """The cache path of the library of ``stem`` for ``key`` (see the module notes)."""
+@dataclass(frozen=True)
+class Entry:
+    """One library of the cache: ``<name>.so``, its metadata ``<name>.json``, its ``<name>.lock``,
+    the functions it must export and the flags it is built with."""
+
+    directory: Path
+    name: str
+    functions: tuple[str, ...]
+    flags: tuple[str, ...] = DEFAULT_FLAGS
+
+    @property
+    def library(self) -> Path:
+        return self.directory / f"{self.name}.so"
+
+    @property
+    def meta(self) -> Path:
+        return self.directory / f"{self.name}.json"
+
+    @property
+    def lock(self) -> Path:
+        return self.directory / f"{self.name}.lock"
+
+    def workdir(self, pid: int | None = None) -> Path:
+        return self.directory / f"{self.name}.{os.getpid() if pid is None else pid}.tmp"
+
+
+def entry_for(stem: str, key: str, functions: Sequence[str], backend: Backend,
+              flags: tuple[str, ...] = DEFAULT_FLAGS) -> Entry:
+    """The cache entry of ``stem`` for ``key`` (see the module notes)."""
     digest = hashlib.sha256("\n".join([key, source_digest(), ca.__version__, " ".join(flags)])
                             .encode()).hexdigest()[:20]
-    return cache_dir() / f"{sanitize(stem)}_{digest}.so"
+    return Entry(Path(backend.cache_dir), f"{sanitize(stem)}_{digest}", tuple(functions), tuple(flags))
 
 
-def _externals(library: Path, names: list[str]) -> dict[str, ca.Function]:
+def source_entry(stem: str, source: str, functions: Sequence[str], backend: Backend,
+                 flags: tuple[str, ...] = DEFAULT_FLAGS) -> Entry:
+    """The cache entry of a library named by its C ``source`` and ``flags``."""
+    digest = hashlib.sha256(source.encode() + " ".join(flags).encode()).hexdigest()[:20]
+    return Entry(Path(backend.cache_dir), f"{sanitize(stem)}_{digest}", tuple(functions), tuple(flags))
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+MISSING = "missing"
+
+
+def check_entry(entry: Entry) -> str | None:
+    """None when ``entry`` may be loaded, ``MISSING`` when it is not there, else what is wrong
+    with it (damaged, or not to be trusted)."""
+    lib, meta = entry.library, entry.meta
+    have_lib, have_meta = os.path.lexists(lib), os.path.lexists(meta)
+    if not have_lib and not have_meta:
+        return MISSING
+    if not have_lib:
+        return "its library is missing"
+    if not have_meta:
+        return "its metadata file (the checksum) is missing"
+    try:
+        for path in (lib, meta):
+            why = untrusted_file(path)
+            if why:
+                return f"{path.name} {why}"
+        if os.path.getsize(meta) > MAX_META_BYTES:
+            return "its metadata file is too large to be spinopt's"
+        data = json.loads(meta.read_text())
+    except FileNotFoundError:
+        return "a file of it disappeared while it was read"
+    except (OSError, ValueError) as exc:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
+        return f"its metadata is not readable JSON ({type(exc).__name__})"
+    if not isinstance(data, dict) or data.get("format") != META_FORMAT:
+        return f"its metadata is not spinopt's (format {META_FORMAT} expected, found {str(data)[:60]!r})"
+    if data.get("functions") != list(entry.functions):
+        return (f"its metadata lists the functions {str(data.get('functions'))[:120]}, not "
+                f"{list(entry.functions)}")
+    size, digest = data.get("size"), data.get("sha256")
+    if not isinstance(size, int) or not isinstance(digest, str):
+        return "its metadata has no size or checksum"
+    try:
+        actual = os.path.getsize(lib)
+        if actual != size:
+            return f"the library has {actual} bytes, {size} when it was built (truncated or replaced)"
+        if _sha256(lib) != digest:
+            return "the library's SHA-256 differs from the one recorded when it was built (edited)"
+    except OSError as exc:
+        return f"the library cannot be read ({exc.strerror or exc})"
+    return None
+
+
+# ----------------------------------------------------------------------------------------------
+# Locks, temporaries and builds in flight
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True  # someone else's process, or no way to tell: leave its files alone
+    return True
+
+
+_TEMP = re.compile(r"^(?P<entry>.+)\.(?P<pid>\d+)\.tmp$")
+
+
+def clean_stale(directory: Path) -> list[str]:
+    """Remove the temporaries (``<entry>.<pid>.tmp``) and old-style ``.building`` markers of
+    processes that are not running; returns the names removed."""
+    removed = []
+    try:
+        names = os.listdir(directory)
+    except OSError:
+        return removed
+    for name in names:
+        path = directory / name
+        m = _TEMP.match(name)
+        if m:
+            pid = int(m["pid"])
+            if pid != os.getpid() and not _alive(pid):
+                if path.is_dir() and not path.is_symlink():
+                    shutil.rmtree(path, ignore_errors=True)
+                else:
+                    path.unlink(missing_ok=True)
+                removed.append(name)
+        elif name.endswith(".building"):  # the detached builder of spinopt before 0.3
+            try:
+                pid = int(path.read_text().strip() or "0")
+            except (OSError, ValueError):
+                pid = 0
+            if not pid or not _alive(pid):
+                path.unlink(missing_ok=True)
+                (directory / (name[: -len(".building")] + ".c")).unlink(missing_ok=True)
+                removed.append(name)
+    return removed
+
+
+def _try_lock(entry: Entry) -> int | None:
+    """An exclusive lock on ``entry`` (a file descriptor), or None when another holds it."""
+    fd = os.open(entry.lock, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0), 0o600)
+    if fcntl is None:
+        return fd
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except (BlockingIOError, PermissionError):
+        os.close(fd)
+        return None
+    return fd
+
+
+def _unlock(fd: int | None) -> None:
+    if fd is not None:
+        os.close(fd)  # closing drops the flock
+
+
+class _Build:
+    """One library being built in a thread of this process: compile, check, publish."""
+
+    def __init__(self, entry: Entry, source: str, compiler: str, lock_fd: int):
+        self.entry, self.source, self.compiler, self.lock_fd = entry, source, compiler, lock_fd
+        self.error: str | None = None
+        self.done = threading.Event()
+        self._proc: subprocess.Popen | None = None
+        self._cancelled = False
+        self._guard = threading.Lock()
+        self.started = time.monotonic()
+        # not a daemon: an interpreter that exits with a build running waits for it to finish
+        self.thread = threading.Thread(target=self._run, name=f"spinopt build {entry.name}")
+
+    def _started(self, proc: subprocess.Popen) -> None:
+        with self._guard:
+            self._proc = proc
+            if self._cancelled:
+                _kill_group(proc)
+
+    def cancel(self) -> None:
+        with self._guard:
+            self._cancelled = True
+            if self._proc is not None and self._proc.poll() is None:
+                _kill_group(self._proc)
+
+    def _run(self) -> None:
+        entry = self.entry
+        work = entry.workdir()
+        try:
+            with _SLOTS:  # at most one compiler a CPU
+                if self._cancelled:
+                    self.error = "cancelled"
+                    return
+                shutil.rmtree(work, ignore_errors=True)  # ours: the lock is held
+                work.mkdir(mode=0o700)
+                (work / "source.c").write_text(self.source)
+                cmd = [self.compiler, *entry.flags, "source.c", "-o", "library.so", "-lm"]
+                proc = _run_compiler(cmd, work, self._started)
+            if self._cancelled:
+                self.error = "cancelled"
+            elif proc.returncode != 0:
+                self.error = _compile_failed(cmd, proc.stderr)
+            else:
+                _publish(entry, work / "library.so", self.compiler)
+        except OSError as exc:
+            self.error = unusable_message(entry.directory, f"writing {entry.name}: {exc.strerror or exc}")
+        except Exception as exc:  # noqa: BLE001 (reported, never lost in a thread)
+            self.error = f"building {entry.name} failed: {type(exc).__name__}: {exc}"
+        finally:
+            shutil.rmtree(work, ignore_errors=True)
+            _unlock(self.lock_fd)
+            with _REGISTRY_LOCK:
+                _IN_FLIGHT.pop(entry.library, None)
+                if self.error and self.error != "cancelled":
+                    _FAILED.append(self.error)
+            self.done.set()
+
+
+def _publish(entry: Entry, built: Path, compiler: str) -> None:
+    """Record the checksum, make the files the user's alone, and move both into place."""
+    meta = {"format": META_FORMAT, "functions": list(entry.functions), "size": built.stat().st_size,
+            "sha256": _sha256(built), "flags": list(entry.flags), "compiler": compiler,
+            "built_by": {"pid": os.getpid(), "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                         "casadi": ca.__version__, "python": platform.python_version()}}
+    staged = built.with_name("meta.json")
+    staged.write_text(json.dumps(meta, indent=1) + "\n")
+    os.chmod(built, 0o755)
+    os.chmod(staged, 0o644)
+    os.replace(built, entry.library)  # the library first: its metadata is the mark of a whole entry
+    os.replace(staged, entry.meta)
+
+
+# The builds running in this process, by library path (so one process never builds an entry
+# twice, and finish_builds / cancel_builds can reach them), and the failures not yet reported.
+# Process state by nature: bounded by the entries being built, it holds no models or results.
+_IN_FLIGHT: dict[Path, _Build] = {}
+_FAILED: list[str] = []
+_REGISTRY_LOCK = threading.Lock()
+_SLOTS = threading.BoundedSemaphore(usable_cpus())
+_CLEANED: set = set()  # cache directories swept for stale temporaries by this process
+
+
+def builds_in_flight() -> list[str]:
+    """The entries being built by this process."""
+    with _REGISTRY_LOCK:
+        return [b.entry.name for b in _IN_FLIGHT.values()]
+
+
+def finish_builds(timeout: float | None = None, on_wait: Callable[[list[str]], None] | None = None,
+                  patience: float = 0.5) -> list[str]:
+    """Wait for this process's background builds (at most ``timeout`` seconds); ``on_wait(names)``
+    is called once if they take longer than ``patience`` seconds. Returns the failures not yet
+    reported (messages)."""
+    start = time.monotonic()
+    told = on_wait is None
+    while True:
+        with _REGISTRY_LOCK:
+            pending = list(_IN_FLIGHT.values())
+        now = time.monotonic()
+        if not pending or (timeout is not None and now - start >= timeout):
+            break
+        if not told and now - start >= patience:
+            on_wait([b.entry.name for b in pending])
+            told = True
+        pending[0].done.wait(0.05)
+    with _REGISTRY_LOCK:
+        failed, _FAILED[:] = list(_FAILED), []
+    return failed
+
+
+def cancel_builds() -> list[str]:
+    """Stop this process's builds (their compilers killed, temporaries removed, locks released);
+    returns the entries stopped."""
+    with _REGISTRY_LOCK:
+        pending = list(_IN_FLIGHT.values())
+    for b in pending:
+        b.cancel()
+    for b in pending:
+        b.thread.join()
+    return [b.entry.name for b in pending]
+
+
+# ----------------------------------------------------------------------------------------------
+# The one path
+
+
+@dataclass(frozen=True)
+class Native:
+    """What ``obtain`` found: a checked library to load, or why the virtual machine runs.
+
+    ``how`` is ``"compiled"`` or ``"virtual machine (<why>)"``; ``warning`` what the user should
+    know (a damaged entry, an unusable cache, a failed compile), else None."""
+
+    library: Path | None
+    how: str
+    warning: str | None = None
+
+    @property
+    def compiled(self) -> bool:
+        return self.library is not None
+
+
+def _vm(why: str, warning: str | None = None) -> Native:
+    return Native(None, f"virtual machine ({why})", warning)
+
+
+def obtain(entry: Entry, source: Callable[[], str | None], backend: Backend, *,
+           wait: bool | None = None) -> Native:
+    """The checked library of ``entry``: loaded from the cache, or built from ``source()`` (C
+    text; None when there is none to build) now (``wait``, default ``not backend.background``)
+    or in the background (this call then reports the virtual machine)."""
+    wait = (not backend.background) if wait is None else wait
+    if backend.compile == "vm":
+        return _vm(backend.reason)
+    unusable, untrusted = prepare_directory(entry.directory)
+    if untrusted:
+        return _vm("the compile cache is not trusted", untrusted_message(entry.directory, untrusted))
+    if unusable:
+        return _vm("the compile cache cannot be used", unusable_message(entry.directory, unusable))
+    if entry.directory not in _CLEANED:
+        _CLEANED.add(entry.directory)
+        clean_stale(entry.directory)
+    state = check_entry(entry)
+    if state is None:
+        return Native(entry.library, "compiled")
+    damage = None if state == MISSING else state
+    with _REGISTRY_LOCK:
+        running = _IN_FLIGHT.get(entry.library)
+    if running is not None:  # this process is building it already
+        if not wait:
+            return _vm("compiling in the background for the next run")
+        running.done.wait()
+        return _after_wait(entry, running.error)
+    compiler = find_compiler()
+    if compiler is None:
+        return _vm("no C compiler", NO_COMPILER)
+    try:
+        fd = _try_lock(entry)
+        if fd is None:
+            if not wait:
+                return _vm("another process is compiling it")
+            fd = _wait_for_lock(entry)
+            if fd is None:
+                return _vm("another process is compiling it", f"{entry.name}: another process has been "
+                           f"compiling it for more than {LOCK_WAIT_SECONDS:g} s: running CasADi's "
+                           "virtual machine this time")
+    except OSError as exc:
+        return _vm("the compile cache cannot be used",
+                   unusable_message(entry.directory, f"cannot create {entry.lock.name}: {exc.strerror or exc}"))
+    handed = False
+    try:
+        state = check_entry(entry)  # built by another process while we waited for the lock?
+        if state is None:
+            return Native(entry.library, "compiled")
+        damage = damage or (None if state == MISSING else state)
+        clean_stale(entry.directory)
+        text = source()
+        if text is None:
+            return _vm("no native form")
+        build = _Build(entry, text, compiler, fd)
+        with _REGISTRY_LOCK:
+            _IN_FLIGHT[entry.library] = build
+        handed = True  # the build releases the lock when it ends
+        build.thread.start()
+    finally:
+        if not handed:
+            _unlock(fd)
+    note = (f"cache entry {entry.name} was damaged ({damage}): " if damage else None)
+    if not wait:
+        return _vm("compiling in the background for the next run",
+                   note + "rebuilding it in the background" if note else None)
+    try:
+        build.done.wait()
+    except BaseException:
+        build.cancel()
+        build.thread.join()
+        raise
+    got = _after_wait(entry, build.error)
+    if note and got.compiled:
+        return Native(got.library, got.how, note + "rebuilt")
+    if note:
+        return Native(None, got.how, note + (got.warning or "not rebuilt"))
+    return got
+
+
+def _wait_for_lock(entry: Entry) -> int | None:
+    end = time.monotonic() + LOCK_WAIT_SECONDS
+    while time.monotonic() < end:
+        time.sleep(LOCK_POLL_SECONDS)
+        fd = _try_lock(entry)
+        if fd is not None:
+            return fd
+    return None
+
+
+def _after_wait(entry: Entry, error: str | None) -> Native:
+    state = check_entry(entry)
+    if state is None:
+        return Native(entry.library, "compiled")
+    if error and error.startswith("the compile cache"):
+        return _vm("the compile cache cannot be used", error)
+    if error:
+        return _vm("compilation failed", f"compilation failed, running CasADi's virtual machine instead: {error}")
+    return _vm("the build left no usable library", f"{entry.name}: the build left no usable library ({state})")
+
+
+def externals(library: Path, names: Sequence[str]) -> dict[str, ca.Function]:
     return {name: ca.external(name, str(library)) for name in names}
 
 
-def load_or_compile(stem: str, key: str, build: Callable[[], list[ca.Function]], *,
-                    flags: tuple[str, ...] = DEFAULT_FLAGS, mode: str = "now"
-                    ) -> tuple[dict[str, ca.Function], str | None, bool]:
-    """Native functions for ``key``, from the cache, compiled now, or compiled in the background.
+def load_or_compile(stem: str, key: str, names: Sequence[str], build: Callable[[], list[ca.Function]],
+                    backend: Backend, *, flags: tuple[str, ...] = DEFAULT_FLAGS
+                    ) -> tuple[dict[str, ca.Function], Native]:
+    """The functions ``names`` of ``key``, native (from the cache or built through ``obtain``) or
+    in the virtual machine; ``build()`` makes them and is called only when the library is not
+    cached. Returns (functions by name, what ran)."""
+    entry = entry_for(stem, key, names, backend, flags)
+    built: list = []
 
-    ``build()`` makes the CasADi functions; it is called only when the library is not cached.
-    ``mode``: ``now`` (compile before returning), ``background`` (start a detached compile for
-    the next run and return the virtual-machine functions), ``off`` (virtual machine). Returns
-    ``(functions by name, warning or None, compiled)``.
-    """
-    if mode not in COMPILE_MODES:
-        raise SpinoptError(f"must be one of {', '.join(COMPILE_MODES)}; got {mode!r}", argument="compile")
-    library = library_for(stem, key, flags)
-    names_file = library.with_suffix(".json")
-    if mode != "off" and library.exists() and names_file.exists() and not os.environ.get("SPINOPT_NO_COMPILE"):
+    def functions() -> list[ca.Function]:
+        if not built:
+            built.append(build())
+        return built[0]
+
+    got = obtain(entry, lambda: c_source(functions(), entry.name), backend)
+    if got.compiled:
         try:
-            return _externals(library, json.loads(names_file.read_text())), None, True
-        except (RuntimeError, ValueError, OSError):
-            pass  # a damaged cache entry: rebuild it below
-    functions = build()
-    vm = {f.name(): f for f in functions}
-    if mode == "off" or os.environ.get("SPINOPT_NO_COMPILE"):
-        return vm, None, False
-    compiler = find_compiler()
-    if compiler is None:
-        return vm, NO_COMPILER, False
-    library.parent.mkdir(parents=True, exist_ok=True)
-    source = generate_c(functions, library.stem, directory=library.parent)
-    names_file.write_text(json.dumps(list(vm)))
-    if mode == "background":
-        _compile_in_background(source, library, compiler, flags)
-        return vm, None, False
-    try:
-        build_shared_library(source, library, compiler, flags)
-    except (SpinoptError, OSError) as exc:
-        return vm, f"compilation failed, running CasADi's virtual machine instead: {exc}", False
-    finally:
-        source.unlink(missing_ok=True)
-    return _externals(library, list(vm)), None, True
+            return externals(got.library, names), got
+        except RuntimeError as exc:
+            got = _vm("the library did not load", f"{entry.name} did not load ({str(exc).strip()[:200]}): "
+                      "running CasADi's virtual machine")
+    return {f.name(): f for f in functions()}, got
 
 
-def _compile_in_background(source: Path, library: Path, compiler: str, flags: tuple[str, ...]) -> None:
-    """Start a detached ``python -m spinopt.native`` that builds ``library`` from ``source``, unless
-    one is already at it; it outlives this process, and the library appears atomically."""
-    marker = library.with_suffix(".building")
-    try:
-        if marker.exists() and time.time() - marker.stat().st_mtime < BACKGROUND_STALE_SECONDS:
-            return
-        marker.write_text(str(os.getpid()))
-        command = [sys.executable, "-m", "spinopt.native", str(source), str(library), compiler, *flags]
-        if os.name == "posix":
-            # through a shell that starts it in the background and exits at once: the builder is
-            # adopted by init (no zombie), and no Popen is left running to warn when collected
-            subprocess.run(["/bin/sh", "-c", 'exec "$@" </dev/null >/dev/null 2>&1 &', "sh", *command],
-                           start_new_session=True, check=False, timeout=30)
-        else:
-            _DETACHED.append(subprocess.Popen(
-                command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                creationflags=getattr(subprocess, "DETACHED_PROCESS", 0)
-                | getattr(subprocess, "CREATE_NEW_PROCESS_GROUP", 0)))
-    except (OSError, subprocess.SubprocessError):
-        pass  # no background build: the next run compiles
+def compile_functions(functions: list[ca.Function], stem: str, *, flags: tuple[str, ...] = DEFAULT_FLAGS,
+                      backend: Backend | None = None) -> tuple[dict[str, ca.Function], str | None]:
+    """Native versions of ``functions`` by name, the library named by their C source (bench and
+    tests); ``(functions, warning)``, the virtual-machine functions with the warning on failure."""
+    backend = backend or Backend()
+    names = [f.name() for f in functions]
+    text = c_source(functions, stem)
+    got = obtain(source_entry(stem, text, names, backend, flags), lambda: text, backend, wait=True)
+    if got.compiled:
+        return externals(got.library, names), got.warning
+    return {f.name(): f for f in functions}, got.warning
 
 
-def _main(argv: list[str]) -> int:
-    """The background builder: ``python -m spinopt.native SOURCE LIBRARY COMPILER FLAGS...``."""
-    source, library, compiler, *flags = argv
-    library = Path(library)
-    try:
-        build_shared_library(Path(source), library, compiler, tuple(flags))
-        return 0
-    except (SpinoptError, OSError):
-        return 1
-    finally:
-        Path(source).unlink(missing_ok=True)
-        library.with_suffix(".building").unlink(missing_ok=True)
+def compile_source(source: str, stem: str, names: Sequence[str], *, flags: tuple[str, ...] = DEFAULT_FLAGS,
+                   backend: Backend | None = None) -> tuple[Path | None, str | None]:
+    """A checked library built from C ``source``, named by it and ``flags`` (tests); ``(path,
+    None)``, or ``(None, why)``."""
+    backend = backend or Backend()
+    got = obtain(source_entry(stem, source, names, backend, flags), lambda: source, backend, wait=True)
+    return got.library, (got.warning or (None if got.compiled else got.how))
 
 
-if __name__ == "__main__":
-    sys.exit(_main(sys.argv[1:]))
+__all__ = ["DEFAULT_FLAGS", "Entry", "LANE_LEVELS", "NO_COMPILER", "Native", "SIMD_FLAGS",
+           "VM_SLOWDOWN", "build_shared_library", "c_source", "cancel_builds", "check_entry",
+           "clean_stale", "compile_functions", "compile_source", "entry_for", "externals",
+           "find_compiler", "finish_builds", "generate_c", "load_or_compile", "obtain", "sanitize",
+           "simd_flags", "simd_lanes", "source_entry"]

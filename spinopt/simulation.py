@@ -15,6 +15,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .backend import Backend, resolve
 from .checks import check_spin_rate, check_spin_rates
 from .errors import SpinoptError
 from .models import MODEL_NAMES, RunInfo, get_model
@@ -173,7 +174,7 @@ class Sweep:
 
 
 def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "sixdof",
-             **options) -> Trajectory:
+             backend: Backend | None = None, **options) -> Trajectory:
     """Simulate the burn of ``problem`` at ``spin_rate`` [rad/s] (default: the file's spin rate).
 
     Parameters
@@ -184,11 +185,15 @@ def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "
         Spin rate p0 [rad/s], >= 0.
     model : str
         ``sixdof`` (truth), ``linear`` (small-angle, exact) or ``r110`` (closed form).
+    backend : Backend, optional
+        How the 6-DOF's native code is built and run (``spinopt.Backend``; default
+        ``Backend()``: loaded from the compile cache, or compiled before the burn runs).
     **options
         The model's own options (``spinopt.models.MODELS[model].options``): for ``sixdof``
         ``integrator`` (``rk``, fixed steps tied to the fastest rotation, or ``cvodes``,
-        adaptive), ``method`` (``dp5_nonrolling`` or ``rk4``), ``steps_per_revolution``, ``steps``
-        and ``compile``; for ``r110`` ``fit`` and ``inertia_ratio``.
+        adaptive), ``method`` (``dp5_nonrolling`` or ``rk4``), ``steps_per_revolution`` and
+        ``steps`` (``compile``: deprecated, use ``backend``); for ``r110`` ``fit`` and
+        ``inertia_ratio``.
 
     Returns
     -------
@@ -198,7 +203,10 @@ def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "
     """
     spec = get_model(model)
     p0 = check_spin_rate(problem.spin_rate if spin_rate is None else spin_rate)
-    run = spec.simulate(problem, p0, **spec.check_options(options))
+    options = spec.check_options(options)
+    if "backend" in spec.options:
+        options["backend"] = resolve(backend, options.pop("compile", None), where="simulate")
+    run = spec.simulate(problem, p0, **options)
     ok = bool(np.isfinite(run.sigma_final)) and all(
         np.all(np.isfinite(v)) for v in run.outputs.values())
     return Trajectory(model, p0, run.outputs["time"], dict(run.outputs), run.sigma_final, ok,
@@ -207,7 +215,8 @@ def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "
 
 
 def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
-          progress: Callable[[int, int], None] | None = None, **options) -> Sweep:
+          progress: Callable[[int, int], None] | None = None, backend: Backend | None = None,
+          **options) -> Sweep:
     """sigma at burnout for each spin rate [rad/s] and each model in ``models``.
 
     Parameters
@@ -220,6 +229,8 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
         Any of ``MODEL_NAMES``.
     progress : callable, optional
         Called as ``progress(done, total)`` while the sweep runs.
+    backend : Backend, optional
+        How the 6-DOF's native code is built and run (``spinopt.Backend``), and its threads.
     **options
         Model options; each goes to the requested models that take it (an option none of them
         takes is an error).
@@ -237,6 +248,7 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     for key in options:
         if not any(key in s.sweep_options for s in specs):
             specs[0].check_options({key: options[key]}, sweep=True)
+    backend = resolve(backend, options.pop("compile", None), where="sweep")
     sigma: dict[str, np.ndarray] = {}
     warnings: list[str] = list(problem.warnings)
     seconds: dict[str, float] = {}
@@ -246,6 +258,8 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     for k, spec in enumerate(specs):
         start = _time.perf_counter()
         opts = {key: v for key, v in options.items() if key in spec.sweep_options}
+        if "backend" in spec.sweep_options:
+            opts["backend"] = backend
         if progress and "progress" in spec.sweep_options:
             opts["progress"] = lambda done, _n, k=k: progress(k * len(spin_rates) + done, total)
         res = spec.sweep(problem, spin_rates, **opts)

@@ -9,15 +9,16 @@ name, and a bare number is refused (``0.1`` could be degrees or radians) unless 
 from __future__ import annotations
 
 import math
+import os
 import re
 import reprlib
 import sys
 import unicodedata
 from dataclasses import dataclass
-
 from functools import lru_cache
+from pathlib import Path
 
-from .cache import cache_dir
+from .cache import CacheWarning, prepare_directory, untrusted_directory, untrusted_file
 from .errors import ProblemError
 
 # Conversion factors for code that formats or builds SI values by hand.
@@ -25,23 +26,69 @@ RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
 DEG = math.pi / 180.0  # [rad per deg]
 
 
-
 @lru_cache(maxsize=1)
 def registry():
     """The pint unit registry, built on first use (importing pint and parsing its definitions
     costs a few tenths of a second, which ``spinopt --help`` and a cached run need not pay); its
-    parsed definitions are cached on disk beside the compiled libraries."""
+    parsed definitions are cached on disk beside the compiled libraries (0.02 s to read back
+    against 0.2-0.4 s to parse), where they are read only when nobody else could have written
+    them: pint's cache is pickles, and unpickling runs code (``spinopt.cache``)."""
     import pint
 
+    from .backend import Backend
+
+    folder = _pint_folder(Backend().cache_dir)
     try:
-        ureg = pint.UnitRegistry(cache_folder=str(cache_dir() / "pint"))
+        ureg = pint.UnitRegistry(cache_folder=str(folder)) if folder else pint.UnitRegistry()
     except Exception:  # an unwritable or damaged cache: parse the definitions again
         ureg = pint.UnitRegistry()
+    if folder:
+        _keep_private(folder)
     for definition in ("lbm = pound", "rev = revolution", "rpm = revolution / minute"):
         name = definition.split("=")[0].strip()
         if name not in ureg:
             ureg.define(definition)
     return ureg
+
+
+def _pint_folder(cache_dir: Path) -> Path | None:
+    """The folder for pint's cache, or None (parse the definitions) when there is none to use or
+    it is not to be trusted; the latter says so once (a ``CacheWarning``)."""
+    unusable, untrusted = prepare_directory(cache_dir)
+    folder = cache_dir / "pint"
+    why = untrusted
+    if not unusable and not untrusted:
+        try:
+            folder.mkdir(mode=0o700, exist_ok=True)
+            why = untrusted_directory(folder)
+            for path in sorted(folder.iterdir()):
+                if not why and untrusted_file(path):
+                    why = f"{path.name} in it {untrusted_file(path)}"
+        except OSError:
+            return None
+    elif unusable:
+        return None
+    if why:
+        import warnings
+
+        warnings.warn(f"not reading pint's cached unit definitions in {folder}: {why}, so another "
+                      "user could have planted a pickle there, which runs code when read; parsing "
+                      "the definitions instead; chmod go-w the folder and its files if they are "
+                      "yours, or set SPINOPT_CACHE to a private directory", CacheWarning, stacklevel=3)
+        return None
+    return folder
+
+
+def _keep_private(folder: Path) -> None:
+    """pint writes its files with the umask's mode: make them writable by the user alone, so the
+    next run trusts them (a umask of 002 would make them group-writable)."""
+    try:
+        for path in folder.iterdir():
+            st = path.lstat()
+            if path.is_file() and not path.is_symlink() and st.st_mode & 0o022:
+                os.chmod(path, st.st_mode & ~0o022)
+    except OSError:
+        pass
 
 
 def Q_(*args):

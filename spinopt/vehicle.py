@@ -12,10 +12,10 @@ body y-z plane from +y toward +z, ``e(phi) = (0, cos phi, sin phi)``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
-from functools import cached_property
-
+import hashlib
 import math
+from dataclasses import dataclass, field, replace
+from functools import cached_property, lru_cache
 
 import casadi as ca
 import numpy as np
@@ -157,27 +157,28 @@ class Profile:
 # and with np.interp in NumPy, instead of summed hinge by hinge: a motor file's impulse-following
 # table of 161 rows made the 6-DOF's generated code take a minute to compile as hinges.
 HINGE_LIMIT = 8
-_LOOKUPS: dict = {}
 
 
+# Keyed by content and bounded: one interpolant per distinct table, so the expressions of one
+# vehicle share it (and its generated C holds it once); named by the table's hash, so the names
+# do not depend on what the process built before. CasADi Functions are immutable.
+@lru_cache(maxsize=256)
 def _lookup(times: tuple, values: tuple) -> ca.Function:
-    """CasADi's linear interpolant through a table, one per distinct table (kept for reuse)."""
-    key = (times, values)
-    if key not in _LOOKUPS:
-        _LOOKUPS[key] = ca.interpolant(f"spinopt_table_{len(_LOOKUPS)}", "linear", [list(times)],
-                                       list(values))
-    return _LOOKUPS[key]
+    """CasADi's linear interpolant through a table."""
+    return ca.interpolant(f"spinopt_table_{_table_id(times, values)}", "linear", [list(times)], list(values))
 
 
+@lru_cache(maxsize=256)
 def _rate_lookup(times: tuple, values: tuple) -> ca.Function:
     """The interpolant's slope as a function of a plain symbol, so it can be called on any
     expression of time (``ca.jacobian`` needs a symbol to differentiate by)."""
-    key = ("rate", times, values)
-    if key not in _LOOKUPS:
-        tau = ca.SX.sym("t")
-        _LOOKUPS[key] = ca.Function(f"spinopt_table_rate_{len(_LOOKUPS)}", [tau],
-                                    [ca.jacobian(_lookup(times, values)(tau), tau)])
-    return _LOOKUPS[key]
+    tau = ca.SX.sym("t")
+    return ca.Function(f"spinopt_table_rate_{_table_id(times, values)}", [tau],
+                       [ca.jacobian(_lookup(times, values)(tau), tau)])
+
+
+def _table_id(times: tuple, values: tuple) -> str:
+    return hashlib.sha256(repr((times, values)).encode()).hexdigest()[:16]
 
 
 def _as_float(x):

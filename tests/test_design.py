@@ -15,6 +15,7 @@ import pytest
 import yaml
 from scipy.optimize import brentq
 
+from spinopt.backend import Backend
 from spinopt import load_problem, problem_from_dict
 from spinopt.cli import main
 from spinopt.design import Design, gain_model, scan_grid, solve, tabulated_gain_model
@@ -390,10 +391,11 @@ def test_results_do_not_depend_on_the_unit_system(problems_dir, name):
     data = yaml.safe_load(path.read_text())
     us = to_us(data)
     assert us != data
-    # compile=False: the US-unit vehicle differs in the last bits, so its compiled gain function
-    # would be a new library (~15 s to build once); the virtual machine gives the same numbers.
-    a = solve(load_problem(path), verify=False, compile=False)
-    b = solve(problem_from_dict(us, f"{name}_us.yaml"), verify=False, compile=False)
+    # The virtual machine: the US-unit vehicle differs in the last bits, so its compiled gain
+    # function would be a new library (seconds to build once); the virtual machine gives the same
+    # numbers.
+    a = solve(load_problem(path), verify=False, backend=Backend(compile="vm"))
+    b = solve(problem_from_dict(us, f"{name}_us.yaml"), verify=False, backend=Backend(compile="vm"))
     assert b.spin_rate == pytest.approx(a.spin_rate, rel=1e-9)
     for n in DISTURBANCE_NAMES:
         assert b.budget[n] == pytest.approx(a.budget[n], rel=1e-9, abs=1e-15)
@@ -472,7 +474,7 @@ def test_azimuth_search_finds_the_grid_maximum(min_spin, gravity):
     from spinopt.design.verify import SixDofCheck
 
     prob = replace(min_spin, gravity=gravity)
-    check = SixDofCheck(prob, compile=True)
+    check = SixDofCheck(prob, Backend())
     spin = 20 * RPM
     x = np.array([getattr(prob.disturbances, n).value for n in DISTURBANCE_NAMES])
     ys, _ = check.alone(spin, x)

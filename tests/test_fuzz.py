@@ -41,6 +41,7 @@ import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
+from spinopt.backend import Backend
 from spinopt.errors import ProblemError, SpinoptError
 from spinopt.motors import MAX_ENG_BYTES, read_eng
 from spinopt.problem import Problem, load_problem
@@ -551,7 +552,7 @@ def check_runs(problem: Problem) -> None:
         refused = int(steps_for_burn(problem.vehicle, params, method=SIXDOF_METHOD)[0]) > MAX_STEPS
         if steps <= FUZZ_SIXDOF_STEPS or refused:  # run it, or see it refused at once
             start = time.perf_counter()
-            run = _run("sixdof", lambda: simulate(problem, p0, compile=False))
+            run = _run("sixdof", lambda: simulate(problem, p0, backend=Backend(compile="vm")))
             if refused:
                 assert run is None and time.perf_counter() - start < 1.0
             elif run is not None and not run.success:
@@ -562,7 +563,7 @@ def check_runs(problem: Problem) -> None:
         design = dataclasses.replace(problem.design, verify=False)
         # the virtual machine, as for the 6-DOF above: a background compile per fuzzed vehicle
         # would only load the machine
-        result = _run("design", lambda: solve(dataclasses.replace(problem, design=design), compile=False))
+        result = _run("design", lambda: solve(dataclasses.replace(problem, design=design), backend=Backend(compile="vm")))
         if result is not None:
             event(f"design: {'solved' if result.success else 'not solved'}")
 

@@ -28,7 +28,7 @@ def test_lane_code_equals_casadi_sample_by_sample(lanes):
     compiler may fuse multiply-adds)."""
     f = _every_operation()
     name = f"test_every_op_lanes{lanes}"
-    library, warning = compile_source(lanes_source(f, lanes, name), name,
+    library, warning = compile_source(lanes_source(f, lanes, name), name, [name],
                                       flags=DEFAULT_FLAGS + (simd_lanes()[1] if lanes > 2 else ()))
     assert warning is None
     g = ca.external(name, str(library))

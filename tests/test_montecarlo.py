@@ -16,6 +16,7 @@ import pytest
 import yaml
 from matplotlib.figure import Figure
 
+from spinopt.backend import Backend
 import spinopt
 from builders import SCOUT_YAML
 from spinopt._compat import trapezoid
@@ -226,7 +227,7 @@ def test_vehicle_dispersions_match_simulate_on_the_scaled_vehicle(full):
                                 for n in DISTURBANCE_NAMES})
             traj = spinopt.simulate(
                 type(problem)(**{**problem.__dict__, "vehicle": v, "disturbances": d}),
-                float(r["spin_rate"][i]), compile=False)
+                float(r["spin_rate"][i]), backend=Backend(compile="vm"))
             vel = traj.outputs["velocity"][:, -1]
             dv = trapezoid(v.thrust.sample(traj.time) / v.mass.sample(traj.time), traj.time)
             vu = np.array([v.initial_speed + dv, 0.0, 0.0]) + np.array(problem.gravity) * v.burn_time
@@ -252,7 +253,7 @@ def test_scaled_block_matches_a_scaled_vehicle_exactly(full):
         assert steps[i] == _bucket(int(steps_for_burn(v, params[i], method=engine.method)[0]))
     for i in (0, 17, 40):
         v = scaled_vehicle(full.vehicle, scales[i])
-        ref = np.array(sixdof_model(v, (0.0, 0.0, 0.0), False, engine.method).burn(int(steps[i]))(
+        ref = np.array(sixdof_model(v, (0.0, 0.0, 0.0), Backend(compile="vm"), engine.method).burn(int(steps[i]))(
             initial_state(v, ca.DM(params[i])), ca.DM(params[i]))[0]).ravel()
         np.testing.assert_allclose(xf[i], ref, rtol=1e-9, atol=1e-9)
 

@@ -16,6 +16,7 @@ import pytest
 import yaml
 
 from builders import SCOUT_YAML
+from spinopt.backend import Backend
 from spinopt.cli import main
 from spinopt.design import solve
 from spinopt.design.probabilistic import ACTIVE_RTOL, ProbabilisticDesign
@@ -47,7 +48,7 @@ def test_one_fixed_disturbance_gives_the_worst_case_minimum_spin():
     worst = problem_from_dict(dict(STAGE, disturbances={"thrust_misalignment": "0.1 deg"},
                                    design={"find": "min_spin_rate", "pointing_tolerance": "0.5 deg"}),
                               "worst.yaml")
-    w = solve(worst, verify=False, compile=False)
+    w = solve(worst, verify=False, backend=Backend(compile="vm"))
     assert d.spin_rate == pytest.approx(w.spin_rate, rel=SAME_CROSSING_RTOL)
     assert d.sigma["surrogate"] == pytest.approx(0.5 * DEG, rel=1e-8)
 

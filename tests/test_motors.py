@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
+from spinopt.backend import Backend
 from spinopt.cli import main
 from spinopt.errors import ProblemError
 from spinopt.motors import (IMPULSE_TABLE_RTOL, MAX_ENG_BYTES, MAX_ENG_ROWS, MAX_IMPULSE_TABLE_ROWS,
@@ -281,7 +282,7 @@ def test_example_loads_and_simulates():
     v = p.vehicle
     assert v.burn_time == 30.0 and v.mass(0.0) == 304.3 and v.mass(30.0) == pytest.approx(97.5, rel=1e-14)
     assert p.warnings == ()
-    six = simulate(p, model="sixdof", compile=False)
+    six = simulate(p, model="sixdof", backend=Backend(compile="vm"))
     lin = simulate(p, model="linear")
     assert six.success and math.isfinite(six.sigma_final_deg) and 0.1 < six.sigma_final_deg < 1.0
     assert lin.sigma_final_deg == pytest.approx(six.sigma_final_deg, rel=5e-3)
@@ -477,6 +478,6 @@ def test_motor_file_with_mass_flow_damping_runs_the_6dof_and_agrees_with_cvodes(
 
     p = load_problem(PROBLEMS / "scout_motor_file.yaml")
     q = replace(p, vehicle=replace(p.vehicle, jet_damping="mass_flow"))
-    six, truth = simulate(q, compile=False), simulate(q, integrator="cvodes")
+    six, truth = simulate(q, backend=Backend(compile="vm")), simulate(q, integrator="cvodes")
     assert six.sigma_final == pytest.approx(truth.sigma_final, rel=1e-4)
     assert simulate(q, model="linear").sigma_final == pytest.approx(truth.sigma_final, rel=1e-3)

@@ -9,6 +9,7 @@ import pytest
 from scipy.integrate import quad
 
 from builders import DEG, RPM, problem
+from spinopt.backend import Backend
 from spinopt.errors import ProblemError
 from spinopt.models.sixdof import sixdof_model
 from spinopt.problem import problem_from_dict
@@ -130,7 +131,7 @@ def test_batched_burn_carries_the_options(scout):
 
     n = int(steps_for_burn(veh, dist.params(scout.spin_rate), method="dp5_nonrolling")[0])
     recorded = simulate(prob, steps=n).sigma_final
-    batched = sixdof_model(veh, (0.0, 0.0, 0.0), True, "dp5_nonrolling").batch(
+    batched = sixdof_model(veh, (0.0, 0.0, 0.0), Backend(), "dp5_nonrolling").batch(
         [dist.params(scout.spin_rate)], bucket=False).sigma[0]
     assert batched == pytest.approx(recorded, rel=1e-7)
 

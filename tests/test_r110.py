@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from spinopt.backend import Backend
 from spinopt.models import linear, r110
 from spinopt.errors import SpinoptError
 from spinopt.vehicle import DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, Disturbance, Disturbances, Profile, Vehicle
@@ -308,7 +309,7 @@ def test_r110_close_to_sixdof_on_scout():
     alone move sigma by several per cent)."""
     from spinopt.models import sixdof
     veh = scout_vehicle()
-    sim = sixdof.SixDof.build(veh, compile=True)
+    sim = sixdof.SixDof.build(veh, backend=Backend())
     for name in DISTURBANCE_NAMES:
         dist = MIXED_DISTURBANCES.only(name)
         for rpm in (120.0, 240.0):

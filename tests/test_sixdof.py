@@ -14,6 +14,7 @@ import pytest
 from scipy.special import fresnel
 
 from builders import problem, scout_vehicle, spherical_vehicle
+from spinopt.backend import Backend
 from spinopt.simulation import simulate
 from spinopt.models.sixdof import (  # noqa: I001
     sixdof_model,
@@ -64,8 +65,8 @@ def test_torque_free_axisymmetric_body_keeps_invariants():
                   nozzle_distance=Profile.constant(1.0), initial_speed=100.0)
     prob = problem(veh, Disturbances(initial_pitch_rate=Disturbance(q0)), p0 / RPM)
     # RK4 is not symplectic: |H| and energy drift by its truncation error, ~1e-9 at 100 steps a turn.
-    traj = simulate(prob, compile=False, steps_per_revolution=100)
-    p, q, r = (traj.outputs["spin"], *(np.array(sixdof_model(veh, (0, 0, 0), False).record(
+    traj = simulate(prob, backend=Backend(compile="vm"), steps_per_revolution=100)
+    p, q, r = (traj.outputs["spin"], *(np.array(sixdof_model(veh, (0, 0, 0), Backend(compile="vm")).record(
         prob.disturbances.params(p0), traj.info.steps)[1][11:13])))
     h = np.sqrt((ix * p) ** 2 + (it * q) ** 2 + (it * r) ** 2)
     energy = 0.5 * (ix * p**2 + it * (q**2 + r**2))
@@ -87,7 +88,7 @@ def test_non_spinning_body_with_thrust_offset_matches_fresnel_closed_form():
                   roll_inertia=Profile.constant(5.0), transverse_inertia=Profile.constant(it),
                   nozzle_distance=Profile.constant(1.0), initial_speed=v0)
     prob = problem(veh, Disturbances(thrust_offset=Disturbance(d)), 0.0)
-    traj = simulate(prob, compile=False)
+    traj = simulate(prob, backend=Backend(compile="vm"))
     a = d * thrust / (2 * it)
     scale = math.sqrt(math.pi / (2 * a))
     s_f, c_f = fresnel(tb / scale)
@@ -125,7 +126,7 @@ def test_eke_nanjangud_uniform_burn_cylinder_transverse_rate_decay():
     assert exponent == pytest.approx(0.5)
     # spin 0.3 rad/s, transverse 0.2 rad/s
     prob = problem(veh, Disturbances(initial_pitch_rate=Disturbance(0.2)), 0.3 / RPM)
-    traj = simulate(prob, compile=False)
+    traj = simulate(prob, backend=Backend(compile="vm"))
     ratio = veh.mass.sample(traj.time) / m0
     expected = 0.2 * ratio**exponent
     # RK4 truncation grows as m -> 0.01 m0 (c/I ~ 1/m); 1e-5 relative over the whole burn.
@@ -140,7 +141,7 @@ def test_point_exit_damping_makes_the_cylinder_anti_damped():
     this cylinder, c' = mdot (h^2 - k1^2) < 0, and the transverse rate grows."""
     veh, m0, k1sq, h = _cylinder(exit_radius=0.0)
     prob = problem(veh, Disturbances(initial_pitch_rate=Disturbance(0.2)), 0.3 / RPM)
-    traj = simulate(prob, compile=False)
+    traj = simulate(prob, backend=Backend(compile="vm"))
     assert traj.outputs["transverse_rate"][-1] > 0.2
     ratio = veh.mass.sample(traj.time[-1]) / m0
     # c'/I = -mdot (h^2 - k1^2) / (m k1^2) => |omega_t| ~ (m/m0)^((h^2 - k1^2)/k1^2)
@@ -383,7 +384,7 @@ def test_dp5_nonrolling_no_disturbance_and_gravity():
 def test_dp5_nonrolling_virtual_machine_gives_the_compiled_sigma():
     """Independent method (same equations, interpreted): CasADi's virtual machine and the compiled
     block (FMA where the CPU has it) agree to rounding accumulated over the burn."""
-    vm = SixDof.build(SCOUT_VEHICLE, method="dp5_nonrolling", compile=False)
+    vm = SixDof.build(SCOUT_VEHICLE, method="dp5_nonrolling", backend=Backend(compile="vm"))
     params = ALL_DISTURBANCES.params(120 * RPM)
     n = int(steps_for_burn(SCOUT_VEHICLE, params, method="dp5_nonrolling")[0])
     assert vm.sigma_final(params, n) == pytest.approx(dp5(SCOUT_VEHICLE).sigma_final(params, n), rel=1e-11)
@@ -425,11 +426,11 @@ def test_scales_match_a_vehicle_scaled_by_hand(vehicle, method):
     assert n == int(steps_for_burn(by_hand, params, method=method)[0])
     # CasADi's virtual machine: the scales live in the expression graph, compiled or not, and
     # four vehicles compiled would cost more than the burns.
-    sim = SixDof.build(vehicle, method=method, compile=False)
+    sim = SixDof.build(vehicle, method=method, backend=Backend(compile="vm"))
     x0 = initial_state(vehicle, ca.DM(params), ca.DM(SCALES))
     xf, sigma = sim.burn_scaled(n)(x0, params, SCALES)
     x0_hand = initial_state(by_hand, ca.DM(params))
-    xf_hand, sigma_hand = SixDof.build(by_hand, method=method, compile=False).burn(n)(x0_hand, params)
+    xf_hand, sigma_hand = SixDof.build(by_hand, method=method, backend=Backend(compile="vm")).burn(n)(x0_hand, params)
     assert float(sigma) == pytest.approx(float(sigma_hand), rel=1e-9)
     assert np.array(xf).ravel() == pytest.approx(np.array(xf_hand).ravel(), rel=1e-9, abs=1e-9)
 
@@ -488,8 +489,8 @@ def test_long_tables_are_looked_up_with_the_same_result():
     long = problem(replace(SCOUT_VEHICLE, mass=long_mass), dist, 120)
     a, b = simulate(short), simulate(long)
     assert b.sigma_final == pytest.approx(a.sigma_final, rel=1e-10)
-    sa = sixdof_model(short.vehicle, (0.0, 0.0, 0.0), True, "dp5_nonrolling").batch([dist.params(4.0)])
-    sb = sixdof_model(long.vehicle, (0.0, 0.0, 0.0), True, "dp5_nonrolling").batch([dist.params(4.0)])
+    sa = sixdof_model(short.vehicle, (0.0, 0.0, 0.0), Backend(), "dp5_nonrolling").batch([dist.params(4.0)])
+    sb = sixdof_model(long.vehicle, (0.0, 0.0, 0.0), Backend(), "dp5_nonrolling").batch([dist.params(4.0)])
     assert sb.sigma[0] == pytest.approx(sa.sigma[0], rel=1e-10)
 
 
@@ -499,7 +500,7 @@ def test_recording_in_chunks_is_the_same_burn(monkeypatch, scout):
     history is bit for bit the one-call history, with and without thinning (every > 1)."""
     import spinopt.models.sixdof as sixdof
 
-    sim = sixdof.SixDof.build(scout.vehicle, (0.0, 0.0, 0.0), compile=False)
+    sim = sixdof.SixDof.build(scout.vehicle, (0.0, 0.0, 0.0), backend=Backend(compile="vm"))
     params = scout.disturbances.params(scout.spin_rate)
     for every in (1, 4):
         one = sim.record(params, 96, every=every)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import casadi as ca
@@ -56,29 +57,43 @@ def library_path(out: Path, stem: str) -> Path:
 
 
 def compile_and_check(out: Path, entries: dict, items: list[Exportable], real: str, flags: tuple,
-                      say) -> tuple[list[dict], list[Path], str | None]:
+                      say, threads: int = 1) -> tuple[list[dict], list[Path], str | None]:
     """Build each item's C into a library in ``out`` and check it against the in-memory function.
 
-    ``entries`` are the manifest's function entries (their ``files`` get the library name).
-    Returns (check records, libraries written, the error message or None).
+    The libraries are built ``threads`` at a time (``native.build_shared_library``: the
+    compiler's files in a private temporary directory, the library moved into place whole),
+    then checked in order. ``entries`` are the manifest's function entries (their ``files`` get
+    the library name). Returns (check records, libraries written, the error message or None).
     """
     compiler = native.find_compiler()
     if compiler is None:
         return [], [], no_compiler_message(out)
+
+    def build(item):
+        source = out / entries[item.key]["files"]["c"]
+        try:
+            native.build_shared_library(source, library_path(out, item.function.name()), compiler, flags)
+        except SpinoptError as exc:
+            return f"compiling {source.name} failed: {exc}"
+        return None
+
+    todo = [item for item in items if item.codegen]
+    with ThreadPoolExecutor(max_workers=max(1, min(threads, len(todo) or 1))) as pool:
+        built = dict(zip((item.key for item in todo), pool.map(build, todo)))
     rng = np.random.default_rng(CHECK_SEED)
     checks, libraries, error = [], [], None
-    for item in items:
+    for k, item in enumerate(items):
         entry = entries[item.key]
         if not item.codegen:
             checks.append({"function": item.key, "skipped": item.codegen_note})
             say(f"check {item.key}: skipped ({item.codegen_note})")
             continue
-        source = out / entry["files"]["c"]
         library = library_path(out, item.function.name())
-        try:
-            native.build_shared_library(source, library, compiler, flags)
-        except SpinoptError as exc:
-            return checks, libraries, f"compiling {source.name} failed: {exc}"
+        if built[item.key]:  # as if built one by one: nothing after the failure is kept
+            for later in items[k:]:
+                if later.codegen:
+                    library_path(out, later.function.name()).unlink(missing_ok=True)
+            return checks, libraries, built[item.key]
         entry["files"]["library"] = library.name
         libraries.append(library)
         for fn in item.all_functions():

@@ -14,6 +14,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
+from ..backend import Backend
 from ..design.gains import linear_gain_model, scan_grid
 from ..design.nlp import design_function
 from ..models import linear
@@ -252,7 +253,8 @@ def _design_exportable(problem: Problem, prefix: str) -> Exportable:
                            "design.combine to worst_case or rss", argument="functions")
     grid = scan_grid(problem.vehicle, lo, hi)
     # Uncompiled: the exported function must serialize as CasADi expressions, not a local library.
-    gains = linear_gain_model(problem.vehicle, max(hi, linear.DEFAULT_MAX_SPIN_RATE), compile=False)
+    gains = linear_gain_model(problem.vehicle, max(hi, linear.DEFAULT_MAX_SPIN_RATE),
+                              backend=Backend(compile="vm", reason="an exported function is serialized"))
     f = design_function(gains.function, grid, combine, prefix + "design")
     nominal = np.array([getattr(problem.disturbances, n).value for n in DISTURBANCE_NAMES])
     tol = spec.pointing_tolerance if spec is not None else math.radians(0.5)

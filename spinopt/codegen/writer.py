@@ -37,6 +37,7 @@ import casadi as ca
 import numpy as np
 
 from .. import native
+from ..backend import Backend, resolve
 from ..checks import check_choice, check_spin_rate, check_whole_number, output_directory
 from ..errors import SpinoptError
 from ..models.sixdof import DEFAULT_STEPS_PER_REVOLUTION, STATE_NAMES, STATE_UNITS
@@ -99,7 +100,8 @@ def _versions() -> dict:
 def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, compile: bool = False,
            real: str = "double", spin_rate: float | None = None,
            steps_per_revolution: int = DEFAULT_STEPS_PER_REVOLUTION, prefix: str = DEFAULT_PREFIX,
-           flags: Sequence[str] | None = None, log: Callable[[str], None] | None = None) -> ExportResult:
+           flags: Sequence[str] | None = None, log: Callable[[str], None] | None = None,
+           backend: Backend | None = None) -> ExportResult:
     """Write C code, headers, serialized functions, ``manifest.json`` and ``README.md`` to ``out_dir``.
 
     Parameters
@@ -124,6 +126,10 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
         C symbol and file prefix (sanitised to a C identifier).
     log : callable, optional
         Gets progress lines (the command line prints them).
+    backend : Backend, optional
+        ``threads``: the libraries built at once with ``compile=True`` (``spinopt.Backend``;
+        default the usable CPUs). The export's functions themselves never come from the compile
+        cache: they are written and serialized as CasADi expressions.
 
     Returns
     -------
@@ -132,6 +138,7 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
         when compiling or a check failed.
     """
     say = log or (lambda _msg: None)
+    backend = resolve(backend, where="export")
     if not isinstance(problem, Problem):
         problem = load_problem(problem)
     check_choice(real, REAL_CHOICES, "real")
@@ -159,7 +166,8 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
     manifest = _manifest(problem, real, clean_prefix, flags, entries, layout.name)
     result = ExportResult(out, keys, files, manifest, warnings=warnings)
     if compile:
-        checks, libraries, error = compile_and_check(out, manifest["functions"], items, real, flags, say)
+        checks, libraries, error = compile_and_check(out, manifest["functions"], items, real, flags, say,
+                                                     backend.threads)
         result.checks += checks
         result.files += libraries
         if error:

@@ -17,6 +17,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
+from ..backend import Backend, resolve
 from ..checks import check_choice
 from ..errors import ProblemError, SpinoptError
 from ..models.reference import gain_scale
@@ -47,6 +48,12 @@ SCAN_MAX_WORK = 2e7
 # evaluation compiled
 GAIN_FUNCTION_MAX_SEGMENTS = 20_000
 LINEAR_GAIN_FUNCTION = "spinopt_linear_gain_magnitudes"
+# -O0 for the gain function and its Jacobian (two straight-line functions of 8,000 and 20,000
+# statements): gcc builds it in 2 s where -O1 takes 7 s and -O2 14 s (measured on
+# scout_min_spin.yaml), and it runs 2.5 times slower than at -O2, still 5 times faster than the
+# virtual machine. Without -mfma, every optimisation level (and the virtual machine) rounds
+# alike, so the answers do not depend on it (tests/test_cache.py).
+GAIN_FLAGS = ("-O0", "-fPIC", "-shared")
 
 
 @dataclass(frozen=True)
@@ -62,6 +69,7 @@ class GainModel:
     function: ca.Function
     magnitudes: Callable[[np.ndarray], np.ndarray] | None = None
     warning: str | None = None  # e.g. no C compiler: the function runs in CasADi's VM
+    native: str | None = None  # "compiled" or "virtual machine (why)"; None: nothing to compile
 
     def __call__(self, spin_rates) -> np.ndarray:
         """``(n, 4)`` gain magnitudes at ``spin_rates`` [rad/s]."""
@@ -78,7 +86,7 @@ class GainModel:
         func = ca.Function(self.function.name() + "_scaled", [p], [factor * self.function(p)],
                            ["spin_rate"], ["gain_magnitudes"])
         mags = None if self.magnitudes is None else (lambda q: factor * np.asarray(self.magnitudes(q)))
-        return GainModel(self.name, func, mags, self.warning)
+        return GainModel(self.name, func, mags, self.warning, self.native)
 
     def __repr__(self) -> str:
         return (f"GainModel({self.name}: |G_i|(spin_rate) [rad per SI unit] for "
@@ -87,7 +95,7 @@ class GainModel:
 
     def to_dict(self) -> dict:
         return {"name": self.name, "function": self.function.name(),
-                "vectorised": self.magnitudes is not None, "warning": self.warning,
+                "vectorised": self.magnitudes is not None, "warning": self.warning, "native": self.native,
                 "units": "rad of sigma per SI unit of each disturbance (rad, m, rad/s)",
                 "order": list(DISTURBANCE_NAMES)}
 
@@ -100,20 +108,20 @@ def _magnitude_function(name: str, components: Callable) -> ca.Function:
 
 
 def linear_gain_model(vehicle: Vehicle, max_spin_rate: float | None = None, *,
-                      compile: bool | str = True) -> GainModel:
+                      backend: Backend | None = None, compile=None) -> GainModel:
     """Gains of the linear small-angle model (``spinopt.models.linear``).
 
     ``linear.gains_function`` gives the 8 real components in ``linear.GAIN_NAMES`` order, (re, im)
-    per disturbance; ``max_spin_rate`` [rad/s] is the top of the spins it must cover. ``compile``:
-    the magnitude function and its exact Jacobian as native code (``True`` or ``"now"``; cached on
-    disk by ``spinopt.native``, which then skips building the graph), ``"background"`` (this run in
-    CasADi's virtual machine while the library builds for the next), or ``False`` (the virtual
-    machine). Compiled, an IPOPT solve in log(spin) takes about 0.05 s on the Scout-like stage;
-    in the virtual machine about 0.4 s.
+    per disturbance; ``max_spin_rate`` [rad/s] is the top of the spins it must cover.
+    ``backend`` (``spinopt.Backend``): the magnitude function and its exact Jacobian as native
+    code (cached on disk by ``spinopt.native``, which then skips building the graph), built now
+    or in the background (this run in CasADi's virtual machine meanwhile), or the virtual machine.
+    Compiled, an IPOPT solve in log(spin) takes about 0.05 s on the Scout-like stage; in the
+    virtual machine about 0.4 s. ``compile`` is the deprecated form of ``backend``.
     """
     from ..models import linear
 
-    mode = {True: "now", False: "off"}.get(compile, compile)
+    backend = resolve(backend, compile, where="linear_gain_model")
     opts = {} if max_spin_rate is None else {"max_spin_rate": float(max_spin_rate)}
 
     def build():
@@ -129,9 +137,11 @@ def linear_gain_model(vehicle: Vehicle, max_spin_rate: float | None = None, *,
         func = _magnitude_function(LINEAR_GAIN_FUNCTION, components)
         return [func, func.jacobian()]
 
-    funcs, warning, _ = load_or_compile("spinopt_linear_gains", f"{vehicle!r} {opts}", build, mode=mode)
+    names = [LINEAR_GAIN_FUNCTION, "jac_" + LINEAR_GAIN_FUNCTION]
+    funcs, got = load_or_compile("spinopt_linear_gains", f"{vehicle!r} {opts}", names, build, backend,
+                                 flags=GAIN_FLAGS)
     return GainModel("linear", funcs[LINEAR_GAIN_FUNCTION],
-                     lambda p: np.abs(np.asarray(linear.gains(vehicle, p))), warning)
+                     lambda p: np.abs(np.asarray(linear.gains(vehicle, p))), got.warning, got.how)
 
 
 def r110_gain_model(vehicle: Vehicle, **options) -> GainModel:
@@ -169,10 +179,12 @@ def tabulated_gain_model(spin_rates, gains, name: str = "table") -> GainModel:
     return GainModel(name, func)
 
 
+# Keyed by content (vehicles and backends are frozen and hashable) and bounded; a GainModel is
+# frozen and its functions are pure, so sharing one between callers is safe.
 @lru_cache(maxsize=8)
-def _cached_gain_model(vehicle: Vehicle, surrogate: str, top: float | None, compile) -> GainModel:
+def _cached_gain_model(vehicle: Vehicle, surrogate: str, top: float | None, backend: Backend) -> GainModel:
     if surrogate == "linear":
-        return linear_gain_model(vehicle, top, compile=compile)
+        return linear_gain_model(vehicle, top, backend=backend)
     return r110_gain_model(vehicle)
 
 
@@ -219,17 +231,20 @@ def check_scan_work(problem: Problem, surrogate: str) -> None:
             path=problem.path, key=key)
 
 
-def gain_model(problem: Problem, surrogate: str = "linear", *, compile: bool | str = True) -> GainModel:
+def gain_model(problem: Problem, surrogate: str = "linear", *, backend: Backend | None = None,
+               compile=None) -> GainModel:
     """The gain magnitudes of the named surrogate (``SURROGATE_CHOICES``) for ``problem``'s vehicle
-    and spin range, built once per process (vehicles are frozen and hashable).
+    and spin range, built once per process and backend (vehicles are frozen and hashable;
+    ``compile`` is the deprecated form of ``backend``).
 
     With gravity the gains are scaled by ``reference.gain_scale``: sigma is measured from the
     undisturbed velocity, whose speed gravity changes, and the worst case over azimuths lies in
     the direction normal to gravity, where that scale is exact.
     """
+    backend = resolve(backend, compile, where="gain_model")
     check_choice(surrogate, SURROGATE_CHOICES, "surrogate")
     top = gain_top(problem)
-    model = _cached_gain_model(problem.vehicle, surrogate, top if top > 0 else None, compile)
+    model = _cached_gain_model(problem.vehicle, surrogate, top if top > 0 else None, backend)
     return model.scaled(gain_scale(problem.vehicle, problem.gravity))
 
 

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..backend import Backend, resolve
 from ..errors import SpinoptError
 from ..models import linear, validity
 from ..models.reference import has_gravity, surrogate_sigma
@@ -189,12 +190,12 @@ def _rms(problem: Problem, dispersions) -> dict[str, float]:
 
 
 class _ProbabilisticRun:
-    def __init__(self, problem: Problem, samples: int | None, seed: int | None, compile: str):
+    def __init__(self, problem: Problem, samples: int | None, seed: int | None, backend: Backend):
         self.problem, self.spec = problem, problem.design
         mc = problem.monte_carlo
         self.n = int(samples if samples is not None else (mc.samples if mc is not None else DEFAULT_DESIGN_SAMPLES))
         self.seed = int(seed if seed is not None else (mc.seed if mc is not None else 0))
-        self.compile = compile
+        self.backend = backend
         self.start = _time.perf_counter()
         lo, hi = self.spec.spin_rate_range
         spin_range = (lo, hi) if self.spec.find == "min_spin_rate" else (problem.spin_rate, problem.spin_rate)
@@ -216,6 +217,7 @@ class _ProbabilisticRun:
         self.burns = 0
         self.warnings = list(problem.warnings)
         self.cache: dict = {}
+        self.native: dict[str, str] = {}  # what the verifying Monte Carlo's 6-DOF ran on
 
     # -- the surrogate solves ---------------------------------------------------------------
 
@@ -284,9 +286,11 @@ class _ProbabilisticRun:
         result = monte_carlo(prob, samples=self.n, seed=self.seed, model="sixdof",
                              percentile=100.0 * self.spec.probability, confidence=self.spec.confidence,
                              spin_rate=spin, tolerance=self.tol, sensitivity=False,
-                             control_variate=False, compile=self.compile)
+                             control_variate=False, backend=self.backend)
         self.t_six += _time.perf_counter() - t0
         self.burns += result.n_ok + result.n_failed
+        if result.info.native:
+            self.native = {"sixdof": result.info.native}
         return result
 
     def scaled_problem(self, k: float) -> Problem:
@@ -383,7 +387,7 @@ class _ProbabilisticRun:
             confidence=self.spec.confidence, samples=self.n, seed=self.seed, **fields)
 
     def stats(self) -> SolverStats:
-        return SolverStats(0, len(self.history), 0, "", self.burns, len(self.grid))
+        return SolverStats(0, len(self.history), 0, "", self.burns, len(self.grid), dict(self.native))
 
     def timings(self) -> DesignTimings:
         return DesignTimings(self.t_sur, self.setup_seconds, self.t_six, 0.0, _time.perf_counter() - self.start)
@@ -471,7 +475,7 @@ class _ProbabilisticRun:
 
 def solve_probabilistic(problem: Problem, *, verify: bool = True, samples: int | None = None,
                         seed: int | None = None, max_corrections: int = MAX_CORRECTIONS,
-                        compile: str = "now") -> ProbabilisticDesign:
+                        backend: Backend | None = None, compile=None) -> ProbabilisticDesign:
     """Solve ``problem.design`` with ``combine: probability`` (module notes).
 
     Parameters
@@ -485,6 +489,9 @@ def solve_probabilistic(problem: Problem, *, verify: bool = True, samples: int |
         ``monte_carlo.seed``).
     max_corrections : int
         Correction rounds before the design is reported as not verified.
+    backend : Backend, optional
+        How the verifying Monte Carlo's 6-DOF runs (``spinopt.Backend``; ``compile`` is its
+        deprecated form).
 
     Returns
     -------
@@ -497,7 +504,7 @@ def solve_probabilistic(problem: Problem, *, verify: bool = True, samples: int |
         raise SpinoptError("needs a design block with combine: probability", argument="design")
     if problem.dispersions is None:
         raise SpinoptError("combine: probability needs a dispersions section", argument="dispersions")
-    run = _ProbabilisticRun(problem, samples, seed, compile)
+    run = _ProbabilisticRun(problem, samples, seed, resolve(backend, compile, where="solve_probabilistic"))
     return run.run(verify, max_corrections)
 
 

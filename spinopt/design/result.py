@@ -25,6 +25,8 @@ class SolverStats:
     ipopt_status: str = ""  # IPOPT's return status of the last solve
     sixdof_burns: int = 0  # 6-DOF burns of the verification
     scan_points: int = 0  # spins of the ripple-resolving scan grid
+    # what ran: "compiled" or "virtual machine (why)" for the gain function and the 6-DOF check
+    native: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

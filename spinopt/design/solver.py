@@ -15,6 +15,7 @@ from functools import partial
 
 import numpy as np
 
+from ..backend import Backend, resolve
 from ..checks import check_whole_number
 from ..errors import SpinoptError
 from ..models.linear import combine, peak_tilt_bound
@@ -49,12 +50,12 @@ class _DesignRun:
     """The state of one ``solve``: the gain model, the scan, the corrections and the timings."""
 
     def __init__(self, problem: Problem, model: GainModel, verify: bool, scan_points, azimuth_search,
-                 setup_seconds: float):
+                 setup_seconds: float, backend: Backend):
         self.problem, self.spec, self.model = problem, problem.design, model
         self.setup = DesignSetup.from_problem(problem)
         self.grid = scan_grid(problem.vehicle, *self.spec.spin_rate_range, scan_points)
         self.grid_mags = np.full((len(self.grid), N_DIST), np.nan)  # |G_i| on the grid, on demand
-        self.check = SixDofCheck(problem) if verify else None
+        self.check = SixDofCheck(problem, backend) if verify else None
         self.azimuth_search = azimuth_search
         self.corr = np.ones(N_DIST)
         self.target = self.setup.tol
@@ -82,15 +83,20 @@ class _DesignRun:
         return point
 
     def design(self, success: bool, message: str, **fields) -> Design:
+        if self.check is not None:
+            self.warnings += [w for w in self.check.sim.warnings if w not in self.warnings]
         return Design(success=success, message=message, find=self.spec.find, combine=self.spec.combine,
                       surrogate=self.model.name, pointing_tolerance=self.setup.tol,
                       warnings=self.warnings, problem=self.problem, history=self.history,
                       corrections=_by_name(self.corr), **fields)
 
     def stats(self, point: SurrogatePoint | None, solves: int) -> SolverStats:
+        native = {"gain_function": self.model.native} if self.model.native else {}
+        if self.check is not None:
+            native["sixdof"] = self.check.sim.native
         return SolverStats(self.nlp_iters, solves,
                            point.nlp.iterations if point else 0, point.nlp.status if point else "",
-                           self.check.burns if self.check else 0, len(self.grid))
+                           self.check.burns if self.check else 0, len(self.grid), native)
 
     def timings(self, report_seconds: float = 0.0) -> DesignTimings:
         return DesignTimings(self.t_sur, self.setup_seconds, self.t_six, report_seconds,
@@ -192,7 +198,7 @@ class _DesignRun:
 def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None = None,
           gains: GainModel | None = None, scan_points: int | None = None,
           azimuth_search: bool = True, max_corrections: int = MAX_CORRECTIONS,
-          compile: bool | str = "background") -> Design:
+          backend: Backend | None = None, compile=None) -> Design:
     """Solve ``problem.design`` on the surrogate, then verify and correct it on the 6-DOF.
 
     Parameters
@@ -209,11 +215,12 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
         Also search the relative azimuths on the full 6-DOF (worst case only).
     max_corrections : int
         Correction rounds before the design is reported as not verified.
-    compile : bool or str
-        The surrogate's gain function (and its Jacobian) as native code: ``"background"`` (the
-        default: loaded from the disk cache, or, on the first run, compiled in the background for
-        the next while this one runs CasADi's virtual machine, about 0.5 s slower), ``True`` (compile
-        now, about 10 s once) or ``False`` (the virtual machine); the answer is the same.
+    backend : Backend, optional
+        How the gain function (and its Jacobian) and the 6-DOF check run (``spinopt.Backend``;
+        default ``Backend()``: loaded from the compile cache, or compiled first, a few seconds
+        once; with ``background=True``, as the command line does, the first run uses CasADi's
+        virtual machine while the native code builds for the next). The answer is the same to
+        rounding. ``compile`` (``True``, ``False``, ``"background"``) is its deprecated form.
 
     Returns
     -------
@@ -229,13 +236,14 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
                            "min_spin_rate, pointing_tolerance: 0.5 deg} (problems/README.md)",
                            path=problem.path or "problem", argument="design")
     verify = spec.verify if verify is None else bool(verify)
+    backend = resolve(backend, compile, where="solve")
     if spec.combine == "probability":  # a percentile over the dispersions: design.probabilistic
         from .probabilistic import solve_probabilistic
 
         if (surrogate or spec.surrogate) != "linear" or gains is not None:
             raise SpinoptError("combine: probability solves on the linear surrogate's per-sample "
                                "gains; remove surrogate: r110 (and gains)", argument="surrogate")
-        return solve_probabilistic(problem, verify=verify, max_corrections=max_corrections)
+        return solve_probabilistic(problem, verify=verify, max_corrections=max_corrections, backend=backend)
     if scan_points is not None:
         check_whole_number(scan_points, "scan_points", 3)
     max_corrections = check_whole_number(max_corrections, "max_corrections", 0)
@@ -243,8 +251,9 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
     if gains is None and scan_points is None:
         check_scan_work(problem, surrogate or spec.surrogate)
     model = gains if gains is not None else gain_model(problem, surrogate or spec.surrogate,
-                                                         compile=compile)
-    run = _DesignRun(problem, model, verify, scan_points, azimuth_search, _time.perf_counter() - t0)
+                                                         backend=backend)
+    run = _DesignRun(problem, model, verify, scan_points, azimuth_search, _time.perf_counter() - t0,
+                     backend)
     point, verified, converged = None, None, not verify
     for it in range(max_corrections + 1):
         point = run.surrogate_solve(it)

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from ..backend import Backend, resolve
 from ..models.sixdof import reference_velocity, sixdof_model
 from ..options import SIXDOF_METHOD
 from ..problem import Problem
@@ -26,21 +27,23 @@ SEARCH_MAX_ITERATIONS = 200
 class SixDofCheck:
     """Single-disturbance burns and azimuth searches on the compiled 6-DOF (batched).
 
-    ``compile`` as for ``SixDof.build``: the default ``"background"`` runs CasADi's virtual machine
-    while a cold cache compiles for the next run (a design checks about a hundred burns, a tenth of
-    a second either way).
+    ``backend`` (``spinopt.Backend``) as for ``SixDof.build``: with ``background=True`` (the
+    command line) a cold cache runs CasADi's virtual machine while the native code builds for the
+    next run (a design checks about a hundred burns, a few tenths of a second either way).
+    ``compile`` is its deprecated form.
     """
 
-    def __init__(self, problem: Problem, compile: bool | str = "background"):
+    def __init__(self, problem: Problem, backend: Backend | None = None, *, compile=None):
         self.problem = problem
-        self.sim = sixdof_model(problem.vehicle, tuple(problem.gravity), compile, SIXDOF_METHOD)
+        self.backend = resolve(backend, compile, where="SixDofCheck")
+        self.sim = sixdof_model(problem.vehicle, tuple(problem.gravity), self.backend, SIXDOF_METHOD)
         self.reference = reference_velocity(problem.vehicle, problem.gravity)
         self.burns = 0
 
     def _burn(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Deviation of the burnout velocity from the undisturbed one, (vy + i vz) / |v_u| [rad]
         to first order, and sigma [rad], for parameter rows (n, 9)."""
-        out = self.sim.batch(rows, bucket=False)  # each at its own count, as simulate runs it
+        out = self.sim.batch(rows, bucket=False, threads=self.backend.threads)  # each at its own count
         self.burns += len(rows)
         ref = np.array(self.reference).ravel()
         dv = out.xf[:, 3:6] - ref

@@ -62,8 +62,11 @@ class Model:
 
 
 MODELS: dict[str, Model] = {
-    "sixdof": Model("sixdof", "6-DOF (truth)", ("integrator", "method", "steps_per_revolution", "steps", "compile"),
-                    ("method", "steps_per_revolution", "compile", "threads", "progress"),
+    # backend: how native code runs (spinopt.Backend, given to simulate and sweep); compile: its
+    # deprecated form
+    "sixdof": Model("sixdof", "6-DOF (truth)",
+                    ("integrator", "method", "steps_per_revolution", "steps", "backend", "compile"),
+                    ("method", "steps_per_revolution", "backend", "compile", "threads", "progress"),
                     _runner("sixdof_runs", "simulate_sixdof"), _runner("sixdof_runs", "sweep_sixdof"),
                     small_angle=False),
     "linear": Model("linear", "linear small-angle", ("n_points", "segments"), ("segments",),

@@ -38,6 +38,7 @@ class RunInfo:
     method: str | None = None  # sixdof rk: the fixed-step method (options.SIXDOF_METHODS)
     steps: int | None = None  # sixdof: fixed-step count (rk), output intervals (cvodes)
     compiled: bool | None = None  # sixdof rk: native code (True) or CasADi's virtual machine
+    native: str | None = None  # sixdof rk: "compiled" or "virtual machine (why)" (spinopt.native)
     segments: int | None = None  # linear: segments of the closed-form scheme
     gains: np.ndarray | None = None  # linear: per-disturbance complex gains (4,) [rad per SI unit]
     fit: Any = None  # r110: the R110Fit (fitted constants and the options that made them)
@@ -45,7 +46,7 @@ class RunInfo:
     def to_dict(self) -> dict:
         """Plain data: numbers and strings; the R-110 constants flattened (``R110Fit.as_dict``)."""
         out: dict = {"seconds": self.seconds}
-        for key in ("integrator", "method", "steps", "compiled", "segments"):
+        for key in ("integrator", "method", "steps", "compiled", "native", "segments"):
             value = getattr(self, key)
             if value is not None:
                 out[key] = value

@@ -48,15 +48,16 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from ..backend import Backend, resolve
 from ..errors import SpinoptError
-from ..native import DEFAULT_FLAGS, compile_source, library_for, load_or_compile, simd_flags, simd_lanes
+from ..native import DEFAULT_FLAGS, entry_for, load_or_compile, obtain, simd_flags, simd_lanes
 from ..options import (  # noqa: F401  (re-exported: the 6-DOF's option sets)
     DEFAULT_STEPS_PER_REVOLUTION, INTEGRATORS, SIXDOF_METHOD, SIXDOF_METHODS, STEPS_PER_REVOLUTION,
     TRANSVERSE_STEP_FACTOR,
 )
 from . import runge_kutta as rk
 from .lanes import deinterleave, interleave, lanes_source
-from .reference import angle_between, speed_gain
+from .reference import speed_gain
 from .sixdof_equations import (  # noqa: F401  (the scale tables are part of this module's interface)
     N_SCALES, NOMINAL_SCALES, SCALE_INDEX, SCALE_NAMES, VehicleModel, body_axes_rhs, cmul,
     nonrolling_rhs, reciprocal,
@@ -415,15 +416,17 @@ class Batch:
     seconds: float
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class SixDof:
     """The 6-DOF of one vehicle: the compiled blocks, and burn functions built from them.
 
-    Build once per vehicle, gravity and method (``SixDof.build``); compiling happens there, and
-    for batches once more on the first ``batch`` call (the block for several samples side by side).
-    ``burn(n_steps)`` is a CasADi Function ``(x0, params) -> (xf, sigma_final)`` with the scales
-    at 1, ``burn_scaled(n_steps)`` takes ``scales`` too, and ``batch`` runs many samples; they hold
-    no global state, so ``burn(n).map(k, "thread", 2)`` runs a batch.
+    Build once per vehicle, gravity, method and backend (``SixDof.build``): the compiled block and
+    step come from the cache or are built there, with the block for several samples side by side
+    (``lanes``) built from the same graph beside them. ``burn(n_steps)`` is a CasADi Function
+    ``(x0, params) -> (xf, sigma_final)`` with the scales at 1, ``burn_scaled(n_steps)`` takes
+    ``scales`` too, and ``batch`` runs many samples; they hold no global state, so
+    ``burn(n).map(k, "thread", threads)`` runs a batch. Frozen: what it computes is fixed when
+    it is built; ``_burns`` only memoises functions derived from its fields.
     """
 
     vehicle: Vehicle
@@ -438,42 +441,52 @@ class SixDof:
     block_steps: int = METHOD_BLOCK_STEPS[DEFAULT_METHOD]
     block_sx: ca.Function | None = None  # the block before compilation, for the lane code
     key: str = ""  # what the compiled code depends on (native.load_or_compile)
+    backend: Backend = field(default_factory=Backend)
+    native: str = ""  # what runs: "compiled" or "virtual machine (why)" (native.Native.how)
     _burns: dict = field(default_factory=dict, repr=False)
 
     def right_hand_side(self) -> ca.Function:
         """``xdot = f(t, x, params)`` of this vehicle (``rhs_function``), built on first use."""
-        if self.rhs is None:
-            self.rhs = rhs_function(self.vehicle, self.gravity)
-        return self.rhs
+        if "rhs" not in self._burns:
+            self._burns["rhs"] = self.rhs or rhs_function(self.vehicle, self.gravity)
+        return self._burns["rhs"]
+
+    @property
+    def warnings(self) -> list[str]:
+        """What the user should know about how this model runs (the build's, then the lanes')."""
+        return [w for w in (self.warning, *self._burns.get("notes", ())) if w]
 
     @classmethod
-    def build(cls, vehicle: Vehicle, gravity=(0.0, 0.0, 0.0), *, compile: bool | str = True,
-              method: str = DEFAULT_METHOD, flags: tuple[str, ...] | None = None) -> "SixDof":
+    def build(cls, vehicle: Vehicle, gravity=(0.0, 0.0, 0.0), *, method: str = DEFAULT_METHOD,
+              flags: tuple[str, ...] | None = None, backend: Backend | None = None,
+              compile=None) -> "SixDof":
         """The 6-DOF of ``vehicle`` under ``gravity`` [m/s^2] with ``method`` (``METHODS``).
 
-        ``compile``: ``True``/``"now"`` (native code, from the disk cache or compiled now, about a
-        second), ``"background"`` (this run in CasADi's virtual machine while the library builds
-        for the next) or ``False`` (the virtual machine). ``flags``: C compiler flags (default
-        ``-O2`` plus FMA/AVX2 where this CPU has them). A cached library is loaded without
-        building the symbolic graph.
+        ``backend`` (``spinopt.Backend``, default ``Backend()``): native code from the disk cache
+        or built now (about a second; a cached library is loaded without building the symbolic
+        graph), built in the background while this model runs CasADi's virtual machine, or the
+        virtual machine. ``flags``: C compiler flags (default ``-O2`` plus FMA/AVX2 where this CPU
+        has them). ``compile`` is the deprecated form of ``backend``.
         """
+        backend = resolve(backend, compile, where="SixDof.build")
         check_method(method)
         gravity = tuple(float(g) for g in gravity)
         bs = METHOD_BLOCK_STEPS[method]
         names = (f"spinopt_{method}_block", f"spinopt_{method}_step")
-        mode = {True: "now", False: "off"}.get(compile, compile)
         flags = DEFAULT_FLAGS + simd_flags() if flags is None else tuple(flags)
         key = _model_key(vehicle, gravity, method)
         start = time.perf_counter()
+        graph = {}
 
         def build():
-            return [block_function(vehicle, gravity, bs, method=method, name=names[0]),
-                    block_function(vehicle, gravity, 1, method=method, name=names[1])]
+            graph["block"] = block_function(vehicle, gravity, bs, method=method, name=names[0])
+            if backend.compile == "compile":  # the lane code from the same graph, built beside it
+                _obtain_lanes(key, method, lambda: graph["block"], backend, wait=False)
+            return [graph["block"], block_function(vehicle, gravity, 1, method=method, name=names[1])]
 
-        funcs, warning, compiled = load_or_compile(f"spinopt_sixdof_{method}", key, build,
-                                                   flags=flags, mode=mode)
-        return cls(vehicle, gravity, None, funcs[names[0]], funcs[names[1]], compiled, warning,
-                   time.perf_counter() - start, method, bs, None, key)
+        funcs, got = load_or_compile(f"spinopt_sixdof_{method}", key, names, build, backend, flags=flags)
+        return cls(vehicle, gravity, None, funcs[names[0]], funcs[names[1]], got.compiled, got.warning,
+                   time.perf_counter() - start, method, bs, graph.get("block"), key, backend, got.how)
 
     def _integrate(self, n_steps: int, x0, params, scales):
         if n_steps % BLOCK_STEPS:
@@ -525,26 +538,22 @@ class SixDof:
     def lanes(self) -> int:
         """Samples one call of ``lane_burn`` takes side by side (1: no lane code, scalar batches).
 
-        The lane block is compiled on the first call (about a second, then cached on disk).
+        The lane block is usually built with the block (``build``); otherwise on the first call
+        here, through the same cache (in the background, this model staying scalar meanwhile, when
+        the backend says so).
         """
         if "lanes" not in self._burns:
             self._burns["lanes"] = (1, None)
             if self.compiled:
-                lanes, flags = simd_lanes()
-                name = f"spinopt_{self.method}_lanes{lanes}"
-                library = library_for(name, self.key, DEFAULT_FLAGS + flags)
-                if not library.exists():
-                    block_sx = self.block_sx or block_function(
-                        self.vehicle, self.gravity, self.block_steps, method=self.method)
-                    try:
-                        source = lanes_source(block_sx, lanes, name)
-                    except ValueError:  # an operation without a lane form: stay scalar
-                        source = None
-                    built = compile_source(source, library.stem, flags=DEFAULT_FLAGS + flags,
-                                           library=library)[0] if source else None
-                    library = built or library
-                if library.exists():
-                    self._burns["lanes"] = (lanes, ca.external(name, str(library)))
+                def block():
+                    return self.block_sx or block_function(self.vehicle, self.gravity,
+                                                           self.block_steps, method=self.method)
+
+                lanes, name, got = _obtain_lanes(self.key, self.method, block, self.backend)
+                if got.warning:
+                    self._burns.setdefault("notes", []).append(got.warning)
+                if got.compiled:
+                    self._burns["lanes"] = (lanes, ca.external(name, str(got.library)))
         return self._burns["lanes"][0]
 
     def lane_burn(self, n_steps: int) -> ca.Function:
@@ -578,18 +587,21 @@ class SixDof:
         return steps_for_burn(self.vehicle, params, scales, method=self.method,
                               steps_per_revolution=steps_per_revolution)
 
-    def batch(self, params, scales=None, *, threads: int = 2, steps_per_revolution: int | None = None,
-              n_steps: int | None = None, lanes: bool = True, bucket: bool = True) -> Batch:
+    def batch(self, params, scales=None, *, threads: int | None = None,
+              steps_per_revolution: int | None = None, n_steps: int | None = None,
+              lanes: bool = True, bucket: bool = True) -> Batch:
         """Burn every row of ``params`` (n, 9) with the matching row of ``scales`` (n, 7).
 
         Each sample gets ``steps_for_burn`` steps rounded up to one of a few counts (at most 1/16
         more); each count is one ``Function.map(k, "thread", threads)`` call per ``BATCH_CHUNK``
+        (``threads`` default: the backend's)
         samples, over ``lane_burn`` (``lanes()`` samples side by side; a short last group is padded
         by repeating a sample) or, with ``lanes=False`` or without lane code, ``sample_burn``.
         ``n_steps`` forces one count for all; ``bucket=False`` runs each sample at exactly its own
         count (as ``simulate`` would), in as many calls as there are distinct counts.
         """
         start = time.perf_counter()
+        threads = self.backend.threads if threads is None else int(threads)
         p = _as_rows(params, N_PARAMS, "params")
         s = _as_rows(NOMINAL_SCALES if scales is None else scales, N_SCALES, "scales")
         if len(s) == 1:
@@ -619,8 +631,9 @@ class SixDof:
         # as much as the burns themselves (measured: 23 ms against 11 ms for 128 burns).
         key = ("map", n_steps, count, threads, width)
         if key not in self._burns:
-            if len(self._burns) > 256:  # many group sizes seen: start again rather than grow
-                self._burns = {k: v for k, v in self._burns.items() if k[0] != "map"}
+            if len(self._burns) > 256:  # many sizes seen: start again rather than grow
+                for k in [k for k in self._burns if isinstance(k, tuple)]:
+                    del self._burns[k]
             burn = self.lane_burn(n_steps) if width > 1 else self.sample_burn(n_steps)
             self._burns[key] = burn.map(count, "thread", threads)
         return self._burns[key]
@@ -687,52 +700,34 @@ def cvodes_integrator(vehicle: Vehicle, gravity, grid: np.ndarray, *, rtol: floa
     return ca.integrator("spinopt_cvodes", "cvodes", dae, float(grid[0]), list(map(float, grid[1:])), opts)
 
 
-def trajectory_outputs(time: np.ndarray, states: np.ndarray, reference=None) -> dict[str, np.ndarray]:
-    """Derived time histories from 6-DOF states (13, n) [SI, angles in rad].
+def _obtain_lanes(key: str, method: str, block, backend: Backend, *, wait: bool | None = None):
+    """(lanes, function name, native.Native) of the lane block of ``block()`` (the SX block) for
+    this machine's SIMD width, through the cache."""
+    lanes, flags = simd_lanes()
+    name = f"spinopt_{method}_lanes{lanes}"
 
-    sigma is the angle of the velocity from ``reference`` (3, n), the undisturbed velocity at the
-    same times (``reference.undisturbed_velocity``; +x when None), and ``gravity_turn`` the angle
-    of that reference from +x; gamma and lambda are R-110 eq. A14 (written with atan2, absolute
-    flight-path angles); roll, pitch and yaw are the Euler angles of R-110 eq. A7-A10 (rotation psi
-    about z, then theta about y, then phi about x).
-    """
-    v = states[3:6]
-    qw, qx, qy, qz = states[6:10]
-    norm = np.sqrt(qw**2 + qx**2 + qy**2 + qz**2)
-    qw, qx, qy, qz = qw / norm, qx / norm, qy / norm, qz / norm
-    r00 = 1 - 2 * (qy * qy + qz * qz)
-    r10 = 2 * (qx * qy + qw * qz)
-    r20 = 2 * (qx * qz - qw * qy)
-    r21 = 2 * (qy * qz + qw * qx)
-    r22 = 1 - 2 * (qx * qx + qy * qy)
-    speed = np.sqrt(np.sum(v**2, axis=0))
-    body_axis = np.vstack([r00, r10, r20])  # body x axis in reference axes
-    cos_alpha = np.clip(np.sum(body_axis * v, axis=0) / speed, -1.0, 1.0)
-    x_axis = np.zeros_like(v)
-    x_axis[0] = 1.0
-    ref = x_axis if reference is None else np.asarray(reference, dtype=float)
-    return {
-        "time": time,
-        "sigma": angle_between(v, ref),
-        "gravity_turn": angle_between(ref, x_axis),
-        "gamma": np.arctan2(v[2], np.hypot(v[0], v[1])),
-        "lambda": np.arctan2(v[1], v[0]),
-        "roll": np.unwrap(np.arctan2(r21, r22)),
-        "pitch": -np.arcsin(np.clip(r20, -1.0, 1.0)),
-        "yaw": np.arctan2(r10, r00),
-        "body_tilt": np.arccos(np.clip(r00, -1.0, 1.0)),
-        "angle_of_attack": np.arccos(cos_alpha),
-        "transverse_rate": np.hypot(states[11], states[12]),
-        "spin": states[10],
-        "speed": speed,
-        "position": states[0:3],
-        "velocity": v,
-        "quaternion_norm": norm,
-    }
+    def source():
+        try:
+            return lanes_source(block(), lanes, name)
+        except ValueError:  # an operation without a lane form: batches stay scalar
+            return None
+
+    entry = entry_for(name, key, [name], backend, DEFAULT_FLAGS + flags)
+    return lanes, name, obtain(entry, source, backend, wait=wait)
 
 
-@lru_cache(maxsize=8)
-def sixdof_model(vehicle: Vehicle, gravity: tuple[float, float, float], compile: bool | str = True,
+def sixdof_model(vehicle: Vehicle, gravity: tuple[float, float, float], backend: Backend | None = None,
                  method: str = DEFAULT_METHOD) -> SixDof:
-    """The 6-DOF of a vehicle, built once per process (vehicles are frozen and hashable)."""
-    return SixDof.build(vehicle, gravity, compile=compile, method=method)
+    """The 6-DOF of a vehicle, built once per process for each gravity, method and backend (a
+    compile= value in place of ``backend`` is the deprecated form)."""
+    if backend is not None and not isinstance(backend, Backend):
+        backend = resolve(None, backend, where="sixdof_model")
+    return _model(vehicle, tuple(float(g) for g in gravity), resolve(backend, where="sixdof_model"), method)
+
+
+# Keyed by content (vehicles, gravity and backends are frozen and hashable) and bounded. Sharing
+# is safe: a SixDof is frozen, and its memo holds only functions derived from its fields, so no
+# caller can change what another computes.
+@lru_cache(maxsize=8)
+def _model(vehicle: Vehicle, gravity: tuple, backend: Backend, method: str) -> SixDof:
+    return SixDof.build(vehicle, gravity, method=method, backend=backend)

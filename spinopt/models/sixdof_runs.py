@@ -11,15 +11,16 @@ import time
 import casadi as ca
 import numpy as np
 
+from ..backend import Backend, resolve
 from ..checks import check_choice, check_spin_rate, check_spin_rates, check_whole_number
 from ..errors import SpinoptError
 from ..options import INTEGRATORS, SIXDOF_METHOD, STEPS_PER_REVOLUTION
 from ..vehicle import Disturbances, Vehicle, check_vehicle
-from .reference import undisturbed_velocity
+from .reference import angle_between, undisturbed_velocity
 from .results import ModelRun, ModelSweep, RunInfo
 from .sixdof import (
     MAX_RECORDED_STEPS, MAX_STEPS, STATE_NAMES, _round_steps, check_method, cvodes_integrator,
-    initial_state, sixdof_model, steps_for_burn, trajectory_outputs,
+    initial_state, sixdof_model, steps_for_burn,
 )
 
 
@@ -70,7 +71,7 @@ def blow_up(time: np.ndarray, states: np.ndarray) -> str | None:
 def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: float, *,
                     gravity=(0.0, 0.0, 0.0), integrator: str = "rk", method: str = SIXDOF_METHOD,
                     steps_per_revolution: int | None = None, steps: int | None = None,
-                    compile: bool | str = True) -> ModelRun:
+                    backend: Backend | None = None, compile=None) -> ModelRun:
     """One recorded burn of the 6-DOF at ``spin_rate`` [rad/s].
 
     ``integrator``: ``rk`` (the fixed-step ``method``, recorded at every step; at least
@@ -78,10 +79,13 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
     ``MAX_RECORDED_STEPS``) or ``cvodes`` (adaptive, recorded at a quarter of the RK4 step count).
     ``steps_per_revolution`` (default the method's) sets the resolution; the step count follows the
     fastest rotation, including the tumbling a slow spin allows (``steps_for_burn``); ``steps``
-    gives the count exactly instead (to compare with an exported burn step for step). Returns a
+    gives the count exactly instead (to compare with an exported burn step for step). ``backend``
+    (``spinopt.Backend``) says how the fixed-step burn runs; ``compile`` is its deprecated form.
+    Returns a
     ``ModelRun`` whose ``outputs`` are ``trajectory_outputs`` (sigma from the undisturbed velocity,
     reference axes, angles in rad).
     """
+    backend = resolve(backend, compile, where="simulate")
     check_choice(integrator, INTEGRATORS, "integrator")
     check_method(method)
     p0 = check_spin_rate(spin_rate)
@@ -94,18 +98,17 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
         n = int(steps_for_burn(vehicle, params, method=method, steps_per_revolution=spr)[0])
     _check_work(np.array([n]), vehicle, method)
     start = time.perf_counter()
-    compiled = None
+    compiled = native = None
     if integrator == "rk":
         if method == "dp5_nonrolling" and steps is None:
             n = max(n, _round_steps(RECORDED_STEPS_PER_REVOLUTION * p0 * vehicle.burn_time / (2 * math.pi)))
             _check_work(np.array([n]), vehicle, method)  # the recording's finer steps count too
         every = max(1, math.ceil(n / MAX_RECORDED_STEPS))
         n = every * math.ceil(n / every)
-        sim = sixdof_model(vehicle, tuple(gravity), compile, method)
-        if sim.warning:
-            warnings.append(sim.warning)
+        sim = sixdof_model(vehicle, tuple(gravity), backend, method)
         t, states = sim.record(params, n, every=every)
-        compiled = sim.compiled
+        warnings += sim.warnings
+        compiled, native = sim.compiled, sim.native
     else:
         t, states = _cvodes_record(vehicle, gravity, params, n)
     seconds = time.perf_counter() - start
@@ -120,7 +123,51 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
         warnings.append(problem)
     return ModelRun("sixdof", p0, out, float(out["sigma"][-1]), tuple(warnings),
                     RunInfo(seconds=seconds, integrator=integrator, steps=n, compiled=compiled,
-                            method=method if integrator == "rk" else None))
+                            method=method if integrator == "rk" else None, native=native))
+
+
+def trajectory_outputs(time: np.ndarray, states: np.ndarray, reference=None) -> dict[str, np.ndarray]:
+    """Derived time histories from 6-DOF states (13, n) [SI, angles in rad].
+
+    sigma is the angle of the velocity from ``reference`` (3, n), the undisturbed velocity at the
+    same times (``reference.undisturbed_velocity``; +x when None), and ``gravity_turn`` the angle
+    of that reference from +x; gamma and lambda are R-110 eq. A14 (written with atan2, absolute
+    flight-path angles); roll, pitch and yaw are the Euler angles of R-110 eq. A7-A10 (rotation psi
+    about z, then theta about y, then phi about x).
+    """
+    v = states[3:6]
+    qw, qx, qy, qz = states[6:10]
+    norm = np.sqrt(qw**2 + qx**2 + qy**2 + qz**2)
+    qw, qx, qy, qz = qw / norm, qx / norm, qy / norm, qz / norm
+    r00 = 1 - 2 * (qy * qy + qz * qz)
+    r10 = 2 * (qx * qy + qw * qz)
+    r20 = 2 * (qx * qz - qw * qy)
+    r21 = 2 * (qy * qz + qw * qx)
+    r22 = 1 - 2 * (qx * qx + qy * qy)
+    speed = np.sqrt(np.sum(v**2, axis=0))
+    body_axis = np.vstack([r00, r10, r20])  # body x axis in reference axes
+    cos_alpha = np.clip(np.sum(body_axis * v, axis=0) / speed, -1.0, 1.0)
+    x_axis = np.zeros_like(v)
+    x_axis[0] = 1.0
+    ref = x_axis if reference is None else np.asarray(reference, dtype=float)
+    return {
+        "time": time,
+        "sigma": angle_between(v, ref),
+        "gravity_turn": angle_between(ref, x_axis),
+        "gamma": np.arctan2(v[2], np.hypot(v[0], v[1])),
+        "lambda": np.arctan2(v[1], v[0]),
+        "roll": np.unwrap(np.arctan2(r21, r22)),
+        "pitch": -np.arcsin(np.clip(r20, -1.0, 1.0)),
+        "yaw": np.arctan2(r10, r00),
+        "body_tilt": np.arccos(np.clip(r00, -1.0, 1.0)),
+        "angle_of_attack": np.arccos(cos_alpha),
+        "transverse_rate": np.hypot(states[11], states[12]),
+        "spin": states[10],
+        "speed": speed,
+        "position": states[0:3],
+        "velocity": v,
+        "quaternion_norm": norm,
+    }
 
 
 def _cvodes_record(vehicle: Vehicle, gravity, params: np.ndarray, n: int):
@@ -143,13 +190,15 @@ def _cvodes_record(vehicle: Vehicle, gravity, params: np.ndarray, n: int):
 
 def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
                  gravity=(0.0, 0.0, 0.0), method: str = SIXDOF_METHOD,
-                 steps_per_revolution: int | None = None, compile: bool | str = True,
-                 threads: int = 2, progress=None) -> ModelSweep:
+                 steps_per_revolution: int | None = None, backend: Backend | None = None,
+                 threads: int | None = None, progress=None, compile=None) -> ModelSweep:
     """sigma at burnout [rad] of the 6-DOF at each of ``spin_rates`` [rad/s], batched.
 
-    All spins run through ``SixDof.batch``: one mapped call (``threads`` threads, several samples
-    side by side in SIMD registers) per group of step counts, each point at its own resolution.
+    All spins run through ``SixDof.batch``: one mapped call (``threads`` threads, default the
+    backend's; several samples side by side in SIMD registers) per group of step counts, each
+    point at its own resolution. ``compile`` is the deprecated form of ``backend``.
     """
+    backend = resolve(backend, compile, where="sweep")
     p = check_spin_rates(spin_rates)
     check_method(method)
     check_vehicle(vehicle, needs_speed=False)
@@ -158,9 +207,7 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
     # refused before compiling: a hopeless run should not cost a compile first
     _check_work(steps_for_burn(vehicle, params, method=method, steps_per_revolution=spr), vehicle, method)
     start = time.perf_counter()
-    sim = sixdof_model(vehicle, tuple(gravity), compile, method)
-    if sim.warning:
-        warnings.append(sim.warning)
+    sim = sixdof_model(vehicle, tuple(gravity), backend, method)
     sigma, drift = np.empty(len(p)), np.empty(len(p))
     chunk = max(64, len(p) // 8)  # a few calls, so a terminal shows progress
     for k in range(0, len(p), chunk):
@@ -169,6 +216,7 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
         drift[k:k + chunk] = np.abs(np.linalg.norm(burnt.xf[:, 6:10], axis=1) - 1.0)
         if progress:
             progress(min(k + chunk, len(p)), len(p))
+    warnings += sim.warnings
     coarse = drift > QUATERNION_DRIFT_LIMIT  # at burnout: a recorded run shows the whole history
     if coarse.any():
         warnings.append(f"quaternion norm drifted by up to {np.nanmax(drift[coarse]):.1e} (limit "
@@ -181,4 +229,4 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
                         "of them to see where and why")
     return ModelSweep("sixdof", p, sigma, tuple(warnings),
                       info=RunInfo(seconds=time.perf_counter() - start, integrator="rk",
-                                   compiled=sim.compiled, method=method))
+                                   compiled=sim.compiled, method=method, native=sim.native))

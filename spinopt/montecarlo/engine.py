@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..backend import Backend
 from ..errors import SpinoptError
 from ..models import linear, validity
 from ..models.reference import angle_between, has_gravity, speed_gain, surrogate_sigma
@@ -60,18 +61,22 @@ class SixDofEngine:
 
     Pickles as its vehicle, gravity and options (a Dask worker rebuilds the model on first use,
     loading the compiled library from spinopt's cache when the cache is shared, compiling it
-    once otherwise). ``compile``: ``"now"`` (native code) or ``"off"`` (CasADi's virtual machine).
+    once otherwise). ``backend`` (``spinopt.Backend``): native code or CasADi's virtual machine.
+    A missing library is always built before the samples run, even with a background backend:
+    thousands of burns cost more in the virtual machine than the compile, and one run never mixes
+    samples of the two.
     """
 
     vehicle: Vehicle
     gravity: tuple[float, float, float]
     method: str = SIXDOF_METHOD
-    compile: str = "now"
+    backend: Backend = field(default_factory=Backend)
     _model: SixDof | None = field(default=None, repr=False)
 
     @classmethod
-    def from_problem(cls, problem: Problem, compile: str = "now", method: str = SIXDOF_METHOD) -> "SixDofEngine":
-        return cls(problem.vehicle, tuple(float(g) for g in problem.gravity), method, compile)
+    def from_problem(cls, problem: Problem, backend: Backend | None = None,
+                     method: str = SIXDOF_METHOD) -> "SixDofEngine":
+        return cls(problem.vehicle, tuple(float(g) for g in problem.gravity), method, backend or Backend())
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -81,16 +86,21 @@ class SixDofEngine:
     def model(self) -> SixDof:
         """The 6-DOF, built (compiled or loaded) on first use in this process."""
         if self._model is None:
-            self._model = sixdof_model(self.vehicle, self.gravity, self.compile != "off", self.method)
+            self._model = sixdof_model(self.vehicle, self.gravity, self.backend.with_(background=False),
+                                       self.method)
         return self._model
 
     @property
-    def warning(self) -> str | None:
-        return None if self._model is None else self._model.warning
+    def warnings(self) -> list[str]:
+        return [] if self._model is None else self._model.warnings
 
     @property
     def compiled(self) -> bool | None:
         return None if self._model is None else self._model.compiled
+
+    @property
+    def native(self) -> str | None:
+        return None if self._model is None else self._model.native
 
     def steps(self, params: np.ndarray, scales: np.ndarray) -> np.ndarray:
         """Each sample's step count before bucketing (``models.sixdof.steps_for_burn``)."""
@@ -98,19 +108,20 @@ class SixDofEngine:
 
 
 def evaluate_sixdof(engine: SixDofEngine, params: np.ndarray, scales: np.ndarray, *,
-                    threads: int = 2) -> tuple[np.ndarray, np.ndarray]:
+                    threads: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Burnout states of many samples: ``xf`` (n, 13) [SI, reference axes, body rates] and the
     step count each ran with (n,). ``params`` (n, 9) in ``PARAM_NAMES`` order, ``scales`` (n, 7)
     in ``SCALE_NAMES`` order. The one place the Monte Carlo runs burns: ``SixDof.batch``, where a
     sample's step count depends on that sample only, so its result does not depend on the batch
     it came in. A sample past the 6-DOF's work bound (``MAX_STEPS``) is not run: its row is NaN,
-    its step count the one it would need."""
+    its step count the one it would need. ``threads`` default: the engine backend's."""
     n = len(params)
     xf = np.full((n, N_STATES), np.nan)
     steps = engine.steps(params, scales)
     run = np.flatnonzero(steps <= MAX_STEPS)
     if len(run):
-        burnt = engine.model().batch(params[run], scales[run], threads=threads)
+        burnt = engine.model().batch(params[run], scales[run],
+                                     threads=engine.backend.threads if threads is None else threads)
         xf[run], steps[run] = burnt.xf, burnt.steps
     return xf, steps
 
@@ -333,14 +344,16 @@ class ChunkEvaluator:
     """
 
     def __init__(self, problem: Problem, seed: int, model: str, nominal_spin: float, *,
-                 threads: int = 2, compile: str = "now", surrogate: LinearSurrogate | None = None):
+                 threads: int | None = None, backend: Backend | None = None,
+                 surrogate: LinearSurrogate | None = None):
         self.problem = problem
         self.sampler = Sampler(problem, seed)
         self.model = model
         self.nominal_spin = float(nominal_spin)
-        self.threads = int(threads)
+        backend = backend or Backend()
+        self.threads = backend.threads if threads is None else int(threads)
         self.surrogate = surrogate or linear_surrogate_for(problem, self.sampler, nominal_spin)
-        self.sixdof = SixDofEngine.from_problem(problem, compile) if model == "sixdof" else None
+        self.sixdof = SixDofEngine.from_problem(problem, backend) if model == "sixdof" else None
 
     def __call__(self, start: int, stop: int) -> Chunk:
         t0 = time.perf_counter()
@@ -395,8 +408,7 @@ class ChunkEvaluator:
                     messages.append(f"sample {int(sub.index[k])}: {type(exc_k).__name__}: {exc_k}")
             if not raised.any():
                 messages.append(f"a batch raised {type(exc).__name__}: {exc}; its samples ran one by one")
-        if self.sixdof.warning and self.sixdof.warning not in messages:
-            messages.append(self.sixdof.warning)
+        messages += [w for w in self.sixdof.warnings if w not in messages]
         angles = burnout_angles(xf[:, 3:6], undisturbed_velocity(self.problem.vehicle, self.problem.gravity,
                                                                  sub.scales))
         for k in ("sigma", "gamma", "lambda", "speed"):

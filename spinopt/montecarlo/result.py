@@ -161,6 +161,7 @@ class MonteCarloInfo:
     workers: int = 1
     threads: int = 1
     compiled: bool | None = None
+    native: str | None = None  # the 6-DOF: "compiled" or "virtual machine (why)"
     method: str | None = None  # the 6-DOF's integration method (None: the linear model)
     sampling_scheme: str = ""
     out_dir: str | None = None

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..backend import Backend, resolve
 from ..checks import check_choice
 from ..dispersions import MonteCarloSpec
 from ..errors import SpinoptError
@@ -77,11 +78,11 @@ def _failed_chunk(evaluator: ChunkEvaluator, start: int, stop: int, message: str
 def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | None = None,
                 model: str | None = None, percentile: float | None = None,
                 confidence: float | None = None, spin_rate: float | None = None,
-                tolerance: float | None = None, chunk_size: int | None = None, threads: int = 2,
+                tolerance: float | None = None, chunk_size: int | None = None, threads: int | None = None,
                 scheduler: str | None = None, workers: int | None = None, out_dir=None,
                 resume: bool = False, max_chunks: int | None = None, sensitivity: bool = True,
                 sensitivity_rows: int = DEFAULT_SENSITIVITY_ROWS, control_variate: bool = True,
-                compile: str = "now", progress=None) -> MonteCarloResult:
+                backend: Backend | None = None, progress=None, compile=None) -> MonteCarloResult:
     """Monte Carlo of sigma at burnout over ``problem.dispersions``.
 
     Parameters
@@ -100,8 +101,8 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
     tolerance : float, optional
         Pointing tolerance [rad] for the exceedance probability (default:
         ``design.pointing_tolerance`` when the problem has a design block).
-    threads : int
-        CasADi map threads of the in-process 6-DOF.
+    threads : int, optional
+        CasADi map threads of the in-process 6-DOF (default: the backend's, the usable CPUs).
     scheduler : str, optional
         ``"local"`` (a Dask ``LocalCluster`` here) or ``"tcp://HOST:PORT"``; default: this process.
     workers : int, optional
@@ -118,8 +119,10 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
         (``sensitivity_rows (groups + 2)`` runs of the model).
     control_variate : bool
         6-DOF runs: the linear surrogate over more samples as a control variate and tail screen.
-    compile : str
-        ``now`` (native code, cached) or ``off`` (CasADi's virtual machine) for the 6-DOF.
+    backend : Backend, optional
+        How the 6-DOF runs (``spinopt.Backend``: native code, built before the samples run when
+        it is not cached, or CasADi's virtual machine). ``compile`` (``"now"``, ``"off"``) is its
+        deprecated form.
     progress : callable, optional
         ``progress(done, total)`` in samples, as chunks finish.
 
@@ -130,6 +133,9 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
         (6-DOF runs), ``warnings`` and ``info`` (timings, samples per second).
     """
     t_start = time.perf_counter()
+    backend = resolve(backend, compile, where="monte_carlo")
+    if threads is None:
+        threads = backend.threads
     run = _settings(problem, samples=samples, seed=seed, model=model, percentile=percentile,
                     confidence=confidence, spin_rate=spin_rate, tolerance=tolerance,
                     chunk_size=chunk_size, threads=threads, scheduler=scheduler, workers=workers,
@@ -137,7 +143,7 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
                     sensitivity_rows=sensitivity_rows)
     n = run.samples
     evaluator = ChunkEvaluator(problem, run.seed, run.model, run.nominal_spin, threads=run.threads,
-                               compile=compile)
+                               backend=backend)
     chunks = [(a, min(a + run.chunk_size, n)) for a in range(0, n, run.chunk_size)]
     store = _open_store(problem, run, out_dir, resume) if out_dir is not None else None
     done = set(store.done()) & set(chunks) if store is not None else set()
@@ -198,6 +204,7 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
         scheduler="threads" if scheduler is None else scheduler, workers=worker_count,
         threads=run.threads if scheduler is None else 1,
         compiled=evaluator.sixdof.compiled if evaluator.sixdof is not None else None,
+        native=evaluator.sixdof.native if evaluator.sixdof is not None else None,
         method=evaluator.sixdof.method if evaluator.sixdof is not None else None,
         sampling_scheme=SCHEME, out_dir=None if store is None else str(store.directory),
         sensitivity_runs=sens.runs if sens is not None else 0)

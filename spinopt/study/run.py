@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..backend import Backend, resolve
 from ..checks import check_whole_number, output_directory
 from ..design.gains import scan_grid
 from ..options import STUDY_POINTS
@@ -94,14 +95,16 @@ class Study:
 
 
 def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int = DEFAULT_POINTS,
-              spin_range_rpm=DEFAULT_SPIN_RANGE_RPM, log=print) -> Study:
+              spin_range_rpm=DEFAULT_SPIN_RANGE_RPM, log=print, backend: Backend | None = None) -> Study:
     """Write R-110 figs. 3-16 counterparts and ``report.md`` into ``out_dir``; return the numbers.
 
     ``scout`` carries figs. 3 to 15; ``spherical`` (a stage whose I_x/I varies, optional) fig. 16.
     ``points`` spin rates (at least 5) over ``spin_range_rpm``, more where the ripple needs them.
+    ``backend`` (``spinopt.Backend``) says how the 6-DOF runs.
     """
     from .. import plots
 
+    backend = resolve(backend, where="run_study")
     check_whole_number(points, "points", 5)
     start = time.perf_counter()
     out = output_directory(out_dir)
@@ -111,7 +114,7 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
 
     # Figs. 3-6: attitude, sigma and Euler angles at 80 rpm, thrust misalignment, undamped.
     base = study_problem(scout, "thrust_misalignment", damped=False)
-    study.attitude = {m: simulate(base, ATTITUDE_SPIN_RPM * RPM, model=m) for m in MODELS}
+    study.attitude = {m: simulate(base, ATTITUDE_SPIN_RPM * RPM, model=m, backend=backend) for m in MODELS}
     figs.append(plots.save(plots.plot_attitude_comparison(study.attitude), out, "fig03_attitude.png"))
     for fig_no, key in ((4, "sigma"), (5, "pitch"), (6, "yaw")):
         fig = plots.plot_history_comparison(study.attitude, key, fig_no)
@@ -122,14 +125,15 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
     for name, first in FIGURES.items():
         label, unit = LABELS[name]
         for k, damped in enumerate((False, True)):
-            res = sweep(study_problem(scout, name, damped), study.spin_rates, models=MODELS)
+            res = sweep(study_problem(scout, name, damped), study.spin_rates, models=MODELS, backend=backend)
             study.sweeps[(scout.name, name, damped)] = res
             title = (f"R-110 fig. {first + k}: sigma against spin; {label} "
                      f"{STUDY_MAGNITUDES[name] * DISPLAY[name]:g} {unit} alone, "
                      f"{'damped (mass flow)' if damped else 'undamped'}")
             fname = f"fig{first + k:02d}_{name}_{'damped' if damped else 'undamped'}.png"
             figs.append(plots.save(plots.plot_sweep(res, title=title), out, fname))
-        sig = {rpm: np.array([simulate(study_problem(scout, name, False, s), rpm * RPM).sigma_final
+        sig = {rpm: np.array([simulate(study_problem(scout, name, False, s), rpm * RPM,
+                                       backend=backend).sigma_final
                               for s in LINEARITY_SCALES]) for rpm in LINEARITY_SPINS_RPM}
         scales = np.asarray(LINEARITY_SCALES)
         study.linearity_sigma[name] = sig
@@ -143,12 +147,12 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
     # Thrust offset, beyond R-110, in the same form (report table only).
     for damped in (False, True):
         study.sweeps[(scout.name, "thrust_offset", damped)] = sweep(
-            study_problem(scout, "thrust_offset", damped), study.spin_rates, models=MODELS)
+            study_problem(scout, "thrust_offset", damped), study.spin_rates, models=MODELS, backend=backend)
 
     # Fig. 16: the spherical motor (I_x/I from 0.82 to 0.32), thrust misalignment, undamped.
     if spherical is not None:
         rates = study_spin_rates(spherical, spin_range_rpm, points)
-        res = sweep(study_problem(spherical, "thrust_misalignment", False), rates, models=MODELS)
+        res = sweep(study_problem(spherical, "thrust_misalignment", False), rates, models=MODELS, backend=backend)
         study.sweeps[(spherical.name, "thrust_misalignment", False)] = res
         title = ("R-110 fig. 16: spherical motor, sigma against spin; thrust misalignment 0.1 deg "
                  "alone, undamped")
