@@ -651,6 +651,18 @@ def _cancel_builds() -> None:
         native.cancel_builds()
 
 
+def _show_warning(shown):
+    """Python warnings as the command's other warnings: a cache problem is one line on stderr."""
+    from .cache import CacheWarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, CacheWarning):
+            print(f"warning: {message}", file=sys.stderr)
+        else:
+            shown(message, category, filename, lineno, file, line)
+    return show
+
+
 def main(argv=None) -> int:
     import warnings
 
@@ -663,6 +675,7 @@ def main(argv=None) -> int:
             # Numerical edge cases (overflow, 0/0) are reported in the results themselves
             # (success, message, warnings); NumPy's own RuntimeWarnings would only repeat them.
             warnings.simplefilter("ignore", RuntimeWarning)
+            warnings.showwarning = _show_warning(warnings.showwarning)
             code = args.func(args)
         _finish_builds()
         finished = True

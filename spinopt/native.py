@@ -358,6 +358,22 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def _kill_processes_in(work: Path) -> None:
+    """Kill what still runs in the build directory ``work`` of a process that died: the compiler
+    dies with it, but the compiler's own children (cc1, as) would finish on their own first.
+    Linux only (``/proc``); only processes of this user whose working directory is ``work``."""
+    if not os.path.isdir("/proc"):
+        return
+    target = os.path.realpath(work)
+    for pid in os.listdir("/proc"):
+        if pid.isdigit():
+            try:
+                if os.readlink(f"/proc/{pid}/cwd") == target:
+                    os.kill(int(pid), signal.SIGKILL)
+            except OSError:
+                continue
+
+
 _TEMP = re.compile(r"^(?P<entry>.+)\.(?P<pid>\d+)\.tmp$")
 
 
@@ -376,6 +392,7 @@ def clean_stale(directory: Path) -> list[str]:
             pid = int(m["pid"])
             if pid != os.getpid() and not _alive(pid):
                 if path.is_dir() and not path.is_symlink():
+                    _kill_processes_in(path)
                     shutil.rmtree(path, ignore_errors=True)
                 else:
                     path.unlink(missing_ok=True)
@@ -413,8 +430,9 @@ def _unlock(fd: int | None) -> None:
 class _Build:
     """One library being built in a thread of this process: compile, check, publish."""
 
-    def __init__(self, entry: Entry, source: str, compiler: str, lock_fd: int):
+    def __init__(self, entry: Entry, source: str, compiler: str, lock_fd: int, report: bool):
         self.entry, self.source, self.compiler, self.lock_fd = entry, source, compiler, lock_fd
+        self.report = report  # a background build's failure is reported by finish_builds
         self.error: str | None = None
         self.done = threading.Event()
         self._proc: subprocess.Popen | None = None
@@ -446,7 +464,7 @@ class _Build:
                     return
                 shutil.rmtree(work, ignore_errors=True)  # ours: the lock is held
                 work.mkdir(mode=0o700)
-                (work / "source.c").write_text(self.source)
+                _write_source(work / "source.c", self.source)
                 cmd = [self.compiler, *entry.flags, "source.c", "-o", "library.so", "-lm"]
                 proc = _run_compiler(cmd, work, self._started)
             if self._cancelled:
@@ -464,9 +482,14 @@ class _Build:
             _unlock(self.lock_fd)
             with _REGISTRY_LOCK:
                 _IN_FLIGHT.pop(entry.library, None)
-                if self.error and self.error != "cancelled":
+                if self.report and self.error and self.error != "cancelled":
                     _FAILED.append(self.error)
             self.done.set()
+
+
+def _write_source(path: Path, text: str) -> None:
+    """The compiler's input (a full disk or a read-only directory fails here first)."""
+    path.write_text(text)
 
 
 def _publish(entry: Entry, built: Path, compiler: str) -> None:
@@ -610,7 +633,7 @@ def obtain(entry: Entry, source: Callable[[], str | None], backend: Backend, *,
         text = source()
         if text is None:
             return _vm("no native form")
-        build = _Build(entry, text, compiler, fd)
+        build = _Build(entry, text, compiler, fd, report=not wait)
         with _REGISTRY_LOCK:
             _IN_FLIGHT[entry.library] = build
         handed = True  # the build releases the lock when it ends
@@ -618,7 +641,7 @@ def obtain(entry: Entry, source: Callable[[], str | None], backend: Backend, *,
     finally:
         if not handed:
             _unlock(fd)
-    note = (f"cache entry {entry.name} was damaged ({damage}): " if damage else None)
+    note = (f"cache entry {entry.name} could not be used ({damage}): " if damage else None)
     if not wait:
         return _vm("compiling in the background for the next run",
                    note + "rebuilding it in the background" if note else None)

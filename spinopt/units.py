@@ -53,20 +53,19 @@ def registry():
 
 def _pint_folder(cache_dir: Path) -> Path | None:
     """The folder for pint's cache, or None (parse the definitions) when there is none to use or
-    it is not to be trusted; the latter says so once (a ``CacheWarning``)."""
+    it is not to be trusted. An untrusted pint folder in a trusted cache says so once (a
+    ``CacheWarning``); an untrusted cache directory is reported by the compiled code's loader."""
     unusable, untrusted = prepare_directory(cache_dir)
+    if unusable or untrusted:
+        return None
     folder = cache_dir / "pint"
-    why = untrusted
-    if not unusable and not untrusted:
-        try:
-            folder.mkdir(mode=0o700, exist_ok=True)
-            why = untrusted_directory(folder)
-            for path in sorted(folder.iterdir()):
-                if not why and untrusted_file(path):
-                    why = f"{path.name} in it {untrusted_file(path)}"
-        except OSError:
-            return None
-    elif unusable:
+    try:
+        folder.mkdir(mode=0o700, exist_ok=True)
+        why = untrusted_directory(folder)
+        for path in sorted(folder.iterdir()):
+            if not why and untrusted_file(path):
+                why = f"{path.name} in it {untrusted_file(path)}"
+    except OSError:
         return None
     if why:
         import warnings

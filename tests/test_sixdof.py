@@ -247,13 +247,13 @@ def test_without_a_compiler_the_virtual_machine_gives_the_same_sigma(monkeypatch
     install, and the same sigma."""
     import spinopt.native
 
-    monkeypatch.setattr(spinopt.native, "find_compiler", lambda: None)
-    monkeypatch.setenv("SPINOPT_CACHE", str(tmp_path))
-    vm = SixDof.build(SCOUT_VEHICLE)
-    assert not vm.compiled
-    assert "no C compiler found" in vm.warning and "install gcc" in vm.warning
-    compiled = sixdof_model(SCOUT_VEHICLE, (0.0, 0.0, 0.0))
+    compiled = sixdof_model(SCOUT_VEHICLE, (0.0, 0.0, 0.0))  # the session's cache
     assert compiled.compiled
+    monkeypatch.setattr(spinopt.native, "find_compiler", lambda: None)
+    monkeypatch.setenv("SPINOPT_CACHE", str(tmp_path))  # read by Backend(): an empty cache
+    vm = SixDof.build(SCOUT_VEHICLE)
+    assert not vm.compiled and vm.native == "virtual machine (no C compiler)"
+    assert "no C compiler found" in vm.warning and "install gcc" in vm.warning
     n = steps_for(SCOUT_VEHICLE, 120 * RPM, ALL_DISTURBANCES.initial_pitch_rate.value)
     params = ALL_DISTURBANCES.params(120 * RPM)
     assert vm.sigma_final(params, n) == pytest.approx(compiled.sigma_final(params, n), rel=1e-12)
