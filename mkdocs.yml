@@ -19,6 +19,7 @@ nav:
   - R-110 derivation: r110-derivation.md
   - Validation: validation.md
   - Monte Carlo: montecarlo.md
+  - Native code and the cache: cache.md
   - Provenance: provenance.md
   - API reference:
       - api/index.md

@@ -1,11 +1,16 @@
-"""Wall time of each command the README shows, cold (an empty compile cache) and warm.
+"""Wall time of each command the README shows: cold (an empty compile cache), the second run and
+the third, as a user runs them.
 
-    python bench/bench_cli.py            # every command
-    python bench/bench_cli.py solve help # only those whose name contains a word given
+    python bench/bench_cli.py                 # every command, best of 1 round
+    python bench/bench_cli.py solve help      # only those whose name contains a word given
+    python bench/bench_cli.py --rounds 3 solve
 
-Each command runs as a user runs it (a fresh ``python -m spinopt.cli`` process). Cold: a new
-empty ``SPINOPT_CACHE``; warm: the same cache again, after any background compile the cold run
-started has finished. The ratio column is warm over cold, measured in the same run.
+Each command runs in a fresh ``python -m spinopt.cli`` process. Cold: a new empty
+``SPINOPT_CACHE``; the command builds what it needs in the background and waits for those
+builds before it exits (``spinopt --help``), so the second run starts from a full cache. Each
+round uses its own empty cache; the table shows the best of the rounds for each column, and the
+ratios of those bests to the cold one. The load average is printed first: on a loaded machine the
+times are not those of an idle one.
 """
 
 from __future__ import annotations
@@ -36,7 +41,9 @@ COMMANDS = {
 
 
 def run(args: list[str], cache: str, tmp: str) -> float:
-    env = dict(os.environ, SPINOPT_CACHE=cache, MPLBACKEND="Agg")
+    env = {k: v for k, v in os.environ.items() if k not in ("SPINOPT_NO_COMPILE", "XDG_CACHE_HOME")}
+    env.update(SPINOPT_CACHE=cache, MPLBACKEND="Agg",
+               PYTHONPATH=os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]))
     argv = [a.format(tmp=tmp) for a in args]
     start = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "spinopt.cli", *argv], env=env, capture_output=True,
@@ -47,22 +54,23 @@ def run(args: list[str], cache: str, tmp: str) -> float:
     return seconds
 
 
-def wait_for_background(cache: str, limit: float = 120.0) -> None:
-    """Let a background compile the cold run started finish (its marker file disappears)."""
-    end = time.time() + limit
-    while time.time() < end and list(Path(cache).glob("*.building")):
-        time.sleep(0.5)
-
-
-def main(words: list[str]) -> None:
-    chosen = {k: v for k, v in COMMANDS.items() if not words or any(w in k for w in words)}
-    print(f"{'command':<28} {'cold [s]':>9} {'warm [s]':>9} {'warm/cold':>10}")
+def main(argv: list[str]) -> None:
+    rounds = 1
+    if "--rounds" in argv:
+        k = argv.index("--rounds")
+        rounds = int(argv[k + 1])
+        argv = argv[:k] + argv[k + 2:]
+    chosen = {k: v for k, v in COMMANDS.items() if not argv or any(w in k for w in argv)}
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs; best of {rounds} round(s)")
+    print(f"{'command':<28} {'cold [s]':>9} {'2nd [s]':>8} {'3rd [s]':>8} {'2nd/cold':>9} {'3rd/cold':>9}")
     for name, args in chosen.items():
-        with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as tmp:
-            cold = run(args, cache, tmp)
-            wait_for_background(cache)
-            warm = min(run(args, cache, tmp) for _ in range(2))
-        print(f"{name:<28} {cold:>9.2f} {warm:>9.2f} {warm / cold:>10.2f}")
+        best = None
+        for _ in range(rounds):
+            with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as tmp:
+                times = [run(args, cache, tmp) for _ in range(3)]
+            best = times if best is None else [min(a, b) for a, b in zip(best, times)]
+        cold, second, third = best
+        print(f"{name:<28} {cold:>9.2f} {second:>8.2f} {third:>8.2f} {second / cold:>9.2f} {third / cold:>9.2f}")
 
 
 if __name__ == "__main__":

@@ -69,9 +69,10 @@ LANE_LEVELS = (
     (8, ("-mavx512f", "-mavx2", "-mfma"), frozenset({"avx512f", "avx2", "fma"})),
     (4, SIMD_FLAGS, frozenset({"avx2", "fma"})),
 )
-# How much slower the virtual machine runs a 6-DOF burn than the compiled code (measured with
-# bench/bench_sixdof.py: 0.86 ms against 0.14 ms on the Scout-like stage; README and docs quote it).
-VM_SLOWDOWN = "about 6 times slower"
+# How much slower the virtual machine runs a 6-DOF burn with the default method than the compiled
+# code (bench/bench_sixdof.py: 0.84 ms against 0.12 ms on the Scout-like stage at 120 rpm; 28
+# times with rk4); README and docs/cache.md quote it.
+VM_SLOWDOWN = "about 7 times slower"
 NO_COMPILER = (f"no C compiler found: running CasADi's virtual machine, {VM_SLOWDOWN}; "
                "install gcc (or set CC) for compiled speed")
 META_FORMAT = 1  # of the metadata .json beside each library
@@ -581,10 +582,11 @@ def _vm(why: str, warning: str | None = None) -> Native:
 
 
 def obtain(entry: Entry, source: Callable[[], str | None], backend: Backend, *,
-           wait: bool | None = None) -> Native:
+           wait: bool | None = None, started: Callable[[], object] | None = None) -> Native:
     """The checked library of ``entry``: loaded from the cache, or built from ``source()`` (C
     text; None when there is none to build) now (``wait``, default ``not backend.background``)
-    or in the background (this call then reports the virtual machine)."""
+    or in the background (this call then reports the virtual machine). ``started()`` is called
+    once this call has started a build, before it waits for it (to start another beside it)."""
     wait = (not backend.background) if wait is None else wait
     if backend.compile == "vm":
         return _vm(backend.reason)
@@ -641,6 +643,8 @@ def obtain(entry: Entry, source: Callable[[], str | None], backend: Backend, *,
     finally:
         if not handed:
             _unlock(fd)
+    if started is not None:
+        started()
     note = (f"cache entry {entry.name} could not be used ({damage}): " if damage else None)
     if not wait:
         return _vm("compiling in the background for the next run",
@@ -685,11 +689,11 @@ def externals(library: Path, names: Sequence[str]) -> dict[str, ca.Function]:
 
 
 def load_or_compile(stem: str, key: str, names: Sequence[str], build: Callable[[], list[ca.Function]],
-                    backend: Backend, *, flags: tuple[str, ...] = DEFAULT_FLAGS
-                    ) -> tuple[dict[str, ca.Function], Native]:
+                    backend: Backend, *, flags: tuple[str, ...] = DEFAULT_FLAGS,
+                    started: Callable[[], object] | None = None) -> tuple[dict[str, ca.Function], Native]:
     """The functions ``names`` of ``key``, native (from the cache or built through ``obtain``) or
     in the virtual machine; ``build()`` makes them and is called only when the library is not
-    cached. Returns (functions by name, what ran)."""
+    cached; ``started`` as for ``obtain``. Returns (functions by name, what ran)."""
     entry = entry_for(stem, key, names, backend, flags)
     built: list = []
 
@@ -698,7 +702,7 @@ def load_or_compile(stem: str, key: str, names: Sequence[str], build: Callable[[
             built.append(build())
         return built[0]
 
-    got = obtain(entry, lambda: c_source(functions(), entry.name), backend)
+    got = obtain(entry, lambda: c_source(functions(), entry.name), backend, started=started)
     if got.compiled:
         try:
             return externals(got.library, names), got

@@ -33,8 +33,7 @@ def registry():
     parsed definitions are cached on disk beside the compiled libraries (0.02 s to read back
     against 0.2-0.4 s to parse), where they are read only when nobody else could have written
     them: pint's cache is pickles, and unpickling runs code (``spinopt.cache``)."""
-    import pint
-
+    pint = _import_pint()
     from .backend import Backend
 
     folder = _pint_folder(Backend().cache_dir)
@@ -49,6 +48,22 @@ def registry():
         if name not in ureg:
             ureg.define(definition)
     return ureg
+
+
+def _import_pint():
+    """pint, imported without dask: pint.compat imports dask when it is installed (0.2 s, a fifth
+    of a cached command) only to accept dask arrays as magnitudes, which spinopt never gives it.
+    ``find_spec`` reports a module that ``sys.modules`` holds as None as absent; dask imports
+    normally afterwards (the Monte Carlo's scheduler)."""
+    hide = "dask" not in sys.modules
+    if hide:
+        sys.modules["dask"] = None
+    try:
+        import pint
+    finally:
+        if hide and "dask" in sys.modules and sys.modules["dask"] is None:
+            del sys.modules["dask"]
+    return pint
 
 
 def _pint_folder(cache_dir: Path) -> Path | None:

@@ -358,7 +358,7 @@ def test_failed_samples_are_recorded_and_do_not_stop_the_run(dispersed, monkeypa
 
     real = engine.evaluate_sixdof
 
-    def flaky(eng, params, scales, threads=2):
+    def flaky(eng, params, scales, threads=None):
         if len(params) > 1:
             raise RuntimeError("batch broke")
         xf, steps = real(eng, params, scales, threads=threads)

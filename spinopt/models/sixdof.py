@@ -480,11 +480,13 @@ class SixDof:
 
         def build():
             graph["block"] = block_function(vehicle, gravity, bs, method=method, name=names[0])
-            if backend.compile == "compile":  # the lane code from the same graph, built beside it
-                _obtain_lanes(key, method, lambda: graph["block"], backend, wait=False)
             return [graph["block"], block_function(vehicle, gravity, 1, method=method, name=names[1])]
 
-        funcs, got = load_or_compile(f"spinopt_sixdof_{method}", key, names, build, backend, flags=flags)
+        def lanes():  # the lane code from the same graph, built beside the block
+            _obtain_lanes(key, method, lambda: graph["block"], backend, wait=False)
+
+        funcs, got = load_or_compile(f"spinopt_sixdof_{method}", key, names, build, backend, flags=flags,
+                                     started=lanes)
         return cls(vehicle, gravity, None, funcs[names[0]], funcs[names[1]], got.compiled, got.warning,
                    time.perf_counter() - start, method, bs, graph.get("block"), key, backend, got.how)
 

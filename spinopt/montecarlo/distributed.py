@@ -15,6 +15,7 @@ from __future__ import annotations
 import copy
 from typing import Callable, Iterable
 
+from ..backend import usable_cpus
 from ..errors import SpinoptError
 from .engine import Chunk, ChunkEvaluator
 
@@ -46,7 +47,7 @@ class DaskRunner:
         self.cluster = None
         if scheduler == "local":
             # one thread a worker: the parallelism is the processes (CasADi's map threads stay at 1)
-            self.cluster = distributed.LocalCluster(n_workers=workers or 2, threads_per_worker=1,
+            self.cluster = distributed.LocalCluster(n_workers=workers or usable_cpus(), threads_per_worker=1,
                                                     processes=True, dashboard_address=None)
             self.client = distributed.Client(self.cluster)
         else:

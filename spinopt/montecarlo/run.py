@@ -106,7 +106,7 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
     scheduler : str, optional
         ``"local"`` (a Dask ``LocalCluster`` here) or ``"tcp://HOST:PORT"``; default: this process.
     workers : int, optional
-        Worker processes of the local cluster (default 2).
+        Worker processes of the local cluster (default: the CPUs this process may use).
     out_dir : path, optional
         Write each chunk to Parquet with a manifest (``store``).
     resume : bool

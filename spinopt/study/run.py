@@ -100,11 +100,12 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
 
     ``scout`` carries figs. 3 to 15; ``spherical`` (a stage whose I_x/I varies, optional) fig. 16.
     ``points`` spin rates (at least 5) over ``spin_range_rpm``, more where the ripple needs them.
-    ``backend`` (``spinopt.Backend``) says how the 6-DOF runs.
+    ``backend`` (``spinopt.Backend``) says how the 6-DOF runs; a missing library is built before
+    the burns run, even with a background backend, as the study runs hundreds of them per vehicle.
     """
     from .. import plots
 
-    backend = resolve(backend, where="run_study")
+    backend = resolve(backend, where="run_study").with_(background=False)
     check_whole_number(points, "points", 5)
     start = time.perf_counter()
     out = output_directory(out_dir)
