@@ -30,7 +30,7 @@ from pathlib import Path
 import pytest
 
 import spinopt
-from spinopt import native
+from spinopt import builds, native
 from spinopt.backend import Backend, usable_cpus
 from spinopt.problem import load_problem
 
@@ -425,7 +425,7 @@ def test_a_full_or_read_only_disk_runs_the_virtual_machine(scout, tmp_path, monk
     def fail(path, text):
         raise OSError(code, os.strerror(code), str(path))
 
-    monkeypatch.setattr(native, "_write_source", fail)
+    monkeypatch.setattr(builds, "_write_source", fail)
     backend = Backend(cache_dir=tmp_path / "cache")
     traj = spinopt.simulate(scout, backend=backend)
     reference = spinopt.simulate(scout, backend=Backend(compile="vm"))

@@ -16,7 +16,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "spinopt"
 # Layers from the bottom up: a module may import, at module level, only from its own layer or
 # below. The public-API module (spinopt/__init__.py) is on top and imports lazily.
 LAYERS = [
-    {"_compat", "backend", "cache", "errors", "options", "status", "units", "checks", "native"},
+    {"_compat", "backend", "builds", "cache", "errors", "options", "status", "units", "checks", "native"},
     {"vehicle", "dispersions", "problem", "yaml_reader", "motors", "vehicle_forms"},
     {"models"},
     {"simulation"},

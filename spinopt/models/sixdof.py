@@ -483,12 +483,15 @@ class SixDof:
             return [graph["block"], block_function(vehicle, gravity, 1, method=method, name=names[1])]
 
         def lanes():  # the lane code from the same graph, built beside the block
-            _obtain_lanes(key, method, lambda: graph["block"], backend, wait=False)
+            graph["lanes"] = _obtain_lanes(key, method, lambda: graph["block"], backend, wait=False)
 
         funcs, got = load_or_compile(f"spinopt_sixdof_{method}", key, names, build, backend, flags=flags,
                                      started=lanes)
-        return cls(vehicle, gravity, None, funcs[names[0]], funcs[names[1]], got.compiled, got.warning,
-                   time.perf_counter() - start, method, bs, graph.get("block"), key, backend, got.how)
+        sim = cls(vehicle, gravity, None, funcs[names[0]], funcs[names[1]], got.compiled, got.warning,
+                  time.perf_counter() - start, method, bs, graph.get("block"), key, backend, got.how)
+        if "lanes" in graph and got.compiled and not backend.background:
+            sim.lanes()  # built beside the block: a foreground build ends with both
+        return sim
 
     def _integrate(self, n_steps: int, x0, params, scales):
         if n_steps % BLOCK_STEPS:
@@ -565,7 +568,7 @@ class SixDof:
         if key not in self._burns:
             lanes = self.lanes()
             if lanes == 1:
-                raise ValueError("no lane code on this machine (no compiler, or compile=False)")
+                raise ValueError("no lane code on this machine (no compiler, or the virtual machine)")
             if n_steps % BLOCK_STEPS:
                 raise ValueError(f"n_steps must be a multiple of {BLOCK_STEPS}, got {n_steps}")
             block = self._burns["lanes"][1]
