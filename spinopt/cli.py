@@ -38,8 +38,9 @@ native code:
   answer to rounding, slower) while the libraries build in its own threads for the next run; it
   waits for those builds before it exits, saying so on stderr when that takes more than a
   moment. Ctrl-C stops them (and removes their files): the next run builds them again. A Monte
-  Carlo builds first, as it runs thousands of burns. SPINOPT_NO_COMPILE=1 runs the virtual
-  machine only. A cache another user could write to is not loaded from (a warning says so)."""
+  Carlo and the study build first, as they run thousands of burns. SPINOPT_NO_COMPILE=1 runs the
+  virtual machine only. A cache another user could write to is not loaded from (a warning says
+  so). The JSON output says what ran ("native": "compiled" or "virtual machine (why)")."""
 
 
 def _quantity(text: str, dimension: str, option: str) -> float:

@@ -121,6 +121,7 @@ class Sweep:
     problem: Problem | None = None
     gains: np.ndarray | None = None  # (n, 4) complex, linear model only
     peak_body_tilt: dict[str, np.ndarray] = field(default_factory=dict)  # surrogate -> [rad]
+    native: dict[str, str] = field(default_factory=dict)  # model -> "compiled" or "virtual machine (why)"
 
     @property
     def models(self) -> tuple[str, ...]:
@@ -153,6 +154,8 @@ class Sweep:
         if self.peak_body_tilt:
             out["peak_body_tilt_deg"] = {m: degrees(s) for m, s in self.peak_body_tilt.items()}
         out["seconds"] = dict(self.seconds)
+        if self.native:
+            out["native"] = dict(self.native)
         if self.problem is not None:
             out["options"] = self.problem.vehicle.options()
             out["source"] = self.problem.source
@@ -254,6 +257,7 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     seconds: dict[str, float] = {}
     gains = None
     peaks: dict[str, np.ndarray] = {}
+    native: dict[str, str] = {}
     total = len(spin_rates) * len(models)
     for k, spec in enumerate(specs):
         start = _time.perf_counter()
@@ -269,6 +273,8 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
             peaks[spec.name] = np.asarray(res.peak_body_tilt)
         if spec.name == "linear":
             gains = res.gains
+        if res.info is not None and res.info.native:
+            native[spec.name] = res.info.native
         seconds[spec.name] = _time.perf_counter() - start
         if progress and "progress" not in spec.sweep_options:
             progress((k + 1) * len(spin_rates), total)
@@ -276,4 +282,4 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     ok = not bad
     message = "ok" if ok else "non-finite sigma at " + ", ".join(
         f"{n} of {len(spin_rates)} spin rates ({m})" for m, n in bad.items())
-    return Sweep(spin_rates, sigma, ok, message, warnings, seconds, problem, gains, peaks)
+    return Sweep(spin_rates, sigma, ok, message, warnings, seconds, problem, gains, peaks, native)

@@ -553,6 +553,8 @@ def test_the_environment_is_read_by_backend_and_results_say_what_ran(monkeypatch
     traj = spinopt.simulate(scout)
     assert traj.info.native == "virtual machine (SPINOPT_NO_COMPILE is set in the environment)"
     assert traj.info.to_dict()["native"] == traj.info.native
+    swept = spinopt.sweep(scout, [10.0, 12.0])
+    assert swept.native == {"sixdof": traj.info.native} and swept.to_dict()["native"] == swept.native
     assert not (tmp_path / "env-cache").exists() or not list((tmp_path / "env-cache").glob("*.so"))
 
 
