@@ -37,9 +37,9 @@ import casadi as ca
 
 from .backend import Backend
 from .builds import (  # noqa: F401  (build_shared_library, finish_builds, cancel_builds: re-exported)
-    _CLEANED, _IN_FLIGHT, _REGISTRY_LOCK, DEFAULT_FLAGS, LOCK_WAIT_SECONDS, META_FORMAT, Entry,
-    _Build, _sha256, _try_lock, _unlock, _wait_for_lock, build_shared_library, builds_in_flight,
-    cancel_builds, clean_stale, finish_builds, find_compiler,
+    _CLEANED, _FAILED, _IN_FLIGHT, _REGISTRY_LOCK, DEFAULT_FLAGS, LOCK_WAIT_SECONDS, META_FORMAT,
+    Entry, _Build, _sha256, _try_lock, _unlock, _wait_for_lock, build_shared_library,
+    builds_in_flight, cancel_builds, clean_stale, finish_builds, find_compiler,
 )
 from .cache import prepare_directory, untrusted_file, untrusted_message, unusable_message
 
@@ -251,6 +251,9 @@ def obtain(entry: Entry, source: Callable[[], str | None], backend: Backend, *,
         if not wait:
             return _vm("compiling in the background for the next run")
         running.done.wait()
+        with _REGISTRY_LOCK:  # reported here, not once more by finish_builds
+            if running.error in _FAILED:
+                _FAILED.remove(running.error)
         return _after_wait(entry, running.error)
     compiler = find_compiler()
     if compiler is None:
