@@ -21,6 +21,7 @@ a Backend through ``from_compile_keyword`` with a DeprecationWarning.
 
 from __future__ import annotations
 
+import numbers
 import os
 import warnings
 from dataclasses import dataclass, replace
@@ -84,8 +85,9 @@ class Backend:
         else:
             reason = reason or f"compile={mode!r} given"
         threads = usable_cpus() if self.threads is None else self.threads
-        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        if isinstance(threads, bool) or not isinstance(threads, numbers.Integral) or threads < 1:
             raise SpinoptError(f"must be a whole number of at least 1; got {threads!r}", argument="threads")
+        threads = int(threads)
         if not isinstance(self.background, bool):
             raise SpinoptError(f"must be True or False; got {self.background!r}", argument="background")
         cache = default_cache_dir() if self.cache_dir is None else Path(self.cache_dir).expanduser()
