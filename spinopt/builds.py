@@ -229,7 +229,7 @@ def clean_stale(directory: Path) -> list[str]:
                 else:
                     path.unlink(missing_ok=True)
                 removed.append(name)
-        elif name.endswith(".building"):  # the detached builder of spinopt before 0.3
+        elif name.endswith(".building"):  # the detached builder of earlier versions
             try:
                 pid = int(path.read_text().strip() or "0")
             except (OSError, ValueError):
