@@ -306,7 +306,8 @@ class _Build:
             else:
                 _publish(entry, work / "library.so", self.compiler)
         except OSError as exc:
-            self.error = unusable_message(entry.directory, f"writing {entry.name}: {exc.strerror or exc}")
+            # the same words for every entry of the directory: one warning, however many fail
+            self.error = unusable_message(entry.directory, f"writing to it failed: {exc.strerror or exc}")
         except Exception as exc:  # noqa: BLE001 (reported, never lost in a thread)
             self.error = f"building {entry.name} failed: {type(exc).__name__}: {exc}"
         finally:

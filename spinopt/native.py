@@ -270,7 +270,7 @@ def obtain(entry: Entry, source: Callable[[], str | None], backend: Backend, *,
                            "virtual machine this time")
     except OSError as exc:
         return _vm("the compile cache cannot be used",
-                   unusable_message(entry.directory, f"cannot create {entry.lock.name}: {exc.strerror or exc}"))
+                   unusable_message(entry.directory, f"cannot create a lock file: {exc.strerror or exc}"))
     handed = False
     try:
         state = check_entry(entry)  # built by another process while we waited for the lock?

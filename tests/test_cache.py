@@ -441,6 +441,21 @@ def test_a_full_or_read_only_disk_runs_the_virtual_machine(scout, tmp_path, monk
     assert not _temporaries(tmp_path / "cache")
 
 
+def test_a_full_disk_gives_a_design_one_warning(tmp_path, monkeypatch, problems_dir):
+    """Invariant: a design whose gain function and 6-DOF both fail to build on a full disk runs
+    in the virtual machine with one warning for the two, and the virtual machine's answer."""
+    def fail(path, text):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+    problem = load_problem(problems_dir / "scout_min_spin.yaml")
+    reference = spinopt.solve(problem, backend=Backend(compile="vm"))
+    monkeypatch.setattr(builds, "_write_source", fail)
+    design = spinopt.solve(problem, backend=Backend(cache_dir=tmp_path / "cache"))
+    assert design.spin_rate == reference.spin_rate
+    assert set(design.solver.native.values()) == {"virtual machine (the compile cache cannot be used)"}
+    assert len([w for w in design.warnings if "compile cache" in w]) == 1
+
+
 # -- ownership and permissions -----------------------------------------------------------------
 
 
