@@ -49,10 +49,10 @@ SCAN_MAX_WORK = 2e7
 GAIN_FUNCTION_MAX_SEGMENTS = 20_000
 LINEAR_GAIN_FUNCTION = "spinopt_linear_gain_magnitudes"
 # -O0 for the gain function and its Jacobian (two straight-line functions of 8,000 and 20,000
-# statements): gcc builds it in 2 s where -O1 takes 7 s and -O2 14 s (measured on
-# scout_min_spin.yaml), and it runs 2.5 times slower than at -O2, still 5 times faster than the
-# virtual machine. Without -mfma, every optimisation level (and the virtual machine) rounds
-# alike, so the answers do not depend on it (tests/test_cache.py).
+# statements): gcc builds it in about 2 s where -O1 takes 7 s and -O2 11-14 s (measured on
+# scout_min_spin.yaml, docs/cache.md), and it runs 2.6 times slower than at -O2, still 4 times
+# faster than the virtual machine. Without -mfma every optimisation level (and the virtual
+# machine) rounds alike, so the answers do not depend on it (tests/test_cache.py).
 GAIN_FLAGS = ("-O0", "-fPIC", "-shared")
 
 
