@@ -20,6 +20,7 @@ nav:
   - Validation: validation.md
   - Monte Carlo: montecarlo.md
   - Orbit: orbit.md
+  - Native code and the cache: cache.md
   - Provenance: provenance.md
   - API reference:
       - api/index.md

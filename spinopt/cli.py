@@ -4,7 +4,9 @@ Exit codes (``spinopt.status``): 0 success, 1 a result that does not meet the re
 numerically, an infeasible design), 2 bad input (the message says what and how to fix it; no
 traceback), 4 partial (a Monte Carlo that lost work: resume it), 130 interrupted (Ctrl-C: one line
 says what is kept and how to continue). The numerics import on first use, so ``spinopt --help``
-answers at once.
+answers at once. Every command runs with one ``spinopt.Backend(background=True)``
+(``NATIVE_HELP``): what is not compiled yet runs in CasADi's virtual machine while it builds, and
+the command waits for those builds before it exits.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import argparse
 import math
 import os
 import sys
+import textwrap
 
 from . import __version__, options, status
 from .console import (check_output_paths, finite, print_json, print_rows, print_warnings, say,
@@ -38,6 +41,17 @@ PLOT_HELP = f"write the plot to this file ({PLOT_TYPES}; the directory must exis
 PROGRESS_HELP = ("Progress goes to stderr (stdout stays the result, or one JSON object with --json): "
                  "a bar on a terminal, otherwise a line every 10 s, nothing for a short run. Runs "
                  "estimated to take more than a few seconds say so first.")
+NATIVE_HELP = """\
+native code:
+  The 6-DOF and the design's gain function run as C built with the system compiler (gcc or
+  clang; $CC), cached in $SPINOPT_CACHE (default $XDG_CACHE_HOME/spinopt or ~/.cache/spinopt;
+  docs/cache.md). From an empty cache a command runs in CasADi's virtual machine (the same
+  answer to rounding, slower) while the libraries build in its own threads for the next run; it
+  waits for those builds before it exits, saying so on stderr when that takes more than a
+  moment. Ctrl-C stops them (and removes their files): the next run builds them again. A Monte
+  Carlo and the study build first, as they run thousands of burns. SPINOPT_NO_COMPILE=1 runs the
+  virtual machine only. A cache another user could write to is not loaded from (a warning says
+  so). The JSON output says what ran ("native": "compiled" or "virtual machine (why)")."""
 
 
 def _quantity(text: str, dimension: str, option: str) -> float:
@@ -106,7 +120,8 @@ def cmd_simulate(args) -> int:
     if len(models) != 1:
         raise SpinoptError("command line: --model: simulate takes one model (use sweep to compare models)")
     with Progress("simulate") as progress:
-        traj = simulate(problem, spin, model=models[0], progress=progress, **_model_options(args, models))
+        traj = simulate(problem, spin, model=models[0], progress=progress, backend=args.backend,
+                        **_model_options(args, models))
     if args.csv:
         _write_csv(traj, args.csv)
 
@@ -177,7 +192,7 @@ def cmd_sweep(args) -> int:
         raise SpinoptError("command line: --gains needs the linear model in --model")
     with Progress("sweep") as progress:
         result = sweep(problem, np.linspace(lo, hi, args.points), models=models, progress=progress,
-                       **_model_options(args, models))
+                       backend=args.backend, **_model_options(args, models))
     return _finish(result, args, lambda plot: _print_sweep(args, problem, result, plot))
 
 
@@ -214,7 +229,7 @@ def cmd_solve(args) -> int:
                            "design: {find: min_spin_rate, pointing_tolerance: 0.5 deg} (problems/README.md)")
     with Progress("solve") as progress:
         result = solve(problem, verify=False if args.no_verify else None, surrogate=args.surrogate,
-                       progress=progress)
+                       progress=progress, backend=args.backend)
     return _finish(result, args, lambda plot: _print_json(result.to_dict()) if args.json else
                    _print_rows(_solve_rows(problem, result), plot))
 
@@ -255,7 +270,7 @@ def cmd_export(args) -> int:
         result = export(problem, args.out, functions=args.functions, compile=args.compile,
                         real=args.real, spin_rate=spin, steps_per_revolution=args.steps_per_revolution,
                         prefix=args.prefix, log=None if quiet else say, force=args.force,
-                        progress=progress)
+                        progress=progress, backend=args.backend)
     if quiet:
         _print_json(result.to_dict())
     else:
@@ -285,7 +300,7 @@ def cmd_study(args) -> int:
     problems = [load_problem(p, allow_implausible=args.allow_implausible) for p in args.problems]
     with Progress("study") as progress:
         study = run_study(problems[0], problems[1] if len(problems) > 1 else None, args.out,
-                          points=args.points, progress=progress)
+                          points=args.points, progress=progress, backend=args.backend)
     if args.json:
         _print_json(study.to_dict())
     else:
@@ -320,7 +335,8 @@ def cmd_montecarlo(args) -> int:
                              percentile=pct, confidence=conf, chunk_size=args.chunk_size,
                              threads=args.threads, scheduler=args.scheduler, workers=args.workers,
                              out_dir=args.out, resume=args.resume, max_chunks=args.max_chunks,
-                             sensitivity=not args.no_sensitivity, progress=progress)
+                             sensitivity=not args.no_sensitivity, progress=progress,
+                             backend=args.backend)
     return _finish(result, args, lambda plot: _print_json(result.to_dict()) if args.json else
                    _print_rows(_montecarlo_rows(problem, result, args.out), plot))
 
@@ -405,10 +421,13 @@ def _montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="spinopt",
+        prog="spinopt", formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Spin-rate and misalignment-budget design for spin-stabilised solid-rocket "
                     "stages (after NASA TR R-110). Problem files: see problems/README.md.",
-        epilog=PROGRESS_HELP + "\n\n" + status.EXIT_CODES_HELP)
+        epilog="\n\n".join([NATIVE_HELP, "progress:\n" + textwrap.fill(PROGRESS_HELP, 94, initial_indent="  ",
+                                                                   subsequent_indent="  "),
+                             textwrap.fill(status.EXIT_CODES_HELP, 94, initial_indent="",
+                                                              subsequent_indent="  ")]))
     parser.add_argument("--version", action="version", version=f"spinopt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_simulate(sub)
@@ -561,7 +580,8 @@ def _add_montecarlo(sub) -> None:
                    help="local (a Dask cluster on this machine) or tcp://HOST:PORT (a running Dask "
                         "scheduler); default: threads in this process")
     p.add_argument("--workers", type=int, default=None, metavar="K", help="worker processes of --scheduler local")
-    p.add_argument("--threads", type=int, default=2, metavar="K", help="threads in this process (default %(default)s)")
+    p.add_argument("--threads", type=int, default=None, metavar="K",
+                   help="threads in this process (default: the CPUs it may use)")
     p.add_argument("--chunk-size", type=int, default=None, metavar="N",
                    help=f"samples a chunk (default {options.DEFAULT_CHUNK_SIZE['sixdof']} for the 6-DOF, "
                         f"{options.DEFAULT_CHUNK_SIZE['linear']} for the linear model)")
@@ -588,17 +608,62 @@ def _message(exc: SpinoptError) -> str:
     return f"{where}: {flag}: {exc.detail}"
 
 
+def _backend(args):
+    """The one runtime object of this command: builds in the background, the threads asked for."""
+    from .backend import Backend
+
+    return Backend(background=True, threads=getattr(args, "threads", None))
+
+
+def _finish_builds() -> None:
+    """Wait for the command's background builds (one line on stderr if that takes a while) and
+    report the ones that failed."""
+    native = sys.modules.get("spinopt.native")
+    if native is None:  # nothing numeric ran
+        return
+
+    def tell(names):
+        print(f"spinopt: finishing {len(names)} native build{'s' if len(names) > 1 else ''} for the "
+              "next run (Ctrl-C stops them; the next run builds them again)", file=sys.stderr, flush=True)
+
+    _print_warnings(native.finish_builds(on_wait=tell))
+
+
+def _cancel_builds() -> None:
+    native = sys.modules.get("spinopt.native")
+    if native is not None:
+        native.cancel_builds()
+
+
+def _show_warning(shown):
+    """Python warnings as the command's other warnings: a cache problem is one line on stderr."""
+    from .cache import CacheWarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, CacheWarning):
+            print(f"warning: {message}", file=sys.stderr)
+        else:
+            shown(message, category, filename, lineno, file, line)
+    return show
+
+
 def main(argv=None) -> int:
     import warnings
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    finished = False
     try:
+        args.backend = _backend(args)
         with warnings.catch_warnings():
             # Numerical edge cases (overflow, 0/0) are reported in the results themselves
             # (success, message, warnings); NumPy's own RuntimeWarnings would only repeat them.
             warnings.simplefilter("ignore", RuntimeWarning)
-            return args.func(args)
+            warnings.showwarning = _show_warning(warnings.showwarning)
+            code = args.func(args)
+        _finish_builds()
+        finished = True
+        return code
     except SpinoptError as exc:
         say(f"spinopt: error: {_message(exc)}", file=sys.stderr)
         return status.EXIT_BAD_INPUT
@@ -613,6 +678,9 @@ def main(argv=None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 1
+    finally:
+        if not finished:  # an error or Ctrl-C: stop the builds and remove their files
+            _cancel_builds()
 
 
 if __name__ == "__main__":

@@ -1,13 +1,23 @@
 """Compile CasADi functions to native code with the system C compiler, cached on disk.
 
 CasADi's virtual machine interprets an expression graph; the same graph generated as C and built
-with ``-O2`` runs tens of times faster. ``load_or_compile`` names a library by the SHA-256 of what
-its functions depend on (a key the caller gives, such as the vehicle, plus spinopt's own source,
-the CasADi version and the flags), so a second run loads it without even building the symbolic
-graph; ``compile_functions`` names it by its C source. Either way two vehicles never collide.
-Without a compiler the caller gets the uncompiled functions and a warning. A compile can also run
-in the background (``mode="background"``): this run uses CasADi's virtual machine and the next
-one loads the library.
+runs several times faster (``VM_SLOWDOWN``). Every library spinopt builds for itself goes through
+``obtain`` (docs/cache.md):
+
+- an entry of the cache (``Entry``) is ``<stem>_<digest>.so`` with ``<stem>_<digest>.json``
+  beside it: the functions it exports, the SHA-256 and size of the library recorded when it was
+  built, and what built it. The digest hashes what the functions depend on (a key the caller
+  gives, such as the vehicle, plus spinopt's own source, the CasADi version and the flags), so
+  two vehicles never collide and a second run loads the library without building the graph;
+- an entry is loaded only when its directory and files pass the ownership and permission checks
+  of ``spinopt.cache`` and the library's checksum matches (``check_entry``): a truncated or
+  edited library, or metadata that is not spinopt's, is reported once (the warning names the
+  entry) and rebuilt;
+- one process builds an entry at a time, under its lock; the others wait for it (foreground) or
+  run the virtual machine meanwhile (background); the builds themselves, their locks and
+  temporaries are ``spinopt.builds``;
+- an unusable cache (read-only, full, missing HOME) or an untrusted one gives the virtual machine
+  and one warning that says why and what to do.
 """
 
 from __future__ import annotations
@@ -17,22 +27,22 @@ import json
 import os
 import platform
 import re
-import shutil
-import subprocess
-import sys
 import tempfile
-import time
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 import casadi as ca
 
-from .cache import cache_dir
-from .errors import SpinoptError
+from .backend import Backend
+from .builds import (  # noqa: F401  (build_shared_library, finish_builds, cancel_builds: re-exported)
+    _CLEANED, _FAILED, _IN_FLIGHT, _REGISTRY_LOCK, DEFAULT_FLAGS, LOCK_WAIT_SECONDS, META_FORMAT,
+    Entry, _Build, _sha256, _try_lock, _unlock, _wait_for_lock, build_shared_library,
+    builds_in_flight, cancel_builds, clean_stale, finish_builds, find_compiler,
+)
+from .cache import prepare_directory, untrusted_file, untrusted_message, unusable_message
 
-# -O2 rather than -O3: measured on the 6-DOF block, -O3 compiles slower and runs no faster.
-DEFAULT_FLAGS = ("-O2", "-fPIC", "-shared")
 # Fused multiply-add and AVX2, for code that runs only on the machine that compiled it (the
 # cache): the 6-DOF blocks run about 25 % faster with them (bench/bench_sixdof.py). Asked for by
 # name rather than -march=native so a library cached on one CPU is valid on every CPU that has
@@ -44,8 +54,13 @@ LANE_LEVELS = (
     (8, ("-mavx512f", "-mavx2", "-mfma"), frozenset({"avx512f", "avx2", "fma"})),
     (4, SIMD_FLAGS, frozenset({"avx2", "fma"})),
 )
-NO_COMPILER = ("no C compiler found: running CasADi's virtual machine, about 20x slower; "
+# How much slower the virtual machine runs a 6-DOF burn with the default method than the compiled
+# code (bench/bench_sixdof.py: 0.84 ms against 0.12 ms on the Scout-like stage at 120 rpm; 28
+# times with rk4); README and docs/cache.md quote it.
+VM_SLOWDOWN = "about 7 times slower"
+NO_COMPILER = (f"no C compiler found: running CasADi's virtual machine, {VM_SLOWDOWN}; "
                "install gcc (or set CC) for compiled speed")
+MAX_META_BYTES = 1 << 16
 
 
 def cpu_features() -> frozenset[str]:
@@ -79,18 +94,18 @@ def simd_lanes() -> tuple[int, tuple[str, ...]]:
     return 2, ()
 
 
-def find_compiler() -> str | None:
-    """The C compiler to use: $CC if set and found, else cc, gcc or clang on PATH."""
-    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if name and shutil.which(name):
-            return shutil.which(name)
-    return None
-
-
 def sanitize(name: str) -> str:
     """A C identifier / file stem from any string (export names come from users)."""
     out = re.sub(r"[^A-Za-z0-9_]", "_", name)
     return out if out and not out[0].isdigit() else "f_" + out
+
+
+def c_source(functions: list[ca.Function], stem: str, *, real: str = "double") -> str:
+    """C source of ``functions`` as text (nothing is written)."""
+    cg = ca.CodeGenerator(sanitize(stem) + ".c", {"casadi_real": real})
+    for f in functions:
+        cg.add(f)
+    return cg.dump()
 
 
 def generate_c(functions: list[ca.Function], stem: str, *, real: str = "double",
@@ -110,74 +125,8 @@ def generate_c(functions: list[ca.Function], stem: str, *, real: str = "double",
     return directory / (sanitize(stem) + ".c")
 
 
-def build_shared_library(source: Path, library: Path, compiler: str | None = None,
-                         flags: tuple[str, ...] = DEFAULT_FLAGS) -> Path:
-    """Compile ``source`` into ``library``; arguments go as a list, never through a shell."""
-    compiler = compiler or find_compiler()
-    if compiler is None:
-        raise SpinoptError(
-            "no C compiler found (looked for $CC, cc, gcc, clang): install one, for example "
-            "'apt-get install gcc' on Debian or Ubuntu, or set CC to its path"
-        )
-    library.parent.mkdir(parents=True, exist_ok=True)
-    tmp = library.with_suffix(f".{os.getpid()}.tmp")
-    cmd = [compiler, *flags, str(source), "-o", str(tmp), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise SpinoptError(f"C compiler failed ({' '.join(cmd)}):\n{proc.stderr.strip()[:2000]}")
-    os.replace(tmp, library)  # atomic, so concurrent processes never load a half-written file
-    return library
-
-
-def compile_functions(functions: list[ca.Function], stem: str, *, flags: tuple[str, ...] = DEFAULT_FLAGS
-                      ) -> tuple[dict[str, ca.Function], str | None]:
-    """Native versions of ``functions`` by name, loaded from the disk cache or compiled now.
-
-    Returns ``(functions_by_name, warning)``. The warning is ``None`` on success; when no compiler
-    is found or compilation fails the original (virtual-machine) functions come back with it.
-    """
-    vm = {f.name(): f for f in functions}
-    if os.environ.get("SPINOPT_NO_COMPILE"):
-        return vm, None
-    if find_compiler() is None:
-        return vm, NO_COMPILER
-    with tempfile.TemporaryDirectory(prefix="spinopt_") as tmp:
-        source = generate_c(functions, stem, directory=tmp).read_text()
-    library, warning = compile_source(source, stem, flags=flags)
-    if warning:
-        return vm, f"compilation failed, running CasADi's virtual machine instead: {warning}"
-    return {name: ca.external(name, str(library)) for name in vm}, None
-
-
-def compile_source(source: str, stem: str, *, flags: tuple[str, ...] = DEFAULT_FLAGS,
-                   library: Path | None = None) -> tuple[Path | None, str | None]:
-    """A shared library built from C ``source``, from the disk cache or compiled now.
-
-    The library's name hashes the source and ``flags`` together, unless ``library`` names it
-    (a ``library_for`` path). Returns ``(path, None)``, or ``(None, reason)`` when no compiler is
-    found or compilation fails.
-    """
-    compiler = find_compiler()
-    if compiler is None:
-        return None, NO_COMPILER
-    if library is None:
-        digest = hashlib.sha256(source.encode() + " ".join(flags).encode()).hexdigest()[:20]
-        library = cache_dir() / f"{sanitize(stem)}_{digest}.so"
-    if not library.exists():
-        with tempfile.TemporaryDirectory(prefix="spinopt_") as tmp:
-            path = Path(tmp) / (sanitize(stem) + ".c")
-            path.write_text(source)
-            try:
-                build_shared_library(path, library, compiler, flags)
-            except (SpinoptError, OSError) as exc:
-                return None, str(exc)
-    return library, None
-
-
-COMPILE_MODES = ("now", "background", "off")
-# A background build older than this is taken as dead (killed, machine rebooted) and started again.
-BACKGROUND_STALE_SECONDS = 600.0
-_DETACHED: list = []  # background builders on Windows, kept so none is collected while it runs
+# ----------------------------------------------------------------------------------------------
+# Cache entries
 
 
 @lru_cache(maxsize=1)
@@ -191,94 +140,238 @@ def source_digest() -> str:
     return h.hexdigest()
 
 
-def library_for(stem: str, key: str, flags: tuple[str, ...] = DEFAULT_FLAGS) -> Path:
-    """The cache path of the library of ``stem`` for ``key`` (see the module notes)."""
+def entry_for(stem: str, key: str, functions: Sequence[str], backend: Backend,
+              flags: tuple[str, ...] = DEFAULT_FLAGS) -> Entry:
+    """The cache entry of ``stem`` for ``key`` (see the module notes)."""
     digest = hashlib.sha256("\n".join([key, source_digest(), ca.__version__, " ".join(flags)])
                             .encode()).hexdigest()[:20]
-    return cache_dir() / f"{sanitize(stem)}_{digest}.so"
+    return Entry(Path(backend.cache_dir), f"{sanitize(stem)}_{digest}", tuple(functions), tuple(flags))
 
 
-def _externals(library: Path, names: list[str]) -> dict[str, ca.Function]:
+def source_entry(stem: str, source: str, functions: Sequence[str], backend: Backend,
+                 flags: tuple[str, ...] = DEFAULT_FLAGS) -> Entry:
+    """The cache entry of a library named by its C ``source`` and ``flags``."""
+    digest = hashlib.sha256(source.encode() + " ".join(flags).encode()).hexdigest()[:20]
+    return Entry(Path(backend.cache_dir), f"{sanitize(stem)}_{digest}", tuple(functions), tuple(flags))
+
+
+MISSING = "missing"
+
+
+def check_entry(entry: Entry) -> str | None:
+    """None when ``entry`` may be loaded, ``MISSING`` when it is not there, else what is wrong
+    with it (damaged, or not to be trusted)."""
+    lib, meta = entry.library, entry.meta
+    have_lib, have_meta = os.path.lexists(lib), os.path.lexists(meta)
+    if not have_lib and not have_meta:
+        return MISSING
+    if not have_lib:
+        return "its library is missing"
+    if not have_meta:
+        return "its metadata file (the checksum) is missing"
+    try:
+        for path in (lib, meta):
+            why = untrusted_file(path)
+            if why:
+                return f"{path.name} {why}"
+        if os.path.getsize(meta) > MAX_META_BYTES:
+            return "its metadata file is too large to be spinopt's"
+        data = json.loads(meta.read_text())
+    except FileNotFoundError:
+        return "a file of it disappeared while it was read"
+    except (OSError, ValueError) as exc:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
+        return f"its metadata is not readable JSON ({type(exc).__name__})"
+    if not isinstance(data, dict) or data.get("format") != META_FORMAT:
+        return f"its metadata is not spinopt's (format {META_FORMAT} expected, found {str(data)[:60]!r})"
+    if data.get("functions") != list(entry.functions):
+        return (f"its metadata lists the functions {str(data.get('functions'))[:120]}, not "
+                f"{list(entry.functions)}")
+    size, digest = data.get("size"), data.get("sha256")
+    if not isinstance(size, int) or not isinstance(digest, str):
+        return "its metadata has no size or checksum"
+    try:
+        actual = os.path.getsize(lib)
+        if actual != size:
+            return f"the library has {actual} bytes, {size} when it was built (truncated or replaced)"
+        if _sha256(lib) != digest:
+            return "the library's SHA-256 differs from the one recorded when it was built (edited)"
+    except OSError as exc:
+        return f"the library cannot be read ({exc.strerror or exc})"
+    return None
+
+
+# ----------------------------------------------------------------------------------------------
+# The one path
+
+
+@dataclass(frozen=True)
+class Native:
+    """What ``obtain`` found: a checked library to load, or why the virtual machine runs.
+
+    ``how`` is ``"compiled"`` or ``"virtual machine (<why>)"``; ``warning`` what the user should
+    know (a damaged entry, an unusable cache, a failed compile), else None."""
+
+    library: Path | None
+    how: str
+    warning: str | None = None
+
+    @property
+    def compiled(self) -> bool:
+        return self.library is not None
+
+
+def _vm(why: str, warning: str | None = None) -> Native:
+    return Native(None, f"virtual machine ({why})", warning)
+
+
+def obtain(entry: Entry, source: Callable[[], str | None], backend: Backend, *,
+           wait: bool | None = None, started: Callable[[], object] | None = None) -> Native:
+    """The checked library of ``entry``: loaded from the cache, or built from ``source()`` (C
+    text; None when there is none to build) now (``wait``, default ``not backend.background``)
+    or in the background (this call then reports the virtual machine). ``started()`` is called
+    once this call has started a build, before it waits for it (to start another beside it)."""
+    wait = (not backend.background) if wait is None else wait
+    if backend.compile == "vm":
+        return _vm(backend.reason)
+    unusable, untrusted = prepare_directory(entry.directory)
+    if untrusted:
+        return _vm("the compile cache is not trusted", untrusted_message(entry.directory, untrusted))
+    if unusable:
+        return _vm("the compile cache cannot be used", unusable_message(entry.directory, unusable))
+    if entry.directory not in _CLEANED:
+        _CLEANED.add(entry.directory)
+        clean_stale(entry.directory)
+    state = check_entry(entry)
+    if state is None:
+        return Native(entry.library, "compiled")
+    damage = None if state == MISSING else state
+    with _REGISTRY_LOCK:
+        running = _IN_FLIGHT.get(entry.library)
+    if running is not None:  # this process is building it already
+        if not wait:
+            return _vm("compiling in the background for the next run")
+        running.done.wait()
+        with _REGISTRY_LOCK:  # reported here, not once more by finish_builds
+            if running.error in _FAILED:
+                _FAILED.remove(running.error)
+        return _after_wait(entry, running.error)
+    compiler = find_compiler()
+    if compiler is None:
+        return _vm("no C compiler", NO_COMPILER)
+    try:
+        fd = _try_lock(entry)
+        if fd is None:
+            if not wait:
+                return _vm("another process is compiling it")
+            fd = _wait_for_lock(entry)
+            if fd is None:
+                return _vm("another process is compiling it", f"{entry.name}: another process has been "
+                           f"compiling it for more than {LOCK_WAIT_SECONDS:g} s: running CasADi's "
+                           "virtual machine this time")
+    except OSError as exc:
+        return _vm("the compile cache cannot be used",
+                   unusable_message(entry.directory, f"cannot create a lock file: {exc.strerror or exc}"))
+    handed = False
+    try:
+        state = check_entry(entry)  # built by another process while we waited for the lock?
+        if state is None:
+            return Native(entry.library, "compiled")
+        damage = damage or (None if state == MISSING else state)
+        clean_stale(entry.directory)
+        text = source()
+        if text is None:
+            return _vm("no native form")
+        build = _Build(entry, text, compiler, fd, report=not wait)
+        with _REGISTRY_LOCK:
+            _IN_FLIGHT[entry.library] = build
+        handed = True  # the build releases the lock when it ends
+        build.thread.start()
+    finally:
+        if not handed:
+            _unlock(fd)
+    if started is not None:
+        started()
+    note = (f"cache entry {entry.name} could not be used ({damage}): " if damage else None)
+    if not wait:
+        return _vm("compiling in the background for the next run",
+                   note + "rebuilding it in the background" if note else None)
+    try:
+        build.done.wait()
+    except BaseException:
+        build.cancel()
+        build.thread.join()
+        raise
+    got = _after_wait(entry, build.error)
+    if note and got.compiled:
+        return Native(got.library, got.how, note + "rebuilt")
+    if note:
+        return Native(None, got.how, note + (got.warning or "not rebuilt"))
+    return got
+
+
+def _after_wait(entry: Entry, error: str | None) -> Native:
+    state = check_entry(entry)
+    if state is None:
+        return Native(entry.library, "compiled")
+    if error and error.startswith("the compile cache"):
+        return _vm("the compile cache cannot be used", error)
+    if error:
+        return _vm("compilation failed", f"compilation failed, running CasADi's virtual machine instead: {error}")
+    return _vm("the build left no usable library", f"{entry.name}: the build left no usable library ({state})")
+
+
+def externals(library: Path, names: Sequence[str]) -> dict[str, ca.Function]:
     return {name: ca.external(name, str(library)) for name in names}
 
 
-def load_or_compile(stem: str, key: str, build: Callable[[], list[ca.Function]], *,
-                    flags: tuple[str, ...] = DEFAULT_FLAGS, mode: str = "now"
-                    ) -> tuple[dict[str, ca.Function], str | None, bool]:
-    """Native functions for ``key``, from the cache, compiled now, or compiled in the background.
+def load_or_compile(stem: str, key: str, names: Sequence[str], build: Callable[[], list[ca.Function]],
+                    backend: Backend, *, flags: tuple[str, ...] = DEFAULT_FLAGS,
+                    started: Callable[[], object] | None = None) -> tuple[dict[str, ca.Function], Native]:
+    """The functions ``names`` of ``key``, native (from the cache or built through ``obtain``) or
+    in the virtual machine; ``build()`` makes them and is called only when the library is not
+    cached; ``started`` as for ``obtain``. Returns (functions by name, what ran)."""
+    entry = entry_for(stem, key, names, backend, flags)
+    built: list = []
 
-    ``build()`` makes the CasADi functions; it is called only when the library is not cached.
-    ``mode``: ``now`` (compile before returning), ``background`` (start a detached compile for
-    the next run and return the virtual-machine functions), ``off`` (virtual machine). Returns
-    ``(functions by name, warning or None, compiled)``.
-    """
-    if mode not in COMPILE_MODES:
-        raise SpinoptError(f"must be one of {', '.join(COMPILE_MODES)}; got {mode!r}", argument="compile")
-    library = library_for(stem, key, flags)
-    names_file = library.with_suffix(".json")
-    if mode != "off" and library.exists() and names_file.exists() and not os.environ.get("SPINOPT_NO_COMPILE"):
+    def functions() -> list[ca.Function]:
+        if not built:
+            built.append(build())
+        return built[0]
+
+    got = obtain(entry, lambda: c_source(functions(), entry.name), backend, started=started)
+    if got.compiled:
         try:
-            return _externals(library, json.loads(names_file.read_text())), None, True
-        except (RuntimeError, ValueError, OSError):
-            pass  # a damaged cache entry: rebuild it below
-    functions = build()
-    vm = {f.name(): f for f in functions}
-    if mode == "off" or os.environ.get("SPINOPT_NO_COMPILE"):
-        return vm, None, False
-    compiler = find_compiler()
-    if compiler is None:
-        return vm, NO_COMPILER, False
-    library.parent.mkdir(parents=True, exist_ok=True)
-    source = generate_c(functions, library.stem, directory=library.parent)
-    names_file.write_text(json.dumps(list(vm)))
-    if mode == "background":
-        _compile_in_background(source, library, compiler, flags)
-        return vm, None, False
-    try:
-        build_shared_library(source, library, compiler, flags)
-    except (SpinoptError, OSError) as exc:
-        return vm, f"compilation failed, running CasADi's virtual machine instead: {exc}", False
-    finally:
-        source.unlink(missing_ok=True)
-    return _externals(library, list(vm)), None, True
+            return externals(got.library, names), got
+        except RuntimeError as exc:
+            got = _vm("the library did not load", f"{entry.name} did not load ({str(exc).strip()[:200]}): "
+                      "running CasADi's virtual machine")
+    return {f.name(): f for f in functions()}, got
 
 
-def _compile_in_background(source: Path, library: Path, compiler: str, flags: tuple[str, ...]) -> None:
-    """Start a detached ``python -m spinopt.native`` that builds ``library`` from ``source``, unless
-    one is already at it; it outlives this process, and the library appears atomically."""
-    marker = library.with_suffix(".building")
-    try:
-        if marker.exists() and time.time() - marker.stat().st_mtime < BACKGROUND_STALE_SECONDS:
-            return
-        marker.write_text(str(os.getpid()))
-        command = [sys.executable, "-m", "spinopt.native", str(source), str(library), compiler, *flags]
-        if os.name == "posix":
-            # through a shell that starts it in the background and exits at once: the builder is
-            # adopted by init (no zombie), and no Popen is left running to warn when collected
-            subprocess.run(["/bin/sh", "-c", 'exec "$@" </dev/null >/dev/null 2>&1 &', "sh", *command],
-                           start_new_session=True, check=False, timeout=30)
-        else:
-            _DETACHED.append(subprocess.Popen(
-                command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                creationflags=getattr(subprocess, "DETACHED_PROCESS", 0)
-                | getattr(subprocess, "CREATE_NEW_PROCESS_GROUP", 0)))
-    except (OSError, subprocess.SubprocessError):
-        pass  # no background build: the next run compiles
+def compile_functions(functions: list[ca.Function], stem: str, *, flags: tuple[str, ...] = DEFAULT_FLAGS,
+                      backend: Backend | None = None) -> tuple[dict[str, ca.Function], str | None]:
+    """Native versions of ``functions`` by name, the library named by their C source (bench and
+    tests); ``(functions, warning)``, the virtual-machine functions with the warning on failure."""
+    backend = backend or Backend()
+    names = [f.name() for f in functions]
+    text = c_source(functions, stem)
+    got = obtain(source_entry(stem, text, names, backend, flags), lambda: text, backend, wait=True)
+    if got.compiled:
+        return externals(got.library, names), got.warning
+    return {f.name(): f for f in functions}, got.warning
 
 
-def _main(argv: list[str]) -> int:
-    """The background builder: ``python -m spinopt.native SOURCE LIBRARY COMPILER FLAGS...``."""
-    source, library, compiler, *flags = argv
-    library = Path(library)
-    try:
-        build_shared_library(Path(source), library, compiler, tuple(flags))
-        return 0
-    except (SpinoptError, OSError):
-        return 1
-    finally:
-        Path(source).unlink(missing_ok=True)
-        library.with_suffix(".building").unlink(missing_ok=True)
+def compile_source(source: str, stem: str, names: Sequence[str], *, flags: tuple[str, ...] = DEFAULT_FLAGS,
+                   backend: Backend | None = None) -> tuple[Path | None, str | None]:
+    """A checked library built from C ``source``, named by it and ``flags`` (tests); ``(path,
+    None)``, or ``(None, why)``."""
+    backend = backend or Backend()
+    got = obtain(source_entry(stem, source, names, backend, flags), lambda: source, backend, wait=True)
+    return got.library, (got.warning or (None if got.compiled else got.how))
 
 
-if __name__ == "__main__":
-    sys.exit(_main(sys.argv[1:]))
+__all__ = ["DEFAULT_FLAGS", "Entry", "LANE_LEVELS", "NO_COMPILER", "Native", "SIMD_FLAGS",
+           "VM_SLOWDOWN", "build_shared_library", "c_source", "cancel_builds", "check_entry",
+           "clean_stale", "compile_functions", "compile_source", "entry_for", "externals",
+           "find_compiler", "finish_builds", "generate_c", "load_or_compile", "obtain", "sanitize",
+           "simd_flags", "simd_lanes", "source_entry"]

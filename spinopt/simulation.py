@@ -15,6 +15,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .backend import Backend, resolve
 from .checks import check_spin_rate, check_spin_rates
 from .errors import SpinoptError
 from .models import MODEL_NAMES, RunInfo, get_model
@@ -147,6 +148,7 @@ class Sweep:
     # sixdof -> each point's estimate of sigma's integration error [rad] (models.sixdof_error)
     error: dict[str, np.ndarray] = field(default_factory=dict)
     accuracy: dict[str, dict] = field(default_factory=dict)  # model -> its worst estimate (RunInfo keys)
+    native: dict[str, str] = field(default_factory=dict)  # model -> "compiled" or "virtual machine (why)"
 
     @property
     def models(self) -> tuple[str, ...]:
@@ -182,6 +184,8 @@ class Sweep:
             out.setdefault("integration_error", {})[m] = {
                 **self.accuracy.get(m, {}), "estimate_rad": [_finite_or_none(float(x)) for x in e]}
         out["seconds"] = dict(self.seconds)
+        if self.native:
+            out["native"] = dict(self.native)
         if self.problem is not None:
             out["options"] = self.problem.vehicle.options()
             out["source"] = self.problem.source
@@ -203,7 +207,8 @@ class Sweep:
 
 
 def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "sixdof",
-             progress: Callable | None = None, **options) -> Trajectory:
+             backend: Backend | None = None, progress: Callable | None = None,
+             **options) -> Trajectory:
     """Simulate the burn of ``problem`` at ``spin_rate`` [rad/s] (default: the file's spin rate).
 
     Parameters
@@ -214,11 +219,15 @@ def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "
         Spin rate p0 [rad/s], >= 0.
     model : str
         ``sixdof`` (truth), ``linear`` (small-angle, exact) or ``r110`` (closed form).
+    backend : Backend, optional
+        How the 6-DOF's native code is built and run (``spinopt.Backend``; default
+        ``Backend()``: loaded from the compile cache, or compiled before the burn runs).
     **options
         The model's own options (``spinopt.models.MODELS[model].options``): for ``sixdof``
         ``integrator`` (``rk``, fixed steps tied to the fastest rotation, or ``cvodes``,
-        adaptive), ``method`` (``dp5_nonrolling`` or ``rk4``), ``steps_per_revolution``, ``steps``
-        and ``compile``; for ``r110`` ``fit`` and ``inertia_ratio``.
+        adaptive), ``method`` (``dp5_nonrolling`` or ``rk4``), ``steps_per_revolution`` and
+        ``steps`` (``compile``: deprecated, use ``backend``); for ``r110`` ``fit`` and
+        ``inertia_ratio``.
     progress : callable, optional
         ``progress(done, total)`` in steps while a 6-DOF burn is recorded (the surrogates take
         milliseconds and do not call it); a ``spinopt.progress.Progress`` also hears the run's
@@ -235,6 +244,8 @@ def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "
     options = spec.check_options(options)
     if progress is not None and "progress" in spec.options:
         options["progress"] = progress
+    if "backend" in spec.options:
+        options["backend"] = resolve(backend, options.pop("compile", None), where="simulate")
     run = spec.simulate(problem, p0, **options)
     ok = bool(np.isfinite(run.sigma_final)) and all(
         np.all(np.isfinite(v)) for v in run.outputs.values())
@@ -244,7 +255,8 @@ def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "
 
 
 def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
-          progress: Callable[[int, int], None] | None = None, **options) -> Sweep:
+          progress: Callable[[int, int], None] | None = None, backend: Backend | None = None,
+          **options) -> Sweep:
     """sigma at burnout for each spin rate [rad/s] and each model in ``models``.
 
     Parameters
@@ -257,6 +269,8 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
         Any of ``MODEL_NAMES``.
     progress : callable, optional
         Called as ``progress(done, total)`` while the sweep runs.
+    backend : Backend, optional
+        How the 6-DOF's native code is built and run (``spinopt.Backend``), and its threads.
     **options
         Model options; each goes to the requested models that take it (an option none of them
         takes is an error).
@@ -279,6 +293,7 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     for key in options:
         if not any(key in s.sweep_options for s in specs):
             specs[0].check_options({key: options[key]}, sweep=True)
+    backend = resolve(backend, options.pop("compile", None), where="sweep")
     sigma: dict[str, np.ndarray] = {}
     warnings: list[str] = list(problem.warnings)
     seconds: dict[str, float] = {}
@@ -286,10 +301,13 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     peaks: dict[str, np.ndarray] = {}
     errors: dict[str, np.ndarray] = {}
     accuracy: dict[str, dict] = {}
+    native: dict[str, str] = {}
     total = len(spin_rates) * len(models)
     for k, spec in enumerate(specs):
         start = _time.perf_counter()
         opts = {key: v for key, v in options.items() if key in spec.sweep_options}
+        if "backend" in spec.sweep_options:
+            opts["backend"] = backend
         if progress and "progress" in spec.sweep_options:
             opts["progress"] = lambda done, _n, k=k: progress(k * len(spin_rates) + done, total)
         res = spec.sweep(problem, spin_rates, **opts)
@@ -302,6 +320,8 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
             accuracy[spec.name] = {k: v for k, v in res.info.to_dict().items() if k.startswith("integration_error")}
         if spec.name == "linear":
             gains = res.gains
+        if res.info is not None and res.info.native:
+            native[spec.name] = res.info.native
         seconds[spec.name] = _time.perf_counter() - start
         if progress and "progress" not in spec.sweep_options:
             progress((k + 1) * len(spin_rates), total)
@@ -309,4 +329,5 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     ok = not bad
     message = "ok" if ok else "non-finite sigma at " + ", ".join(
         f"{n} of {len(spin_rates)} spin rates ({m})" for m, n in bad.items())
-    return Sweep(spin_rates, sigma, ok, message, warnings, seconds, problem, gains, peaks, errors, accuracy)
+    return Sweep(spin_rates, sigma, ok, message, warnings, seconds, problem, gains, peaks, errors, accuracy,
+                 native)

@@ -29,6 +29,8 @@ class SolverStats:
     # max(sigma, its floor) (models.sixdof_error); None without a verification
     sixdof_integration_error_estimate_rad: float | None = None
     sixdof_integration_error_estimate_relative: float | None = None
+    # what ran: "compiled" or "virtual machine (why)" for the gain function and the 6-DOF check
+    native: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

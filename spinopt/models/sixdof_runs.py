@@ -11,6 +11,7 @@ import time
 import casadi as ca
 import numpy as np
 
+from ..backend import Backend, resolve
 from ..checks import check_choice, check_spin_rate, check_spin_rates, check_whole_number
 from ..errors import SpinoptError
 from ..options import INTEGRATORS, SIXDOF_METHOD, STEPS_PER_REVOLUTION
@@ -76,7 +77,7 @@ def blow_up(time: np.ndarray, states: np.ndarray) -> str | None:
 def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: float, *,
                     gravity=(0.0, 0.0, 0.0), integrator: str = "rk", method: str = SIXDOF_METHOD,
                     steps_per_revolution: int | None = None, steps: int | None = None,
-                    compile: bool | str = True, progress=None) -> ModelRun:
+                    backend: Backend | None = None, compile=None, progress=None) -> ModelRun:
     """One recorded burn of the 6-DOF at ``spin_rate`` [rad/s].
 
     ``integrator``: ``rk`` (the fixed-step ``method``, recorded at every step; at least
@@ -88,10 +89,13 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
     the resolution: the steps are ``t_b / n`` with the profiles' breakpoints as step boundaries
     (``SixDof.schedule``), and ``info.steps`` is the count taken. ``info`` also holds the
     estimate of sigma's integration error (``sixdof_error``; step doubling for rk4, none for
-    cvodes), and a warning says when it passes the promised 1e-4. Returns a
+    cvodes), and a warning says when it passes the promised 1e-4. ``backend``
+    (``spinopt.Backend``) says how the fixed-step burn runs; ``compile`` is its deprecated form.
+    Returns a
     ``ModelRun`` whose ``outputs`` are ``trajectory_outputs`` (sigma from the undisturbed velocity,
     reference axes, angles in rad).
     """
+    backend = resolve(backend, compile, where="simulate")
     check_choice(integrator, INTEGRATORS, "integrator")
     check_method(method)
     p0 = check_spin_rate(spin_rate)
@@ -104,22 +108,21 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
         n = int(steps_for_burn(vehicle, params, method=method, steps_per_revolution=spr)[0])
     _check_work(np.array([n]), vehicle, method)
     start = time.perf_counter()
-    compiled, error = None, {}
+    compiled, native, error = None, None, {}
     if integrator == "rk":
         if method == "dp5_nonrolling" and steps is None:
             n = max(n, _round_steps(RECORDED_STEPS_PER_REVOLUTION * p0 * vehicle.burn_time / (2 * math.pi)))
             _check_work(np.array([n]), vehicle, method)  # the recording's finer steps count too
-        sim = sixdof_model(vehicle, tuple(gravity), compile, method)
+        sim = sixdof_model(vehicle, tuple(gravity), backend, method)
         taken = sim.schedule(n).steps
         _check_work(np.array([taken]), vehicle, method)
         every = max(1, math.ceil(taken / MAX_RECORDED_STEPS))
-        if sim.warning:
-            warnings.append(sim.warning)
         say_estimate(progress, taken * RECORD_SECONDS_PER_STEP * (1 if sim.compiled else VM_SLOWDOWN),
                      f"{taken:.3g} steps of {method} over {vehicle.burn_time:.4g} s of burn")
         t, states, estimate = sim.record(params, n, every=every, with_error=True,
                                          progress=adapt(progress))
-        compiled = sim.compiled
+        warnings += sim.warnings
+        compiled, native = sim.compiled, sim.native
         resolution, n = n, taken
     else:
         t, states = _cvodes_record(vehicle, gravity, params, n)
@@ -141,7 +144,8 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
             warnings.append(note)
     return ModelRun("sixdof", p0, out, float(out["sigma"][-1]), tuple(warnings),
                     RunInfo(seconds=seconds, integrator=integrator, steps=n, compiled=compiled,
-                            method=method if integrator == "rk" else None, **error))
+                            method=method if integrator == "rk" else None, native=native,
+                            **error))
 
 
 def _error_info(sim, params: np.ndarray, n: int, sigma: float, estimate: float) -> dict:
@@ -181,13 +185,15 @@ def _cvodes_record(vehicle: Vehicle, gravity, params: np.ndarray, n: int):
 
 def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
                  gravity=(0.0, 0.0, 0.0), method: str = SIXDOF_METHOD,
-                 steps_per_revolution: int | None = None, compile: bool | str = True,
-                 threads: int = 2, progress=None) -> ModelSweep:
+                 steps_per_revolution: int | None = None, backend: Backend | None = None,
+                 threads: int | None = None, progress=None, compile=None) -> ModelSweep:
     """sigma at burnout [rad] of the 6-DOF at each of ``spin_rates`` [rad/s], batched.
 
-    All spins run through ``SixDof.batch``: one mapped call (``threads`` threads, several samples
-    side by side in SIMD registers) per group of step counts, each point at its own resolution.
+    All spins run through ``SixDof.batch``: one mapped call (``threads`` threads, default the
+    backend's; several samples side by side in SIMD registers) per group of step counts, each
+    point at its own resolution. ``compile`` is the deprecated form of ``backend``.
     """
+    backend = resolve(backend, compile, where="sweep")
     p = check_spin_rates(spin_rates)
     check_method(method)
     check_vehicle(vehicle, needs_speed=False)
@@ -196,9 +202,7 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
     # refused before compiling: a hopeless run should not cost a compile first
     _check_work(steps_for_burn(vehicle, params, method=method, steps_per_revolution=spr), vehicle, method)
     start = time.perf_counter()
-    sim = sixdof_model(vehicle, tuple(gravity), compile, method)
-    if sim.warning:
-        warnings.append(sim.warning)
+    sim = sixdof_model(vehicle, tuple(gravity), backend, method)
     sigma, drift, error = np.empty(len(p)), np.empty(len(p)), np.empty(len(p))
     chunk = max(64, len(p) // 8)  # a few calls, so a terminal shows progress
     for k in range(0, len(p), chunk):
@@ -208,6 +212,7 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
         drift[k:k + chunk] = np.abs(np.linalg.norm(burnt.xf[:, 6:10], axis=1) - 1.0)
         if progress:
             progress(min(k + chunk, len(p)), len(p))
+    warnings += sim.warnings
     coarse = drift > QUATERNION_DRIFT_LIMIT  # at burnout: a recorded run shows the whole history
     if coarse.any():
         warnings.append(f"quaternion norm drifted by up to {np.nanmax(drift[coarse]):.1e} (limit "
@@ -228,7 +233,8 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
         "error_method": "embedded" if sim.error_states else "step doubling"}
     return ModelSweep("sixdof", p, sigma, tuple(warnings),
                       info=RunInfo(seconds=time.perf_counter() - start, integrator="rk",
-                                   compiled=sim.compiled, method=method, **accuracy),
+                                   compiled=sim.compiled, method=method, native=sim.native,
+                                   **accuracy),
                       error=error)
 
 

@@ -34,6 +34,7 @@ import threading
 import time
 from typing import Callable, Iterable
 
+from ..backend import usable_cpus
 from ..errors import DeferredInterrupt, SpinoptError
 from .engine import Chunk, ChunkEvaluator, evaluate_or_fail
 
@@ -140,7 +141,7 @@ class DaskRunner:
         if scheduler == "local":
             # one thread a worker: the parallelism is the processes (CasADi's map threads stay at 1)
             # preload: each worker process runs this module's dask_setup (ignore Ctrl-C)
-            self.cluster = distributed.LocalCluster(n_workers=workers or 2, threads_per_worker=1,
+            self.cluster = distributed.LocalCluster(n_workers=workers or usable_cpus(), threads_per_worker=1,
                                                     processes=True, dashboard_address=None,
                                                     preload=[__name__])
             self.client = distributed.Client(self.cluster)

@@ -167,6 +167,7 @@ class MonteCarloInfo:
     workers_lost: int = 0  # seen during the run and gone by its end (killed, crashed or retired)
     threads: int = 1
     compiled: bool | None = None
+    native: str | None = None  # the 6-DOF: "compiled" or "virtual machine (why)"
     method: str | None = None  # the 6-DOF's integration method (None: the linear model)
     sampling_scheme: str = ""
     out_dir: str | None = None

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..backend import Backend, resolve
 from ..checks import check_whole_number, output_directory
 from ..design.gains import scan_grid
 from ..errors import DeferredInterrupt, Interrupted, SpinoptError
@@ -117,16 +118,20 @@ class Study:
 
 
 def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int = DEFAULT_POINTS,
-              spin_range_rpm=DEFAULT_SPIN_RANGE_RPM, log=None, progress=None) -> Study:
+              spin_range_rpm=DEFAULT_SPIN_RANGE_RPM, log=None, progress=None,
+              backend: Backend | None = None) -> Study:
     """Write R-110 figs. 3-16 counterparts and ``report.md`` into ``out_dir``; return the numbers.
 
     ``scout`` carries figs. 3 to 15; ``spherical`` (a stage whose I_x/I varies, optional) fig. 16.
     ``points`` spin rates (5 to ``MAX_STUDY_POINTS``) over ``spin_range_rpm``, more where the
     ripple needs them. ``log`` gets a line as each group of figures is done, ``progress(done,
     total)`` counts the study's stages (the attitude runs, each disturbance's sweeps and
-    linearity, the thrust offset, fig. 16); nothing is printed. Ctrl-C raises
+    linearity, the thrust offset, fig. 16); nothing is printed. ``backend`` (``spinopt.Backend``)
+    says how the 6-DOF runs; a missing library is built before the burns run, even with a
+    background backend, as the study runs hundreds of them per vehicle. Ctrl-C raises
     ``spinopt.errors.Interrupted`` (the figures written so far are kept).
     """
+    backend = resolve(backend, where="run_study").with_(background=False)
     check_study_points(points)
     log = log or (lambda _msg: None)
     start = time.perf_counter()
@@ -134,7 +139,7 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
     study = Study((scout.name, spherical.name if spherical else None),
                   study_spin_rates(scout, spin_range_rpm, points), out_dir=str(out))
     try:
-        _compute(study, scout, spherical, out, points, spin_range_rpm, log, start, progress)
+        _compute(study, scout, spherical, out, points, spin_range_rpm, log, start, progress, backend)
     except KeyboardInterrupt:  # Ctrl-C: the figures written so far stay; the study does not resume
         raise Interrupted(f"the {len(study.figures)} figures finished are kept in {out} (report.md "
                           "is written at the end); the study does not resume: run it again to "
@@ -154,7 +159,7 @@ def _save(figs: list, fig, out, name: str) -> None:
 
 
 def _compute(study: Study, scout: Problem, spherical: Problem | None, out, points: int,
-             spin_range_rpm, log, start: float, progress=None) -> None:
+             spin_range_rpm, log, start: float, progress=None, backend=None) -> None:
     """The study's sweeps, runs and figures, into ``study`` and ``out`` as each is done."""
     from .. import plots
 
@@ -170,7 +175,7 @@ def _compute(study: Study, scout: Problem, spherical: Problem | None, out, point
 
     # Figs. 3-6: attitude, sigma and Euler angles at 80 rpm, thrust misalignment, undamped.
     base = study_problem(scout, "thrust_misalignment", damped=False)
-    study.attitude = {m: simulate(base, ATTITUDE_SPIN_RPM * RPM, model=m) for m in MODELS}
+    study.attitude = {m: simulate(base, ATTITUDE_SPIN_RPM * RPM, model=m, backend=backend) for m in MODELS}
     _save(figs, plots.plot_attitude_comparison(study.attitude), out, "fig03_attitude.png")
     for fig_no, key in ((4, "sigma"), (5, "pitch"), (6, "yaw")):
         fig = plots.plot_history_comparison(study.attitude, key, fig_no)
@@ -182,14 +187,15 @@ def _compute(study: Study, scout: Problem, spherical: Problem | None, out, point
     for name, first in FIGURES.items():
         label, unit = LABELS[name]
         for k, damped in enumerate((False, True)):
-            res = sweep(study_problem(scout, name, damped), study.spin_rates, models=MODELS)
+            res = sweep(study_problem(scout, name, damped), study.spin_rates, models=MODELS, backend=backend)
             study.sweeps[(scout.name, name, damped)] = res
             title = (f"R-110 fig. {first + k}: sigma against spin; {label} "
                      f"{STUDY_MAGNITUDES[name] * DISPLAY[name]:g} {unit} alone, "
                      f"{'damped (mass flow)' if damped else 'undamped'}")
             fname = f"fig{first + k:02d}_{name}_{'damped' if damped else 'undamped'}.png"
             _save(figs, plots.plot_sweep(res, title=title), out, fname)
-        sig = {rpm: np.array([simulate(study_problem(scout, name, False, s), rpm * RPM).sigma_final
+        sig = {rpm: np.array([simulate(study_problem(scout, name, False, s), rpm * RPM,
+                                       backend=backend).sigma_final
                               for s in LINEARITY_SCALES]) for rpm in LINEARITY_SPINS_RPM}
         scales = np.asarray(LINEARITY_SCALES)
         study.linearity_sigma[name] = sig
@@ -204,14 +210,14 @@ def _compute(study: Study, scout: Problem, spherical: Problem | None, out, point
     # Thrust offset, beyond R-110, in the same form (report table only).
     for damped in (False, True):
         study.sweeps[(scout.name, "thrust_offset", damped)] = sweep(
-            study_problem(scout, "thrust_offset", damped), study.spin_rates, models=MODELS)
+            study_problem(scout, "thrust_offset", damped), study.spin_rates, models=MODELS, backend=backend)
 
     tick(1 + len(FIGURES) + 1, total)
 
     # Fig. 16: the spherical motor (I_x/I from 0.82 to 0.32), thrust misalignment, undamped.
     if spherical is not None:
         rates = study_spin_rates(spherical, spin_range_rpm, points)
-        res = sweep(study_problem(spherical, "thrust_misalignment", False), rates, models=MODELS)
+        res = sweep(study_problem(spherical, "thrust_misalignment", False), rates, models=MODELS, backend=backend)
         study.sweeps[(spherical.name, "thrust_misalignment", False)] = res
         title = ("R-110 fig. 16: spherical motor, sigma against spin; thrust misalignment 0.1 deg "
                  "alone, undamped")
