@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from builders import RPM
-from spinopt import load_problem
+from spinopt import Backend, load_problem
 from spinopt.models import sixdof_error
 from spinopt.models.sixdof import (
     N_PARAMS, N_SCALES, N_STATES, SixDof, boundary_times, initial_state, reference_velocity,
@@ -176,7 +176,7 @@ def bounds(error, estimate, sigma):
 def vm(problem):
     """The default method's 6-DOF in CasADi's virtual machine (no compile: these vehicles have
     long tables, whose native code takes tens of seconds to build)."""
-    return SixDof.build(problem.vehicle, problem.gravity, method="dp5_nonrolling", compile=False)
+    return SixDof.build(problem.vehicle, problem.gravity, method="dp5_nonrolling", backend=Backend(compile="vm"))
 
 
 def params_of(problem, spin=None):
@@ -225,7 +225,7 @@ def test_simulate_on_a_motor_curve_reports_its_accuracy(curves):
     """Independent method (piecewise CVODES): simulate's recorded burn is within 1e-4, and its
     JSON says how accurate it is, an estimate that bounds the true error."""
     problem = curves["spike"]
-    traj = simulate(problem, compile=False)
+    traj = simulate(problem, backend=Backend(compile="vm"))
     truth = cvodes_sigma(problem.vehicle, problem.gravity, params_of(problem))
     error = abs(traj.sigma_final - truth)
     assert error < 1e-4 * truth
@@ -241,7 +241,7 @@ def test_sweep_on_a_motor_curve(curves):
     each point's estimate and the worst."""
     problem = curves["step"]
     spins = np.array([60.0, 200.0]) * RPM
-    out = sweep(problem, spins, compile=False)
+    out = sweep(problem, spins, backend=Backend(compile="vm"))
     for k, p0 in enumerate(spins):
         truth = cvodes_sigma(problem.vehicle, problem.gravity, params_of(problem, p0))
         assert abs(out.sigma["sixdof"][k] - truth) < 1e-4 * truth
@@ -304,7 +304,7 @@ def test_exported_burn_steps_on_the_breakpoints_as_simulate(short_table):
     params = params_of(problem)
     x0 = initial_state(problem.vehicle, ca.DM(params))
     exported = float(item.function(x0, params)[1])
-    own = simulate(problem, method="rk4", steps=n, compile=False)
+    own = simulate(problem, method="rk4", steps=n, backend=Backend(compile="vm"))
     assert exported == pytest.approx(own.sigma_final, rel=1e-12)
     assert own.info.steps == item.extra["steps"]
     truth = cvodes_sigma(problem.vehicle, problem.gravity, params)
@@ -319,7 +319,7 @@ def test_without_inner_breakpoints_the_steps_are_the_old_uniform_ones(path):
     from pathlib import Path
 
     problem = load_problem(Path(__file__).parents[1] / "problems" / path)
-    sim = SixDof.build(problem.vehicle, problem.gravity, method="dp5_nonrolling", compile=False)
+    sim = SixDof.build(problem.vehicle, problem.gravity, method="dp5_nonrolling", backend=Backend(compile="vm"))
     params = params_of(problem)
     params[1] = max(params[1], 1e-3)
     n = int(steps_for_burn(problem.vehicle, params, method="dp5_nonrolling")[0])
@@ -377,7 +377,7 @@ def test_error_estimate_bounds_the_recorded_motor_file_burn():
     from pathlib import Path
 
     problem = load_problem(Path(__file__).parents[1] / "problems" / "scout_motor_file.yaml")
-    traj = simulate(problem, compile=False)
+    traj = simulate(problem, backend=Backend(compile="vm"))
     truth = cvodes_sigma(problem.vehicle, problem.gravity, params_of(problem))
     assert bounds(abs(traj.sigma_final - truth), traj.info.error_estimate, truth)
 
@@ -395,7 +395,7 @@ def test_rk4_step_doubling_bounds_its_error(scout):
 def test_a_coarse_resolution_on_a_motor_curve_warns(curves):
     """Invariant: past the promised 1e-4 the result says so: a sweep at 2 steps a revolution on
     the spike curve warns with the estimate."""
-    out = sweep(curves["spike"], np.array([150.0]) * RPM, steps_per_revolution=2, compile=False)
+    out = sweep(curves["spike"], np.array([150.0]) * RPM, steps_per_revolution=2, backend=Backend(compile="vm"))
     rel = out.error["sixdof"][0] / out.sigma["sixdof"][0]
     assert rel > sixdof_error.TOLERANCE
     assert any("integration-error estimate" in w for w in out.warnings)
