@@ -64,7 +64,7 @@ from .sixdof_schedule import (  # noqa: F401  (re-exported: the step rule is par
     BLOCK_STEPS, DEFAULT_METHOD, METHODS, MIN_STEPS, Schedule, _as_rows, _bucket, _floor, _round_steps,
     boundary_times, check_method, spin_bound, step_schedule, steps_for, steps_for_burn, transverse_rate_bound,
 )
-from .sixdof_error import N_ERROR, block_terms, sigma_error
+from .sixdof_error import N_ERROR, N_FIELD, block_terms, sigma_error
 from .sixdof_equations import (  # noqa: F401  (the scale tables are part of this module's interface)
     N_SCALES, NOMINAL_SCALES, SCALE_INDEX, SCALE_NAMES, StepSpan, VehicleModel, body_axes_rhs, cmul,
     nonrolling_rhs, reciprocal,
@@ -159,7 +159,7 @@ def _nonrolling_steps(model: VehicleModel, tableau: rk.Tableau, steps: int, t, x
 
     turns_a, _ = turns(p0)
     turns_b, end_b = turns(rate_b)
-    terms = []
+    terms, field_stages = [], []
     end = tableau.c.index(1.0) if (errors is not None or estimate is not None) else None
     for j in range(steps):
         seen = []
@@ -187,12 +187,22 @@ def _nonrolling_steps(model: VehicleModel, tableau: rk.Tableau, steps: int, t, x
                 theta = [rk.embedded_difference(tableau, [r[k] for r in rates[:-1]], h, rates[-1][k])
                          for k in (0, 1)]
                 terms.append(((e[3], e[4], e[5]), theta, (e[11], e[12]), cmul(ta, (tb[0], -tb[1]))))
+                if model.field is not None:  # the stages G's quadrature takes
+                    field_stages += [(xs, b) for (xs, _, _), b in zip(seen, tableau.b) if b != 0.0]
         t = t + h
     acc = None
     if estimate is not None:
         acc, burn_end = estimate
-        acc = block_terms(terms, h, p0, rate_b, burn_end - mid, [model.gravity[i] for i in range(3)],
-                          [x[6 + i] for i in range(4)], [x[3 + i] for i in range(3)], t, acc)
+        if model.field is None:
+            impulse = [model.gravity[i] * t for i in range(3)]
+        else:  # G carried on, the steps' own quadrature of the field at their stages
+            impulse = [acc[N_ERROR + i] for i in range(3)]
+            for xs, b in field_stages:
+                g = model.gravity_at(xs[0:3])
+                impulse = [impulse[i] + (b * h) * g[i] for i in range(3)]
+        acc = block_terms(terms, h, p0, rate_b, burn_end - mid, impulse,
+                          [x[6 + i] for i in range(4)], [x[3 + i] for i in range(3)], acc[:N_ERROR])
+        acc = acc if model.field is None else ca.vertcat(acc, *impulse)
     # Back to body variables: q = q_a (x) (cos theta/2, sin theta/2, 0, 0), w_b = conj(turn_b) w_B.
     half = 0.5 * p0 * (steps * h)
     ch, sh = ca.cos(half), ca.sin(half)
@@ -216,6 +226,12 @@ FRAMES = ("body", "nonrolling", "spin")
 METHOD_ERROR_STATES = {"rk4": 0, "dp5_nonrolling": N_ERROR}
 
 
+def error_states(estimate: bool, gravity) -> int:
+    """Error accumulators a burn carries after ``[x; t]``: ``N_ERROR`` with an estimate, plus
+    ``N_FIELD`` in a field of position (``sixdof_error``)."""
+    return (N_ERROR + (N_FIELD if hasattr(gravity, "acceleration") else 0)) if estimate else 0
+
+
 def block_function(vehicle: Vehicle, gravity, steps: int, *, method: str = DEFAULT_METHOD,
                    name: str | None = None, scaled: bool = True) -> ca.Function:
     """``steps`` steps of ``method``: ``([x; t; e], h, params, scales) -> [x; t; e]`` (SX, unrolled).
@@ -224,7 +240,9 @@ def block_function(vehicle: Vehicle, gravity, steps: int, *, method: str = DEFAU
     ``e`` the method's ``METHOD_ERROR_STATES`` error accumulators (``sixdof_error``; none for
     rk4); ``h`` [s] the step, ``params`` in ``PARAM_NAMES`` order, ``scales`` in ``SCALE_NAMES``
     order. ``scaled=False`` bakes the scales in at 1: ``([x; t; e], h, params) -> [x; t; e]``,
-    the signature of ``rk4_block_function``.
+    the signature of ``rk4_block_function``. ``gravity``: a uniform field [m/s^2], or a field of
+    position (``sixdof_orbit.CentralField``: ``x`` is then inertial, and ``e`` carries
+    ``N_FIELD`` more accumulators, ``error_states``).
     """
     tableau, frames = METHOD_SPECS[check_method(method)]
     return custom_block_function(vehicle, gravity, steps, tableau=tableau, frames=frames,
@@ -244,7 +262,7 @@ def custom_block_function(vehicle: Vehicle, gravity, steps: int, *, tableau: rk.
         raise ValueError(f"frames must be one of {', '.join(FRAMES)}, not {frames!r}")
     if estimate and (frames == "body" or tableau.b_hat is None):
         raise ValueError("an error estimate needs an embedded pair and rolled frames")
-    n_err = N_ERROR if estimate else 0
+    n_err = error_states(estimate, gravity)
     xt = ca.SX.sym("xt", N_STATES + 1 + n_err)
     h = ca.SX.sym("h")
     params = ca.SX.sym("params", N_PARAMS)
@@ -329,9 +347,11 @@ def initial_state(vehicle: Vehicle, params, scales=None):
 # The 6-DOF of one vehicle
 
 
-def _model_key(vehicle: Vehicle, gravity, method: str) -> str:
-    """What a vehicle's compiled 6-DOF depends on (besides spinopt's source and CasADi)."""
-    return f"{vehicle!r} gravity={tuple(gravity)!r} method={method}"
+def _model_key(vehicle: Vehicle, gravity, method: str, field=None) -> str:
+    """What a vehicle's compiled 6-DOF depends on (besides spinopt's source and CasADi); a field
+    of position (the orbit-aware burn) adds itself, so the uniform-field keys stay as they were."""
+    key = f"{vehicle!r} gravity={tuple(gravity)!r} method={method}"
+    return key if field is None else f"{key} field={field!r}"
 
 
 @dataclass
@@ -377,6 +397,9 @@ class SixDof:
     block_sx: ca.Function | None = None  # the block before compilation, for the lane code
     key: str = ""  # what the compiled code depends on (native.load_or_compile)
     _burns: dict = field(default_factory=dict, repr=False)
+    # a field of position in place of ``gravity`` (``sixdof_orbit``: the orbit-aware burn, whose
+    # state is inertial and starts from a run-time ignition state); None: the uniform ``gravity``
+    gravity_field: object = None
 
     def right_hand_side(self) -> ca.Function:
         """``xdot = f(t, x, params)`` of this vehicle (``rhs_function``), built on first use."""
@@ -386,14 +409,16 @@ class SixDof:
 
     @classmethod
     def build(cls, vehicle: Vehicle, gravity=(0.0, 0.0, 0.0), *, compile: bool | str = True,
-              method: str = DEFAULT_METHOD, flags: tuple[str, ...] | None = None) -> "SixDof":
+              method: str = DEFAULT_METHOD, flags: tuple[str, ...] | None = None,
+              gravity_field=None) -> "SixDof":
         """The 6-DOF of ``vehicle`` under ``gravity`` [m/s^2] with ``method`` (``METHODS``).
 
         ``compile``: ``True``/``"now"`` (native code, from the disk cache or compiled now, about a
         second), ``"background"`` (this run in CasADi's virtual machine while the library builds
         for the next) or ``False`` (the virtual machine). ``flags``: C compiler flags (default
         ``-O2`` plus FMA/AVX2 where this CPU has them). A cached library is loaded without
-        building the symbolic graph.
+        building the symbolic graph. ``gravity_field``: a field of position in place of
+        ``gravity`` (``sixdof_orbit.OrbitSixDof.build``).
         """
         check_method(method)
         gravity = tuple(float(g) for g in gravity)
@@ -401,17 +426,18 @@ class SixDof:
         names = (f"spinopt_{method}_block", f"spinopt_{method}_step")
         mode = {True: "now", False: "off"}.get(compile, compile)
         flags = DEFAULT_FLAGS + simd_flags() if flags is None else tuple(flags)
-        key = _model_key(vehicle, gravity, method)
+        key = _model_key(vehicle, gravity, method, gravity_field)
         start = time.perf_counter()
+        rhs_field = gravity if gravity_field is None else gravity_field
 
         def build():
-            return [block_function(vehicle, gravity, bs, method=method, name=names[0]),
-                    block_function(vehicle, gravity, 1, method=method, name=names[1])]
+            return [block_function(vehicle, rhs_field, bs, method=method, name=names[0]),
+                    block_function(vehicle, rhs_field, 1, method=method, name=names[1])]
 
         funcs, warning, compiled = load_or_compile(f"spinopt_sixdof_{method}", key, build,
                                                    flags=flags, mode=mode)
         return cls(vehicle, gravity, None, funcs[names[0]], funcs[names[1]], compiled, warning,
-                   time.perf_counter() - start, method, bs, None, key)
+                   time.perf_counter() - start, method, bs, None, key, gravity_field=gravity_field)
 
     def schedule(self, n_steps: int) -> Schedule:
         """The runs of steps a burn at ``n_steps`` (a multiple of ``BLOCK_STEPS``) takes: the
@@ -423,8 +449,9 @@ class SixDof:
 
     @property
     def error_states(self) -> int:
-        """Error accumulators the burn carries after ``[x; t]`` (``METHOD_ERROR_STATES``)."""
-        return METHOD_ERROR_STATES[self.method]
+        """Error accumulators the burn carries after ``[x; t]`` (``METHOD_ERROR_STATES``, plus
+        ``N_FIELD`` in a field of position)."""
+        return error_states(METHOD_ERROR_STATES[self.method] > 0, self.gravity_field or ())
 
     def _fold(self, block, n_steps: int, xt, time_scale, *args):
         # one fold of the block per run of equal steps; t carries on from run to run
@@ -511,7 +538,8 @@ class SixDof:
                 library = library_for(name, self.key, DEFAULT_FLAGS + flags)
                 if not library.exists():
                     block_sx = self.block_sx or block_function(
-                        self.vehicle, self.gravity, self.block_steps, method=self.method)
+                        self.vehicle, self.gravity if self.gravity_field is None else self.gravity_field,
+                        self.block_steps, method=self.method)
                     try:
                         source = lanes_source(block_sx, lanes, name)
                     except ValueError:  # an operation without a lane form: stay scalar
@@ -630,6 +658,12 @@ class SixDof:
         scales = ca.DM(NOMINAL_SCALES if scales is None else scales)
         x0 = np.array(initial_state(self.vehicle, ca.DM(params), scales)).ravel()
         time_scale = float(scales[SCALE_INDEX["burn_time"]])
+        xt = self._record_from(x0, params, n_steps, scales, every)
+        return self._finish_record(xt, params, n_steps, scales, time_scale, with_error)
+
+    def _record_from(self, x0, params, n_steps: int, scales, every: int) -> np.ndarray:
+        """``[x; t; e]`` (columns) of ``record`` from the state ``x0``, every ``every`` steps."""
+        time_scale = float(scales[SCALE_INDEX["burn_time"]])
         # In calls of at most RECORD_CHUNK recorded points, each starting where the last ended
         # (the same operations in the same order): a mapaccum's work memory grows with its length,
         # and one call over a 1.4e7-step recording took more than 6 GB.
@@ -646,7 +680,9 @@ class SixDof:
                     xt = np.array(self._recorder(step, size, k)(x, time_scale * h, ca.DM(params), scales))
                     parts.append(xt)
                     x = xt[:, -1]
-        xt = np.hstack(parts)
+        return np.hstack(parts)
+
+    def _finish_record(self, xt, params, n_steps, scales, time_scale, with_error):
         if not with_error:
             return xt[N_STATES], xt[:N_STATES]
         error = math.nan

@@ -123,7 +123,10 @@ class VehicleModel:
         s = NOMINAL_SCALES if scales is None else [scales[i] for i in range(N_SCALES)]
         ts = s[SCALE_INDEX["burn_time"]]
         self.vehicle = vehicle
-        self.gravity = ca.DM(gravity)
+        # ``gravity``: a uniform field [m/s^2] (3 numbers), or a field of position with an
+        # ``acceleration(r)`` method (``sixdof_orbit.CentralField``: the orbit-aware burn)
+        self.field = gravity if hasattr(gravity, "acceleration") else None
+        self.gravity = ca.DM(gravity) if self.field is None else None
         self.spin = params[PARAM_INDEX["spin_rate"]]
         self.thrust = Stretched(vehicle.thrust, s[SCALE_INDEX["thrust"]], ts)
         self.mass = Stretched(vehicle.mass, s[SCALE_INDEX["mass"]], ts)
@@ -162,6 +165,14 @@ class VehicleModel:
         self.jxe = 0.5 * (ix0 - i0) * ca.tan(2.0 * eps)
         self.ce, self.se = ca.cos(phi_eps), ca.sin(phi_eps)
         self.jxe_ce, self.jxe_se = self.jxe * self.ce, self.jxe * self.se
+
+    def gravity_at(self, position):
+        """The gravitational acceleration at ``position`` [m/s^2, reference axes]: the uniform
+        field itself (the same expression as before there was a field), or the field's
+        ``acceleration`` of the position."""
+        if self.field is None:
+            return self.gravity
+        return self.field.acceleration(position)
 
     def props(self, t, rate_time=None) -> Props:
         """Mass properties, damping and moment at ``t`` [s]; profile rates at ``rate_time``.
@@ -260,7 +271,7 @@ def body_axes_rhs(model: VehicleModel, t, x, rate_time=None):
         force = [a + c * inv_m for a, c in zip(force, model.coriolis_force(pr, p, q, r))]
     dv = rotate(qw, qx, qy, qz, force)
     dquat = quaternion_rate(qw, qx, qy, qz, p, q, r)
-    return ca.vertcat(x[3:6], ca.vertcat(*dv) + model.gravity, *dquat, dp, dq, dr)
+    return ca.vertcat(x[3:6], ca.vertcat(*dv) + model.gravity_at(x[0:3]), *dquat, dp, dq, dr)
 
 
 def cmul(a, b):
@@ -297,4 +308,4 @@ def nonrolling_rhs(model: VehicleModel, t, x, turn_a, turn_b, rate_b, rate_time)
     dv = rotate(qw, qx, qy, qz, (acc * f[0], acc * fy, acc * fz))
     ay, az = cmul(turn_a, (q, r))
     dquat = quaternion_rate(qw, qx, qy, qz, p - model.spin, ay, az)
-    return ca.vertcat(x[3:6], ca.vertcat(*dv) + model.gravity, *dquat, dp, dwy, dwz)
+    return ca.vertcat(x[3:6], ca.vertcat(*dv) + model.gravity_at(x[0:3]), *dquat, dp, dwy, dwz)

@@ -19,6 +19,13 @@ estimate), to first order:
   on average ``dw tau_rem / 2`` over the time ``tau_rem`` left; ``dw / (2 / tau_rem - i n)``
   joins both (jet damping, left out, would only shorten the tilt).
 
+In a field that depends on position (the orbit-aware burn, ``sixdof_orbit``) the velocity the
+thrust gave is ``V_T = v - G``, ``G(t) = int_0^t g(r) dt`` the velocity gravity gave, which the
+burn carries as ``N_FIELD`` more accumulators (the steps' own quadrature of g at their stages);
+in a uniform field ``G = g t``. The field's gradient couples the errors further: a velocity or
+position error moves the position, so the field, by ``(mu / r^3) tau^2`` relative over a time
+``tau`` (1.2e-6 s^-2 at 700 km: 2e-3 over a 40 s burn), and this is left out, as jet damping is.
+
 The burnout velocity error ``dv`` then bounds sigma's by ``|dv_perp| / |v|``, its part across the
 velocity (a change of direction by that angle moves the angle from any fixed reference by at most
 as much). Errors of opposite sign cancel in the sums as the true errors do, turn after turn of the
@@ -34,6 +41,9 @@ import numpy as np
 # Accumulators in the burn's folded state after [x; t] (dp5_nonrolling): the velocity errors
 # (3, reference axes), A (3) and B (3).
 N_ERROR = 9
+# More accumulators in a field of position (the orbit-aware burn): G, the velocity gravity gave
+# (3, reference axes)
+N_FIELD = 3
 # The promised accuracy of sigma (docs/models.md): an estimate past TOLERANCE * max(sigma,
 # SIGMA_FLOOR) warns. Below SIGMA_FLOOR [rad] (0.057 deg, a tenth of the smallest pointing
 # tolerances in use) a relative error says nothing about the pointing, and sigma is held to an
@@ -44,15 +54,16 @@ TOLERANCE = 1e-4
 SIGMA_FLOOR = 1e-3
 
 
-def block_terms(steps: list, h, spin, rate_b, time_left, gravity, quat, velocity, t_end, acc):
+def block_terms(steps: list, h, spin, rate_b, time_left, impulse, quat, velocity, acc):
     """The accumulators after one block, from each step's ``(e_v, e_theta, e_w, turn)``.
 
     ``e_v`` (3, reference axes) and ``e_w`` (complex pair, frame B) are embedded differences,
     ``e_theta`` (pair) the embedded difference of the transverse rotation of frame A, ``turn`` the
     pair turning frame B into frame A at the step's end. ``spin``, ``rate_b``: the block's frame
-    rates; ``time_left`` [s] from the block's middle to burnout; ``quat``, ``velocity``, ``t_end``:
-    frame A's quaternion, the velocity and the time at the block's end; ``acc``: the accumulators
-    before the block.
+    rates; ``time_left`` [s] from the block's middle to burnout; ``impulse``, ``quat``,
+    ``velocity``: the velocity gravity gave (``g t`` in a uniform field, G in a field of position),
+    frame A's quaternion and the velocity at the block's end; ``acc``: the accumulators before the
+    block (``N_ERROR`` of them; the field's G is the caller's).
     """
     ev = [0.0, 0.0, 0.0]
     ty, tz, wy, wz = 0.0, 0.0, 0.0, 0.0
@@ -73,18 +84,20 @@ def block_terms(steps: list, h, spin, rate_b, time_left, gravity, quat, velocity
     cx, cy, cz = qy * tz - qz * ty, -qx * tz, qx * ty
     dx, dy, dz = qy * cz - qz * cy, qz * cx - qx * cz, qx * cy - qy * cx
     theta = (s * (qw * cx + dx), ty + s * (qw * cy + dy), tz + s * (qw * cz + dz))
-    vt = [velocity[i] - gravity[i] * t_end for i in range(3)]
+    vt = [velocity[i] - impulse[i] for i in range(3)]
     cross = (theta[1] * vt[2] - theta[2] * vt[1], theta[2] * vt[0] - theta[0] * vt[2],
              theta[0] * vt[1] - theta[1] * vt[0])
     return ca.vertcat(*[acc[i] + ev[i] for i in range(3)], *[acc[3 + i] + theta[i] for i in range(3)],
                       *[acc[6 + i] + cross[i] for i in range(3)])
 
 
-def sigma_error(acc, xf, burn_end, gravity):
+def sigma_error(acc, xf, burn_end, gravity, impulse=None):
     """The estimate of sigma's error at burnout [rad] from the accumulators ``acc`` (``N_ERROR``)
-    and the burnout state ``xf`` at ``burn_end`` [s] (CasADi expressions)."""
+    and the burnout state ``xf`` at ``burn_end`` [s] (CasADi expressions); ``impulse``: in a field
+    of position, the velocity gravity gave by burnout (G, its accumulators; ``gravity`` is then
+    not used)."""
     v = xf[3:6]
-    vt = v - ca.DM(gravity) * burn_end
+    vt = v - ca.DM(gravity) * burn_end if impulse is None else v - impulse
     dv = acc[0:3] + ca.cross(acc[3:6], vt) - acc[6:9]
     vv = ca.sumsqr(v)
     across = dv - (ca.dot(dv, v) / vv) * v
