@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import time as _time
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
@@ -19,6 +19,10 @@ from .checks import check_spin_rate, check_spin_rates
 from .errors import SpinoptError
 from .models import MODEL_NAMES, RunInfo, get_model
 from .models.results import Peaks
+
+if TYPE_CHECKING:
+    from .models.injection import Injection
+    from .models.orbit import OrbitalElements, OrbitDeviation
 from .problem import Problem
 from .units import RPM
 
@@ -49,6 +53,21 @@ class Trajectory(Peaks):
     info: RunInfo = field(default_factory=RunInfo)
     problem: Problem | None = None
     directions: dict[str, np.ndarray] | None = None
+    # with a trajectory section: the osculating orbit at burnout, its deviation from the
+    # undisturbed burnout orbit, and how it was made (models.injection.Injection; None without)
+    injection: "Injection | None" = None
+
+    @property
+    def orbit(self) -> "OrbitalElements | None":
+        """The osculating orbit at burnout (``models.orbit.OrbitalElements``), or None without a
+        trajectory."""
+        return None if self.injection is None else self.injection.elements
+
+    @property
+    def orbit_deviation(self) -> "OrbitDeviation | None":
+        """The orbit at burnout minus the undisturbed one (``models.orbit.OrbitDeviation``; the
+        surrogates' by the first-order map), or None without a trajectory."""
+        return None if self.injection is None else self.injection.deviation
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.outputs[name]
@@ -71,9 +90,11 @@ class Trajectory(Peaks):
         return {k: float(v[-1]) for k, v in self.outputs.items() if np.ndim(v) == 1 and k != "time"}
 
     def to_dict(self) -> dict:
-        """Plain data for JSON: headline numbers with units in the key names, SI burnout values."""
+        """Plain data for JSON: headline numbers with units in the key names, SI burnout values;
+        with a trajectory also ``orbit``, ``orbit_deviation`` and ``orbit_undisturbed``
+        (``models.injection.Injection.to_dict``)."""
         fin = self.final()
-        return {
+        out = {
             "model": self.model,
             "spin_rate_rpm": self.spin_rate_rpm,
             "sigma_deg": _finite_or_none(self.sigma_final_deg),
@@ -92,6 +113,9 @@ class Trajectory(Peaks):
             "options": self.problem.vehicle.options() if self.problem is not None else None,
             "source": self.problem.source if self.problem is not None else None,
         }
+        if self.injection is not None:
+            out.update(self.injection.to_dict())
+        return out
 
     def __repr__(self) -> str:
         name = self.problem.name if self.problem is not None else "stage"
@@ -209,7 +233,7 @@ def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "
         np.all(np.isfinite(v)) for v in run.outputs.values())
     return Trajectory(model, p0, run.outputs["time"], dict(run.outputs), run.sigma_final, ok,
                       "ok" if ok else f"{model}: the burn produced non-finite values",
-                      [*problem.warnings, *run.warnings], run.info, problem, run.directions)
+                      [*problem.warnings, *run.warnings], run.info, problem, run.directions, run.orbit)
 
 
 def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),

@@ -170,11 +170,6 @@ def read_trajectory(data: dict, reader) -> tuple[TrajectorySpec | None, list[str
         if a.get("yaw") is not None:
             yaw = angle(a["yaw"], "trajectory.attitude.yaw", -HALF_TURN, HALF_TURN, True,
                         "yaw turns body x to the right of the velocity, in [-180 deg, 180 deg]")
-    # Until the orbit-aware burn is built (issue 18), say what the models do with the section
-    warnings.append(reader.warning("trajectory", (
-        "the ignition position and attitude and the field of the body are read and checked, but the "
-        "models do not fly them yet: the burn runs from the ignition speed in gravity-free flat space "
-        "and no orbit is computed (issue 18)")))
     ignition = IgnitionSpec(altitude=altitude, speed=speed, flight_path_angle=fpa,
                             heading=_wrap(heading, 0.0), latitude=latitude,
                             longitude=0.0 - _wrap(-longitude, -HALF_TURN))

@@ -25,7 +25,11 @@ def _runner(module: str, function: str) -> Callable:
     the problem's vehicle, disturbances and gravity (the module imports on first use)."""
     def run(problem, spin, **options):
         fn = getattr(importlib.import_module(f"{__name__}.{module}"), function)
-        return fn(problem.vehicle, problem.disturbances, spin, gravity=problem.gravity, **options)
+        if problem.trajectory is None:
+            return fn(problem.vehicle, problem.disturbances, spin, gravity=problem.gravity, **options)
+        # the burn in its orbit: the 6-DOF flies it, the surrogates' deviations are mapped to it
+        orbit = importlib.import_module(f"{__name__}.injection")
+        return orbit.run_in_orbit(module, fn, problem, spin, **options)
 
     run.__name__ = f"{module}_{function}"
     return run

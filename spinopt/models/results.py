@@ -98,6 +98,8 @@ class ModelRun(Peaks):
     warnings: tuple[str, ...] = ()
     info: RunInfo = field(default_factory=RunInfo)
     directions: dict[str, np.ndarray] | None = None
+    # with a problem's trajectory: the orbit at burnout and its deviation (models.injection.Injection)
+    orbit: Any = None
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ from ..native import DEFAULT_FLAGS, load_or_compile, simd_flags
 from ..options import BODIES
 from . import runge_kutta as rk
 from .lanes import deinterleave, interleave
-from .orbit import gravity_acceleration
+from .orbit import gravity_acceleration, ignition
 from .sixdof import (
     BATCH_CHUNK, N_PARAMS, N_STATES, Batch, SixDof, _as_rows, _bucket, _round_steps, sigma_of_velocity,
 )
@@ -97,6 +97,12 @@ def field_of(trajectory) -> CentralField:
     return CentralField(trajectory.body, bool(trajectory.j2))
 
 
+def ignition_row(trajectory) -> np.ndarray:
+    """The ``IGNITION_NAMES`` row (10,) of a problem's ``trajectory`` (``orbit.ignition``)."""
+    ig = ignition(trajectory)
+    return np.concatenate([ig.position, ig.velocity, ig.quaternion])
+
+
 def orbit_initial_state(params, scales, ignition):
     """x(0) of the orbit-aware burn: the ignition position, velocity (times the initial-speed
     scale) and attitude, body rates ``(p0, 0, 0) + q0 e(phi)`` as without a trajectory."""
@@ -135,6 +141,94 @@ def reference_block_function(vehicle: Vehicle, field, steps: int, name: str = "s
     return ca.Function(name, [xt, h, d, scales], [ca.cse(ca.vertcat(x, t))], ["xt0", "h", "d", "scales"], ["xt"])
 
 
+class UndisturbedBurn:
+    """The undisturbed burn of a vehicle in a field: every disturbance zero, a point mass thrust
+    along the ignition body x axis (the module notes), compiled once (a small block) per vehicle
+    and field; ``burnout`` for rows of scales and ignition, ``record`` for a history."""
+
+    def __init__(self, vehicle: Vehicle, field, compile: bool = True):
+        self.vehicle, self.field = vehicle, field
+        name = "spinopt_reference_block"
+
+        def build():
+            return [reference_block_function(vehicle, field, REFERENCE_BLOCK_STEPS, name)]
+        funcs, self.warning, self.compiled = load_or_compile(
+            "spinopt_reference", f"{vehicle!r} field={field!r} reference", build,
+            flags=DEFAULT_FLAGS + simd_flags(), mode="now" if compile else "off")
+        self.block = funcs[name]
+        self._functions: dict = {}
+
+    def schedule(self):
+        """The undisturbed burn's steps: ``REFERENCE_RESOLUTION`` on the breakpoints."""
+        return step_schedule(self.vehicle, REFERENCE_RESOLUTION, REFERENCE_BLOCK_STEPS)
+
+    def function(self) -> ca.Function:
+        """``(scales, ignition) -> (r_u, v_u)``: the undisturbed burnout state [m, m/s, inertial]."""
+        if "burnout" not in self._functions:
+            scales = ca.MX.sym("scales", N_SCALES)
+            ignition = ca.MX.sym("ignition", N_IGNITION)
+            d = thrust_direction(ignition[6:10])
+            xt = ca.vertcat(ignition[0:3], ignition[3:6] * scales[SCALE_INDEX["initial_speed"]], 0.0)
+            ts = scales[SCALE_INDEX["burn_time"]]
+            for n, h in self.schedule().runs:
+                xt = self.block.fold(n // REFERENCE_BLOCK_STEPS)(xt, ts * h, d, scales)
+            self._functions["burnout"] = ca.Function("spinopt_reference", [scales, ignition], [xt[0:3], xt[3:6]],
+                                                     ["scales", "ignition"], ["r_u", "v_u"])
+        return self._functions["burnout"]
+
+    def burnout(self, scales, ignition, *, threads: int = 2) -> np.ndarray:
+        """The undisturbed burnout states (n, 6) [m, m/s, inertial] of rows of ``scales`` (n, 7)
+        and ``ignition`` (n, 10) (or one row of either for all), one burn per distinct row."""
+        s = np.atleast_2d(np.asarray(scales, dtype=float))
+        g = np.atleast_2d(np.asarray(ignition, dtype=float))
+        n = max(len(s), len(g))
+        rows = np.hstack([np.broadcast_to(s, (n, N_SCALES)), np.broadcast_to(g, (n, N_IGNITION))])
+        unique, back = np.unique(rows, axis=0, return_inverse=True)
+        f = self.function()
+        f = f if len(unique) == 1 else f.map(len(unique), "thread", threads)
+        r, v = f(unique[:, :N_SCALES].T, unique[:, N_SCALES:].T)
+        out = np.hstack([np.array(r).reshape(3, -1).T, np.array(v).reshape(3, -1).T])
+        return out[np.ravel(back)]
+
+    def record(self, scales, ignition, times) -> tuple[np.ndarray, np.ndarray]:
+        """The undisturbed position and velocity (each (3, k) [m, m/s, inertial]) at ``times`` [s]
+        within the burn: the undisturbed burn on its own steps, between them the cubic Hermite
+        interpolants of (r, v) and of (v, a) (fourth order in the step; burnout, a step end, is
+        the burn's own). For the histories (sigma over the burn) and the surrogates' map."""
+        s, g = np.asarray(scales, dtype=float).ravel(), np.asarray(ignition, dtype=float).ravel()
+        xt = np.concatenate([g[0:3], g[3:6] * s[SCALE_INDEX["initial_speed"]], [0.0]])
+        d = np.array(thrust_direction(ca.DM(g[6:10]))).ravel()
+        if "step" not in self._functions:
+            self._functions["step"] = reference_block_function(self.vehicle, self.field, 1, "spinopt_reference_step")
+        ts = s[SCALE_INDEX["burn_time"]]
+        states = [xt]
+        for n, h in self.schedule().runs:
+            out = np.array(self._functions["step"].mapaccum(n)(xt, ts * h, d, s))
+            states += list(out.T)
+            xt = out[:, -1]
+        states = np.array(states)
+        t, r, v = states[:, 6], states[:, 0:3], states[:, 3:6]
+        # the acceleration at the step ends (thrust and mass tables are continuous in time)
+        thrust = np.array([self.vehicle.thrust(x / ts) for x in t]) * s[SCALE_INDEX["thrust"]]
+        mass = np.array([self.vehicle.mass(x / ts) for x in t]) * s[SCALE_INDEX["mass"]]
+        field = np.asarray(self.field.acceleration(r.T), dtype=float).reshape(3, -1).T
+        acc = (thrust / mass)[:, None] * d[None, :] + field
+        times = np.clip(np.asarray(times, dtype=float), t[0], t[-1])
+        k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
+        h = (t[k + 1] - t[k])[:, None]
+        u = (times[:, None] - t[k][:, None]) / h
+        a00, a10, a01, a11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
+        pos = a00 * r[k] + a10 * h * v[k] + a01 * r[k + 1] + a11 * h * v[k + 1]
+        vel = a00 * v[k] + a10 * h * acc[k] + a01 * v[k + 1] + a11 * h * acc[k + 1]
+        return pos.T, vel.T
+
+
+@lru_cache(maxsize=8)
+def undisturbed_burn(vehicle: Vehicle, field, compile: bool = True) -> UndisturbedBurn:
+    """The undisturbed burn of ``vehicle`` in ``field``, built once per process."""
+    return UndisturbedBurn(vehicle, field, bool(compile))
+
+
 @dataclass
 class OrbitBatch(Batch):
     """``Batch`` of orbit-aware burns: ``xf`` inertial, and each sample's undisturbed burnout
@@ -153,8 +247,6 @@ class OrbitSixDof(SixDof):
     (``ORBIT_INPUTS``, a column a sample), and ``reference`` integrates the undisturbed burns.
     """
 
-    _reference_block: ca.Function | None = None
-
     @classmethod
     def build(cls, vehicle: Vehicle, field, *, compile: bool | str = True, method: str = "dp5_nonrolling",
               flags: tuple[str, ...] | None = None) -> "OrbitSixDof":
@@ -163,80 +255,13 @@ class OrbitSixDof(SixDof):
         return super().build(vehicle, (0.0, 0.0, 0.0), compile=compile, method=method, flags=flags,
                              gravity_field=field)
 
-    # -- the undisturbed burn ----------------------------------------------------------------
-
-    def reference_schedule(self):
-        return step_schedule(self.vehicle, REFERENCE_RESOLUTION, REFERENCE_BLOCK_STEPS)
-
-    def _reference_blocks(self) -> ca.Function:
-        if self._reference_block is None:
-            name = "spinopt_reference_block"
-            mode = "now" if self.compiled else "off"
-
-            def build():
-                return [reference_block_function(self.vehicle, self.gravity_field, REFERENCE_BLOCK_STEPS, name)]
-            funcs, _, _ = load_or_compile("spinopt_reference", f"{self.key} reference",
-                                          build, flags=DEFAULT_FLAGS + simd_flags(), mode=mode)
-            self._reference_block = funcs[name]
-        return self._reference_block
-
-    def reference_function(self) -> ca.Function:
-        """``(scales, ignition) -> (r_u, v_u)``: the undisturbed burnout state [m, m/s, inertial]."""
-        if "reference" not in self._burns:
-            scales = ca.MX.sym("scales", N_SCALES)
-            ignition = ca.MX.sym("ignition", N_IGNITION)
-            d = thrust_direction(ignition[6:10])
-            xt = ca.vertcat(ignition[0:3], ignition[3:6] * scales[SCALE_INDEX["initial_speed"]], 0.0)
-            block, ts = self._reference_blocks(), scales[SCALE_INDEX["burn_time"]]
-            for n, h in self.reference_schedule().runs:
-                xt = block.fold(n // REFERENCE_BLOCK_STEPS)(xt, ts * h, d, scales)
-            self._burns["reference"] = ca.Function("spinopt_reference", [scales, ignition], [xt[0:3], xt[3:6]],
-                                                   ["scales", "ignition"], ["r_u", "v_u"])
-        return self._burns["reference"]
+    def undisturbed(self) -> "UndisturbedBurn":
+        """The undisturbed burn of this vehicle and field (``undisturbed_burn``)."""
+        return undisturbed_burn(self.vehicle, self.gravity_field, self.compiled)
 
     def reference(self, scales, ignition, *, threads: int = 2) -> np.ndarray:
-        """The undisturbed burnout states (n, 6) [m, m/s, inertial] of rows of ``scales`` (n, 7)
-        and ``ignition`` (n, 10), one burn per distinct row."""
-        s = np.atleast_2d(np.asarray(scales, dtype=float))
-        g = np.atleast_2d(np.asarray(ignition, dtype=float))
-        n = max(len(s), len(g))
-        rows = np.hstack([np.broadcast_to(s, (n, N_SCALES)), np.broadcast_to(g, (n, N_IGNITION))])
-        unique, back = np.unique(rows, axis=0, return_inverse=True)
-        f = self.reference_function()
-        f = f if len(unique) == 1 else f.map(len(unique), "thread", threads)
-        r, v = f(unique[:, :N_SCALES].T, unique[:, N_SCALES:].T)
-        out = np.hstack([np.array(r).T, np.array(v).T]).reshape(len(unique), 6)
-        return out[np.ravel(back)]
-
-    def reference_record(self, scales, ignition, times) -> np.ndarray:
-        """The undisturbed velocity (3, k) [m/s, inertial] at ``times`` [s] within the burn, by
-        the undisturbed burn recorded on its own steps and interpolated by the cubic Hermite
-        interpolant of the velocity and its rate (4th order in the step; the history's use is the
-        plots of sigma; burnout is exact, a step end)."""
-        s, g = np.asarray(scales, dtype=float).ravel(), np.asarray(ignition, dtype=float).ravel()
-        xt = np.concatenate([g[0:3], g[3:6] * s[SCALE_INDEX["initial_speed"]], [0.0]])
-        d = np.array(thrust_direction(ca.DM(g[6:10]))).ravel()
-        step = reference_block_function(self.vehicle, self.gravity_field, 1, "spinopt_reference_step")
-        ts = s[SCALE_INDEX["burn_time"]]
-        states = [xt]
-        for n, h in self.reference_schedule().runs:
-            out = np.array(step.mapaccum(n)(xt, ts * h, d, s))
-            states += list(out.T)
-            xt = out[:, -1]
-        states = np.array(states)
-        t, r, v = states[:, 6], states[:, 0:3], states[:, 3:6]
-        thrust = np.array([self.vehicle.thrust(x / ts) for x in t]) * s[SCALE_INDEX["thrust"]]
-        mass = np.array([self.vehicle.mass(x / ts) for x in t]) * s[SCALE_INDEX["mass"]]
-        acc = (thrust / mass)[:, None] * d[None, :] + np.asarray(self.gravity_field.acceleration(r.T)).reshape(3, -1).T
-        times = np.clip(np.asarray(times, dtype=float), t[0], t[-1])
-        k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
-        h = t[k + 1] - t[k]
-        u = ((times - t[k]) / h)[:, None]
-        h = h[:, None]
-        # the cubic Hermite interpolant of v through (v, a) at both ends of each step
-        a00, a10, a01, a11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
-        vel = a00 * v[k] + a10 * h * acc[k] + a01 * v[k + 1] + a11 * h * acc[k + 1]
-        return vel.T
+        """``UndisturbedBurn.burnout``."""
+        return self.undisturbed().burnout(scales, ignition, threads=threads)
 
     # -- the disturbed burn -------------------------------------------------------------------
 

@@ -14,10 +14,12 @@ import numpy as np
 from ..checks import check_choice, check_spin_rate, check_spin_rates, check_whole_number
 from ..errors import SpinoptError
 from ..options import INTEGRATORS, SIXDOF_METHOD, STEPS_PER_REVOLUTION
-from ..vehicle import Disturbances, Vehicle, check_vehicle
+from ..vehicle import NOMINAL_SCALES, Disturbances, Vehicle, check_vehicle
 from .reference import angle_between, undisturbed_velocity
 from . import sixdof_error
 from .results import ModelRun, ModelSweep, RunInfo
+from . import injection
+from .sixdof_orbit import field_of, ignition_row, orbit_initial_state, orbit_sixdof_model, undisturbed_burn
 from .sixdof import (
     BLOCK_STEPS, MAX_RECORDED_STEPS, MAX_STEPS, STATE_NAMES, _round_steps, check_method, cvodes_integrator,
     initial_state, sixdof_model, steps_for_burn,
@@ -71,7 +73,7 @@ def blow_up(time: np.ndarray, states: np.ndarray) -> str | None:
 def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: float, *,
                     gravity=(0.0, 0.0, 0.0), integrator: str = "rk", method: str = SIXDOF_METHOD,
                     steps_per_revolution: int | None = None, steps: int | None = None,
-                    compile: bool | str = True) -> ModelRun:
+                    compile: bool | str = True, trajectory=None) -> ModelRun:
     """One recorded burn of the 6-DOF at ``spin_rate`` [rad/s].
 
     ``integrator``: ``rk`` (the fixed-step ``method``, recorded at every step; at least
@@ -85,7 +87,10 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
     estimate of sigma's integration error (``sixdof_error``; step doubling for rk4, none for
     cvodes), and a warning says when it passes the promised 1e-4. Returns a
     ``ModelRun`` whose ``outputs`` are ``trajectory_outputs`` (sigma from the undisturbed velocity,
-    reference axes, angles in rad).
+    reference axes, angles in rad). ``trajectory`` (a problem's ``TrajectorySpec``): the burn in
+    the field of its body from its ignition state and attitude (``sixdof_orbit``; ``gravity``
+    must then be zero), the histories in the ignition body axes (``orbit_histories``) and the
+    orbit at burnout in ``orbit`` (``injection.Injection``).
     """
     check_choice(integrator, INTEGRATORS, "integrator")
     check_method(method)
@@ -100,31 +105,41 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
     _check_work(np.array([n]), vehicle, method)
     start = time.perf_counter()
     compiled, error = None, {}
+    orbit = None if trajectory is None else OrbitRun(vehicle, trajectory, compile)
     if integrator == "rk":
         if method == "dp5_nonrolling" and steps is None:
             n = max(n, _round_steps(RECORDED_STEPS_PER_REVOLUTION * p0 * vehicle.burn_time / (2 * math.pi)))
             _check_work(np.array([n]), vehicle, method)  # the recording's finer steps count too
-        sim = sixdof_model(vehicle, tuple(gravity), compile, method)
+        sim = sixdof_model(vehicle, tuple(gravity), compile, method) if orbit is None else orbit.model(method)
         taken = sim.schedule(n).steps
         _check_work(np.array([taken]), vehicle, method)
         every = max(1, math.ceil(taken / MAX_RECORDED_STEPS))
         if sim.warning:
             warnings.append(sim.warning)
-        t, states, estimate = sim.record(params, n, every=every, with_error=True)
+        if orbit is None:
+            t, states, estimate = sim.record(params, n, every=every, with_error=True)
+        else:
+            t, states, estimate, _ = sim.record_orbit(params, n, None, orbit.row, every=every)
         compiled = sim.compiled
         resolution, n = n, taken
-    else:
+    elif orbit is None:
         t, states = _cvodes_record(vehicle, gravity, params, n)
+    else:
+        t, states = _cvodes_record(vehicle, orbit.field, params, n, orbit.row)
     seconds = time.perf_counter() - start
     with np.errstate(all="ignore"):  # a blown-up burn's NaNs are reported below, not as RuntimeWarnings
-        out = trajectory_outputs(t, states, undisturbed_velocity(vehicle, gravity, t))
+        if orbit is None:
+            out = trajectory_outputs(t, states, undisturbed_velocity(vehicle, gravity, t))
+        else:
+            out = orbit.histories(t, states)
     drift = float(np.nanmax(np.abs(out["quaternion_norm"] - 1.0))) if np.isfinite(states).any() else 0.0
     if drift > QUATERNION_DRIFT_LIMIT:
         warnings.append(f"quaternion norm drifted by {drift:.1e} (limit {QUATERNION_DRIFT_LIMIT:g}): "
                         "the step is too coarse for this motion; raise steps_per_revolution")
     problem = blow_up(t, states)
     if integrator == "rk":
-        error = _error_info(sim, params, resolution, float(out["sigma"][-1]), estimate)
+        error = _error_info(sim, params, resolution, float(out["sigma"][-1]), estimate,
+                            None if orbit is None else orbit.row)
     if problem:
         warnings.append(problem)
     elif error.get("error_estimate") is not None:
@@ -133,10 +148,11 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
             warnings.append(note)
     return ModelRun("sixdof", p0, out, float(out["sigma"][-1]), tuple(warnings),
                     RunInfo(seconds=seconds, integrator=integrator, steps=n, compiled=compiled,
-                            method=method if integrator == "rk" else None, **error))
+                            method=method if integrator == "rk" else None, **error),
+                    orbit=None if orbit is None or problem else orbit.injection(states[:6, -1]))
 
 
-def _error_info(sim, params: np.ndarray, n: int, sigma: float, estimate: float) -> dict:
+def _error_info(sim, params: np.ndarray, n: int, sigma: float, estimate: float, ignition=None) -> dict:
     """The ``RunInfo`` fields of sigma's integration-error estimate: dp5_nonrolling's embedded
     one, or for rk4 step doubling against a burn at half the resolution, ``|sigma(n) -
     sigma(n/2)| / ((N/N_half)^4 - 1)`` with ``N`` the steps each took (RK4's fourth order)."""
@@ -145,7 +161,9 @@ def _error_info(sim, params: np.ndarray, n: int, sigma: float, estimate: float) 
     else:
         coarse = _round_steps(n / 2, BLOCK_STEPS)
         ratio = sim.schedule(n).steps / sim.schedule(coarse).steps
-        estimate = abs(sigma - sim.sigma_final(params, coarse)) / (ratio**4 - 1.0)
+        half = (sim.sigma_final(params, coarse) if ignition is None else  # the orbit-aware burn's
+                float(sim.batch(params[None], ignition=ignition, n_steps=coarse, lanes=False, error=False).sigma[0]))
+        estimate = abs(sigma - half) / (ratio**4 - 1.0)
         method = "step doubling"
     if not math.isfinite(estimate):
         return {}
@@ -153,12 +171,14 @@ def _error_info(sim, params: np.ndarray, n: int, sigma: float, estimate: float) 
     return {"error_estimate": float(estimate), "error_relative": rel, "error_method": method}
 
 
-def _cvodes_record(vehicle: Vehicle, gravity, params: np.ndarray, n: int):
+def _cvodes_record(vehicle: Vehicle, gravity, params: np.ndarray, n: int, ignition=None):
     """CVODES on the same equations, recorded at ``n // 4 + 1`` times; its failures are user-facing
-    errors that say what happened and what to try."""
+    errors that say what happened and what to try. ``ignition`` (``sixdof_orbit.IGNITION_NAMES``):
+    the orbit-aware burn from it, ``gravity`` its field."""
     t = np.linspace(0.0, vehicle.burn_time, max(n // 4, 64) + 1)
     f = cvodes_integrator(vehicle, gravity, t)
-    x0 = np.array(initial_state(vehicle, ca.DM(params))).ravel()
+    x0 = np.array(initial_state(vehicle, ca.DM(params)) if ignition is None else
+                  orbit_initial_state(ca.DM(params), None, ca.DM(ignition))).ravel()
     try:
         xs = np.array(f(x0=x0, p=params)["xf"])
     except RuntimeError as exc:
@@ -266,3 +286,53 @@ def trajectory_outputs(time: np.ndarray, states: np.ndarray, reference=None) -> 
         "velocity": v,
         "quaternion_norm": norm,
     }
+
+
+class OrbitRun:
+    """What a run of the orbit-aware 6-DOF needs of a problem's ``trajectory``: its field, the
+    ignition row (``sixdof_orbit.IGNITION_NAMES``), the undisturbed burn, and the histories and
+    orbit of a recorded burn."""
+
+    def __init__(self, vehicle: Vehicle, trajectory, compile: bool | str = True):
+        self.vehicle, self.trajectory, self.compile = vehicle, trajectory, compile
+        self.field = field_of(trajectory)
+        self.row = ignition_row(trajectory)
+        self.attitude = injection.ignition(trajectory).attitude_matrix
+        self._undisturbed = None
+
+    def model(self, method: str):
+        return orbit_sixdof_model(self.vehicle, self.field, self.compile, method)
+
+    def burn(self):
+        return undisturbed_burn(self.vehicle, self.field, self.compile not in (False, "off"))
+
+    @property
+    def undisturbed(self) -> np.ndarray:
+        """The undisturbed burnout state (6,) [m, m/s, inertial]."""
+        if self._undisturbed is None:
+            self._undisturbed = self.burn().burnout(np.array(NOMINAL_SCALES), self.row)[0]
+        return self._undisturbed
+
+    def histories(self, t: np.ndarray, states: np.ndarray) -> dict:
+        """``trajectory_outputs`` of inertial states (13, k), in the ignition body axes: position
+        from the ignition point, velocity and attitude turned by the ignition attitude's inverse
+        (so with pitch and yaw 0 these are the reference axes of a burn without a trajectory);
+        sigma from the undisturbed velocity at the same times, ``gravity_turn`` that velocity's
+        angle from the ignition velocity (the field's turn, and the thrust's when the body is
+        pitched or yawed from the velocity)."""
+        r0t = self.attitude.T
+        local = np.array(states, dtype=float, copy=True)
+        local[0:3] = r0t @ (states[0:3] - self.row[0:3, None])
+        local[3:6] = r0t @ states[3:6]
+        qw, qv = self.row[6], -self.row[7:10]  # conj(q0) (x) q: the attitude from the ignition axes
+        w, v = states[6], states[7:10]
+        local[6] = qw * w - qv @ v
+        local[7:10] = qw * v + w * qv[:, None] + np.cross(qv[:, None], v, axis=0)
+        vu = r0t @ self.burn().record(NOMINAL_SCALES, self.row, t)[1]
+        out = trajectory_outputs(t, local, vu)
+        out["gravity_turn"] = angle_between(vu, np.repeat((r0t @ self.row[3:6])[:, None], len(t), axis=1))
+        return out
+
+    def injection(self, state) -> "injection.Injection":
+        """The orbit at burnout of the inertial state (r, v) (6,), with the undisturbed one."""
+        return injection.from_states(state, self.undisturbed, self.trajectory.body)
