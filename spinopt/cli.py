@@ -168,6 +168,10 @@ def _simulate_rows(problem, traj) -> list[tuple[str, str]]:
         ("run time", f"{info.seconds * 1e3:.3g} ms"),
         ("physics", ", ".join(f"{k} {v}" for k, v in problem.vehicle.options().items())),
     ]
+    if traj.injection is not None:  # a trajectory: the orbit at burnout and its deviation
+        from .models.injection import summary_rows
+
+        rows += summary_rows(traj.injection)
     if traj.model == "r110":  # R-110's tables listed exactly these fitted constants
         i = info.fit.as_dict()
         rows += [("R-110 fit", f"{i['fit']}, I_x/I at {i['inertia_ratio_option']} = {i['inertia_ratio']:.4g}"),

@@ -575,13 +575,13 @@ def test_problem_without_trajectory_is_unchanged(scout):
 def test_trajectory_warnings():
     """Oracle: the documented warnings. Below 100 km (the Karman line) a vacuum burn is not
     credible, past the sphere of influence the two-body field is no model; both warn with the
-    key and the value in km; the section says the models do not fly it yet."""
+    key and the value in km; a section at 700 km warns of nothing (the models fly it: the
+    warning that they did not is gone with the orbit-aware burn)."""
     low = problem_from_dict(_data({"ignition.altitude": "700 m"}), path="problems/x.yaml")
     assert any("trajectory.ignition.altitude: 0.7 km is below 100 km" in w for w in low.warnings)
     far = problem_from_dict(_data({"ignition.altitude": "2e6 km"}))
     assert any("beyond the sphere of influence" in w for w in far.warnings)
-    assert any(w.startswith("problems/x.yaml: trajectory: ") and "do not fly them yet" in w
-               for w in low.warnings)
+    assert not [w for w in problem_from_dict(_data()).warnings if "trajectory" in w]
 
 
 @pytest.mark.parametrize("changes, top, match", [

@@ -86,6 +86,29 @@ class Injection:
         return out
 
 
+def _fmt(x, unit: str, factor: float = 1.0, sign: str = "") -> str:
+    return "none" if x is None else f"{x * factor:{sign}.6g} {unit}"
+
+
+def summary_rows(inj: Injection) -> list[tuple[str, str]]:
+    """A few lines of the orbit and its deviation, with units (the command line's text)."""
+    e, d, km, deg = inj.elements, inj.deviation, 1e-3, 180.0 / math.pi
+    rows = [("orbit at burnout", f"perigee x apogee {_fmt(e.perigee_altitude, 'km', km)} x "
+                                 f"{_fmt(e.apogee_altitude, 'km', km)}, i {_fmt(e.inclination, 'deg', deg)}, "
+                                 f"e {e.eccentricity:.6g}"),
+            ("  a, period, C3", f"{_fmt(e.semi_major_axis, 'km', km)}, {_fmt(e.period, 's')}, "
+                                f"{_fmt(e.c3, 'km^2/s^2', km * km)}"),
+            ("  flight-path angle", _fmt(e.flight_path_angle, "deg", deg)),
+            (f"orbit deviation ({inj.method})",
+             f"perigee {_fmt(d.perigee_altitude, 'km', km, '+')}, apogee {_fmt(d.apogee_altitude, 'km', km, '+')}, "
+             f"i {_fmt(d.inclination, 'deg', deg, '+')}, RAAN {_fmt(d.raan, 'deg', deg, '+')}"),
+            ("  a, e, flight-path angle", f"{_fmt(d.semi_major_axis, 'km', km, '+')}, "
+                                          f"{_fmt(d.eccentricity, '', 1.0, '+').strip()}, "
+                                          f"{_fmt(d.flight_path_angle, 'deg', deg, '+')}")]
+    rows += [("  note", n) for n in (*e.notes, *d.notes, *inj.notes)]
+    return rows
+
+
 def from_states(state, undisturbed_state, body: str) -> Injection:
     """The orbits of a burnout state and of the undisturbed one (each (6,) [m, m/s, inertial])."""
     state, ref = np.asarray(state, dtype=float), np.asarray(undisturbed_state, dtype=float)
