@@ -134,6 +134,9 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
     say = log or (lambda _msg: None)
     if not isinstance(problem, Problem):
         problem = load_problem(problem)
+    from ..models.injection import refuse_trajectory
+
+    refuse_trajectory(problem, "the export")
     check_choice(real, REAL_CHOICES, "real")
     steps_per_revolution = check_whole_number(steps_per_revolution, "steps_per_revolution", 4)
     if spin_rate is not None:

@@ -232,6 +232,9 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
         ``design.probabilistic.ProbabilisticDesign`` (a percentile of sigma over the dispersions,
         on a Monte Carlo).
     """
+    from ..models.injection import refuse_trajectory
+
+    refuse_trajectory(problem, "the design (spinopt solve)")
     spec = problem.design
     if spec is None:
         raise SpinoptError("the problem has no design block; add one, e.g. design: {find: "

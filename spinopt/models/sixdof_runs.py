@@ -194,11 +194,12 @@ def _cvodes_record(vehicle: Vehicle, gravity, params: np.ndarray, n: int, igniti
 def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
                  gravity=(0.0, 0.0, 0.0), method: str = SIXDOF_METHOD,
                  steps_per_revolution: int | None = None, compile: bool | str = True,
-                 threads: int = 2, progress=None) -> ModelSweep:
+                 threads: int = 2, progress=None, trajectory=None) -> ModelSweep:
     """sigma at burnout [rad] of the 6-DOF at each of ``spin_rates`` [rad/s], batched.
 
     All spins run through ``SixDof.batch``: one mapped call (``threads`` threads, several samples
     side by side in SIMD registers) per group of step counts, each point at its own resolution.
+    ``trajectory``: the orbit-aware burn (``simulate_sixdof``), one undisturbed burn for all.
     """
     p = check_spin_rates(spin_rates)
     check_method(method)
@@ -208,13 +209,15 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
     # refused before compiling: a hopeless run should not cost a compile first
     _check_work(steps_for_burn(vehicle, params, method=method, steps_per_revolution=spr), vehicle, method)
     start = time.perf_counter()
-    sim = sixdof_model(vehicle, tuple(gravity), compile, method)
+    orbit = None if trajectory is None else OrbitRun(vehicle, trajectory, compile)
+    sim = sixdof_model(vehicle, tuple(gravity), compile, method) if orbit is None else orbit.model(method)
+    extra = {} if orbit is None else {"ignition": orbit.row}
     if sim.warning:
         warnings.append(sim.warning)
     sigma, drift, error = np.empty(len(p)), np.empty(len(p)), np.empty(len(p))
     chunk = max(64, len(p) // 8)  # a few calls, so a terminal shows progress
     for k in range(0, len(p), chunk):
-        burnt = sim.batch(params[k:k + chunk], threads=threads, steps_per_revolution=spr)
+        burnt = sim.batch(params[k:k + chunk], threads=threads, steps_per_revolution=spr, **extra)
         sigma[k:k + chunk] = burnt.sigma
         error[k:k + chunk] = burnt.error
         drift[k:k + chunk] = np.abs(np.linalg.norm(burnt.xf[:, 6:10], axis=1) - 1.0)

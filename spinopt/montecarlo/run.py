@@ -129,6 +129,9 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
         Per-sample columns, ``statistics`` (``SigmaStatistics``), ``sensitivity``, ``surrogate``
         (6-DOF runs), ``warnings`` and ``info`` (timings, samples per second).
     """
+    from ..models.injection import refuse_trajectory
+
+    refuse_trajectory(problem, "the Monte Carlo")
     t_start = time.perf_counter()
     run = _settings(problem, samples=samples, seed=seed, model=model, percentile=percentile,
                     confidence=confidence, spin_rate=spin_rate, tolerance=tolerance,
