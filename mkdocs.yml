@@ -20,6 +20,7 @@ nav:
   - Validation: validation.md
   - Monte Carlo: montecarlo.md
   - Orbit: orbit.md
+  - Injection: injection.md
   - Provenance: provenance.md
   - API reference:
       - api/index.md

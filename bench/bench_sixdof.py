@@ -39,6 +39,7 @@ from spinopt import load_problem  # noqa: E402
 from spinopt.models import runge_kutta as rk  # noqa: E402
 from spinopt.models.lanes import lanes_source  # noqa: E402
 from spinopt.native import DEFAULT_FLAGS, compile_functions, compile_source, simd_flags, simd_lanes  # noqa: E402
+from spinopt.models.sixdof_orbit import CentralField, OrbitSixDof, ignition_row  # noqa: E402
 from spinopt.models.sixdof import (  # noqa: E402
     N_PARAMS, N_SCALES, N_STATES, NOMINAL_SCALES, SixDof,
     custom_block_function, cvodes_integrator, initial_state, sigma_of_velocity, steps_for,
@@ -337,6 +338,25 @@ def main():
                     res.sigma[0], f"{BATCH} dispersed samples (+-3 % scales), time per sample"
                     + (f", {threads} x that per core" if threads > 1 else "")
                     + f"; {len(np.unique(res.steps))} step counts; error of the nominal sample")
+            # the burn in its orbit (scout_injection.yaml's ignition): the same stage from 700 km
+            t0 = time.perf_counter()
+            osim = OrbitSixDof.build(veh, CentralField("earth"), method=method)
+            compile_seconds["orbit-aware dp5_nonrolling"] = time.perf_counter() - t0
+            orbit_problem = load_problem(ROOT / "problems" / "scout_injection.yaml")
+            row = ignition_row(orbit_problem.trajectory)
+            ones = np.ones(N_SCALES)
+            orbit_in, _ = osim.orbit_inputs(ones[None], row[None])
+            oburn = osim.orbit_burn(n)
+            add("dp5_nonrolling in its orbit (inverse square)", "orbit", lambda: oburn(params, ones, orbit_in[0]),
+                None, "scout_injection.yaml's ignition; scales as inputs: against the scales row")
+            ref_fn = osim.undisturbed().function()
+            add("undisturbed burn in its orbit", "orbit reference", lambda: ref_fn(ones, row), None,
+                "point mass, DP5 at 256 steps on the breakpoints: once per problem or per distinct scale")
+            for threads in (2,):
+                res = osim.batch(bp, bs, ignition=row, threads=threads)
+                add(f"dp5_nonrolling in its orbit, batch, {threads} threads, {res.lanes} lanes",
+                    f"orbitbatch{threads}", lambda t=threads: osim.batch(bp, bs, ignition=row, threads=t), None,
+                    f"{BATCH} dispersed samples, time per sample, each with its own undisturbed burn")
 
     variants = []
     if not args.quick:
@@ -360,7 +380,7 @@ def main():
     rows.append(("SciPy DOP853, NumPy RHS", "scipy", scipy_err, f"rtol {rtol:g}, {nfev} RHS evaluations"))
 
     seconds = interleaved_minimum(runs, rounds=20)
-    for k in [k for k in seconds if k.startswith("batch")]:
+    for k in [k for k in seconds if k.startswith(("batch", "orbitbatch"))]:
         seconds[k] /= BATCH
     for k in [k for k in seconds if k.startswith("lanes")]:
         seconds[k] /= LANE_GROUPS * simd_lanes()[0]
@@ -375,6 +395,9 @@ def main():
     print_burn_table([(label, seconds[key], err, note) for label, key, err, note in rows], seconds["scipy"])
     print(f"\nthe error estimate's cost (same run): single burn {seconds['dp5_nonrolling'] / seconds['dp5 bare']:.3f}x, "
           f"lane-block batch {seconds['lanesTrue'] / seconds['lanesFalse']:.3f}x")
+    print(f"the orbit's cost (same run): single burn {seconds['orbit'] / seconds['dp5_nonrolling scaled']:.3f}x "
+          f"(against the burn with scales as inputs), batch of {BATCH} with each sample's undisturbed burn "
+          f"{seconds['orbitbatch2'] / seconds['batch2True']:.3f}x (against the same batch without a trajectory)")
 
     if args.quick:
         return

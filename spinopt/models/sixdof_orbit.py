@@ -55,11 +55,12 @@ N_IGNITION = len(IGNITION_NAMES)
 ORBIT_INPUTS = IGNITION_NAMES + ("vx_undisturbed", "vy_undisturbed", "vz_undisturbed")
 N_ORBIT_INPUTS = len(ORBIT_INPUTS)
 # The undisturbed (point-mass) burn's uniform steps, refined on the breakpoints: its velocity
-# direction is then exact to rounding and its speed to 1e-13 relative on the example stages
-# (measured against 16 times the steps, tests/test_injection.py), at a few percent of a disturbed
-# burn's cost. Nothing in it turns, so it needs no more steps at a higher spin.
-REFERENCE_RESOLUTION = 256
-REFERENCE_BLOCK_STEPS = 4
+# direction is then within 1.4e-14 and its speed within 4e-13 relative of the burn at 64 times
+# the steps on scout_injection.yaml (1e-12 at 32 steps, 6e-16 at 128), at a tenth of a disturbed
+# burn's cost in a batch (about 8 us a sample). Nothing in it turns, so a higher spin needs no
+# more steps. Blocks of 16: fewer calls of the block a burn.
+REFERENCE_RESOLUTION = 64
+REFERENCE_BLOCK_STEPS = 16
 
 
 @dataclass(frozen=True)
@@ -184,11 +185,24 @@ class UndisturbedBurn:
         n = max(len(s), len(g))
         rows = np.hstack([np.broadcast_to(s, (n, N_SCALES)), np.broadcast_to(g, (n, N_IGNITION))])
         unique, back = np.unique(rows, axis=0, return_inverse=True)
-        f = self.function()
-        f = f if len(unique) == 1 else f.map(len(unique), "thread", threads)
-        r, v = f(unique[:, :N_SCALES].T, unique[:, N_SCALES:].T)
-        out = np.hstack([np.array(r).reshape(3, -1).T, np.array(v).reshape(3, -1).T])
+        out = np.empty((len(unique), 6))
+        for start in range(0, len(unique), BATCH_CHUNK):
+            part = unique[start:start + BATCH_CHUNK]
+            # a few mapped sizes (powers of two, padded by repeating a row), kept: building a
+            # mapped function costs more than the burns
+            size = 1 << (len(part) - 1).bit_length()
+            padded = np.vstack([part, np.repeat(part[-1:], size - len(part), axis=0)])
+            r, v = self._mapped(size, threads)(padded[:, :N_SCALES].T, padded[:, N_SCALES:].T)
+            out[start:start + len(part)] = np.hstack([np.array(r).reshape(3, -1).T,
+                                                      np.array(v).reshape(3, -1).T])[:len(part)]
         return out[np.ravel(back)]
+
+    def _mapped(self, size: int, threads: int) -> ca.Function:
+        key = ("map", size, threads)
+        if key not in self._functions:
+            f = self.function()
+            self._functions[key] = f if size == 1 else f.map(size, "thread", threads)
+        return self._functions[key]
 
     def record(self, scales, ignition, times) -> tuple[np.ndarray, np.ndarray]:
         """The undisturbed position and velocity (each (3, k) [m, m/s, inertial]) at ``times`` [s]
