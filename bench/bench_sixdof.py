@@ -39,7 +39,7 @@ from spinopt import load_problem  # noqa: E402
 from spinopt.models import runge_kutta as rk  # noqa: E402
 from spinopt.models.lanes import lanes_source  # noqa: E402
 from spinopt.native import DEFAULT_FLAGS, compile_functions, compile_source, simd_flags, simd_lanes  # noqa: E402
-from spinopt.models.sixdof_orbit import CentralField, OrbitSixDof, ignition_row  # noqa: E402
+from spinopt.models.sixdof_orbit import REFERENCE_RESOLUTION, CentralField, OrbitSixDof, ignition_row  # noqa: E402
 from spinopt.models.sixdof import (  # noqa: E402
     N_PARAMS, N_SCALES, N_STATES, NOMINAL_SCALES, SixDof,
     custom_block_function, cvodes_integrator, initial_state, sigma_of_velocity, steps_for,
@@ -351,7 +351,7 @@ def main():
                 None, "scout_injection.yaml's ignition; scales as inputs: against the scales row")
             ref_fn = osim.undisturbed().function()
             add("undisturbed burn in its orbit", "orbit reference", lambda: ref_fn(ones, row), None,
-                "point mass, DP5 at 256 steps on the breakpoints: once per problem or per distinct scale")
+                f"point mass, DP5 at {REFERENCE_RESOLUTION} steps on the breakpoints: once per problem or per distinct scale")
             for threads in (2,):
                 res = osim.batch(bp, bs, ignition=row, threads=threads)
                 add(f"dp5_nonrolling in its orbit, batch, {threads} threads, {res.lanes} lanes",

@@ -1,5 +1,5 @@
 name: Scout-like stage injected from 700 km
-source: the Scout-like stage of scout_like.yaml (estimates from public ABL X-248 Altair figures, docs/provenance.md); the ignition state is assumed, NOT a flown Scout trajectory (see description)
+source: estimates built from public ABL X-248 Altair / Scout fourth-stage figures as scout_like.yaml (docs/provenance.md), NOT R-110 Table I; the ignition state is assumed (see description), NOT a flown Scout trajectory
 description: >-
   The Scout-like fourth stage of scout_like.yaml fired at 700 km, horizontally, due east at
   latitude 28.5 deg (a Cape Canaveral-like inclination), at 4850 m/s inertial: a sub-orbital

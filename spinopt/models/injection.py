@@ -258,14 +258,14 @@ def run_in_orbit(module: str, fn, problem, spin, **options):
         outputs = {**res.outputs, "sigma": sigma, "speed": speed_u,
                    "gravity_turn": angle_between(vu, np.repeat((r0t @ row[3:6])[:, None], len(t), axis=1))}
         return replace(res, outputs=outputs, sigma_final=float(sigma[-1]), orbit=inj,
-                       warnings=tuple(res.warnings) + inj.notes[1:])
+                       warnings=tuple(res.warnings) + ((burn.warning,) if burn.warning else ()))
     # a sweep: sigma at burnout from each spin's burnout deviation (gains times amplitudes)
     v = problem.vehicle
     speed = v.initial_speed + float(speed_gain(v, v.burn_time)[0])
     vu = (r0t @ ref[3:6])[:, None]
     Y = np.asarray(res.gains) @ problem.disturbances.amplitudes()
     sigma = _surrogate_sigma(speed * Y, float(np.linalg.norm(vu)), vu)
-    return replace(res, sigma=sigma)
+    return replace(res, sigma=sigma, warnings=tuple(res.warnings) + ((burn.warning,) if burn.warning else ()))
 
 
 def refuse_trajectory(problem, what: str) -> None:

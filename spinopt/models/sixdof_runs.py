@@ -116,6 +116,8 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
         every = max(1, math.ceil(taken / MAX_RECORDED_STEPS))
         if sim.warning:
             warnings.append(sim.warning)
+        if orbit is not None and orbit.burn().warning and orbit.burn().warning not in warnings:
+            warnings.append(orbit.burn().warning)
         if orbit is None:
             t, states, estimate = sim.record(params, n, every=every, with_error=True)
         else:
