@@ -339,3 +339,21 @@ def test_commands_that_do_not_fly_the_orbit_refuse_it(problems_dir, tmp_path, ca
     err = capsys.readouterr().err
     assert "scout_injection.yaml: trajectory: " in err and "does not fly the burn in its orbit yet" in err
     assert "remove the trajectory section" in err
+
+
+def test_ignition_is_a_run_time_input(injection, sim):
+    """Invariant: the ignition state and attitude are run-time inputs: one batch takes rows with
+    other pitches and speeds (each with its own undisturbed burn) without building a block, and
+    gives each what it gives alone."""
+    t = injection.trajectory.ignition
+    rows = np.array([_ignition(t.altitude, speed, 0.0, t.heading, t.latitude, t.longitude, pitch)
+                     for speed, pitch in ((4850.0, 0.0), (4700.0, 2 * DEG), (5000.0, -1 * DEG))])
+    params = np.tile(_params(120 * RPM, thrust_misalignment=(0.1 * DEG, 0.3)), (3, 1))
+    block = sim.block
+    out = sim.batch(params, ignition=rows)
+    assert sim.block is block
+    for k in range(3):
+        alone = sim.batch(params[k][None], ignition=rows[k], lanes=False)
+        assert alone.sigma[0] == pytest.approx(out.sigma[k], rel=1e-12)
+        assert alone.xf[0, :6] == pytest.approx(out.xf[k, :6], rel=1e-12)
+    assert len({round(float(np.linalg.norm(r[3:])), 3) for r in out.reference}) == 3
