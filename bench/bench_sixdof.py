@@ -351,7 +351,7 @@ def main():
                 None, "scout_injection.yaml's ignition; scales as inputs: against the scales row")
             ref_fn = osim.undisturbed().function()
             add("undisturbed burn in its orbit", "orbit reference", lambda: ref_fn(ones, row), None,
-                f"point mass, DP5 at {REFERENCE_RESOLUTION} steps on the breakpoints: once per problem or per distinct scale")
+                f"point mass, DP5 at {REFERENCE_RESOLUTION} steps on the breakpoints: once per problem, or per sample with dispersed scales")
             for threads in (2,):
                 res = osim.batch(bp, bs, ignition=row, threads=threads)
                 add(f"dp5_nonrolling in its orbit, batch, {threads} threads, {res.lanes} lanes",

@@ -5,7 +5,10 @@ straight-line code. This module writes the same instruction sequence (``Function
 with GCC/Clang vector types (``__attribute__((vector_size))``), so each operation acts on ``lanes``
 samples in one SIMD register: the 6-DOF block for 4 samples costs about what it costs for one
 (bench/bench_sixdof.py). Functions without a vector form (trigonometry, comparisons, ``fmax``) run
-lane by lane; in the 6-DOF block they are a few per block.
+lane by lane; in the 6-DOF block they are a few per block. The square root (a few a stage in
+the orbit-aware burn's field) has one on x86 (``SQRT_SOURCE``: the SSE2/AVX/AVX-512 square-root
+instructions, correctly rounded as the C library's ``sqrt``, so the lanes' results are the
+scalar code's), and runs lane by lane elsewhere.
 
 Layout: every input and output is a dense column with its elements interleaved by lane: element
 ``i`` of sample ``l`` at ``i * lanes + l`` (``interleave``, ``deinterleave``). The generated function
@@ -18,11 +21,43 @@ import casadi as ca
 
 _OPS = {getattr(ca, n): n for n in dir(ca) if n.startswith("OP_")}
 _VECTOR_BINARY = {"OP_ADD": "+", "OP_SUB": "-", "OP_MUL": "*", "OP_DIV": "/"}
-_LANE_UNARY = {"OP_SIN": "sin", "OP_COS": "cos", "OP_TAN": "tan", "OP_SQRT": "sqrt", "OP_EXP": "exp",
+_LANE_UNARY = {"OP_SIN": "sin", "OP_COS": "cos", "OP_TAN": "tan", "OP_EXP": "exp",
                "OP_LOG": "log", "OP_FABS": "fabs", "OP_ATAN": "atan", "OP_ASIN": "asin", "OP_ACOS": "acos"}
 _LANE_BINARY = {"OP_FMAX": "fmax", "OP_FMIN": "fmin", "OP_ATAN2": "atan2", "OP_POW": "pow",
                 "OP_CONSTPOW": "pow"}
 _LANE_COMPARE = {"OP_LE": "<=", "OP_LT": "<", "OP_EQ": "==", "OP_NE": "!="}
+# The square root of a whole vector: the widest x86 square-root instruction the compiler flags
+# allow, on as many chunks as the vector holds (IEEE 754 correctly rounded, as sqrt() is), else
+# lane by lane. Emitted only into functions that take a square root.
+SQRT_SOURCE = """#if defined(__SSE2__)
+#include <immintrin.h>
+#endif
+static inline vd spinopt_vsqrt(vd x) {
+  unsigned k;
+#if defined(__AVX512F__)
+  if (sizeof(vd) % 64 == 0) {
+    for (k = 0; k < sizeof(vd); k += 64) { __m512d v; memcpy(&v, (char*)&x + k, 64);
+      v = _mm512_sqrt_pd(v); memcpy((char*)&x + k, &v, 64); }
+    return x;
+  }
+#endif
+#if defined(__AVX__)
+  if (sizeof(vd) % 32 == 0) {
+    for (k = 0; k < sizeof(vd); k += 32) { __m256d v; memcpy(&v, (char*)&x + k, 32);
+      v = _mm256_sqrt_pd(v); memcpy((char*)&x + k, &v, 32); }
+    return x;
+  }
+#endif
+#if defined(__SSE2__)
+  if (sizeof(vd) % 16 == 0) {
+    for (k = 0; k < sizeof(vd); k += 16) { __m128d v; memcpy(&v, (char*)&x + k, 16);
+      v = _mm_sqrt_pd(v); memcpy((char*)&x + k, &v, 16); }
+    return x;
+  }
+#endif
+  for (k = 0; k < sizeof(vd) / sizeof(double); ++k) x[k] = sqrt(x[k]);
+  return x;
+}"""
 
 
 def lanes_source(f: ca.Function, lanes: int, name: str) -> str:
@@ -38,6 +73,8 @@ def lanes_source(f: ca.Function, lanes: int, name: str) -> str:
                 raise ValueError(f"{f.name()}: {io} {i} is not dense")
     out = ["#include <math.h>", "#include <string.h>", "typedef long long casadi_int;",
            f"typedef double vd __attribute__((vector_size({8 * lanes})));"]
+    if any(_OPS[f.instruction_id(j)] == "OP_SQRT" for j in range(f.n_instructions())):
+        out.append(SQRT_SOURCE)
     for io, n, nnz in (("in", f.n_in(), f.nnz_in), ("out", f.n_out(), f.nnz_out)):
         for i in range(n):
             m = nnz(i) * lanes
@@ -66,6 +103,8 @@ def lanes_source(f: ca.Function, lanes: int, name: str) -> str:
             out.append(f"  w{o[0]} = w{a[0]} + w{a[0]};")
         elif op == "OP_INV":
             out.append(f"  w{o[0]} = 1.0 / w{a[0]};")
+        elif op == "OP_SQRT":
+            out.append(f"  w{o[0]} = spinopt_vsqrt(w{a[0]});")
         elif op in _LANE_UNARY:
             out.append(lane + f"{_LANE_UNARY[op]}(w{a[0]}[l]);")
         elif op in _LANE_BINARY:

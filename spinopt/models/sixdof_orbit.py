@@ -17,10 +17,11 @@ disturbance zero no moment acts, the body keeps its ignition attitude, and the t
 body x, fixed in inertial space: the undisturbed burn is a point mass, ``r'' = (T/m) d + g(r)``
 with ``d`` the ignition body x axis (``reference_block_function``), with no closed form in an
 inverse-square field. It is integrated by Dormand-Prince 5 on the profiles' breakpoints at
-``REFERENCE_RESOLUTION`` steps, independent of the spin (nothing in it turns), once per distinct
-vehicle scale and ignition state: once per problem in ``simulate``, a sweep or a design; once per
-sample in a Monte Carlo that disperses the vehicle, each a small fraction of its disturbed burn
-(``OrbitSixDof.reference``; bench/bench_sixdof.py measures it).
+``REFERENCE_RESOLUTION`` steps, independent of the spin (nothing in it turns): once when the
+rows of vehicle scales and ignition state are all alike (``simulate``, a sweep, undispersed
+samples), else once a sample (a Monte Carlo that disperses the vehicle), several side by side in
+SIMD lanes, a small fraction of a disturbed burn (``UndisturbedBurn.burnout``;
+bench/bench_sixdof.py measures it).
 """
 
 from __future__ import annotations
@@ -33,10 +34,10 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from ..native import DEFAULT_FLAGS, load_or_compile, simd_flags
+from ..native import DEFAULT_FLAGS, compile_source, library_for, load_or_compile, simd_flags, simd_lanes
 from ..options import BODIES
 from . import runge_kutta as rk
-from .lanes import deinterleave, interleave
+from .lanes import deinterleave, interleave, lanes_source
 from .orbit import gravity_acceleration, ignition
 from .sixdof import (
     BATCH_CHUNK, N_PARAMS, N_STATES, Batch, SixDof, _as_rows, _bucket, _round_steps, sigma_of_velocity,
@@ -153,9 +154,10 @@ class UndisturbedBurn:
 
         def build():
             return [reference_block_function(vehicle, field, REFERENCE_BLOCK_STEPS, name)]
+        self.key = f"{vehicle!r} field={field!r} reference"
         funcs, self.warning, self.compiled = load_or_compile(
-            "spinopt_reference", f"{vehicle!r} field={field!r} reference", build,
-            flags=DEFAULT_FLAGS + simd_flags(), mode="now" if compile else "off")
+            "spinopt_reference", self.key, build, flags=DEFAULT_FLAGS + simd_flags(),
+            mode="now" if compile else "off")
         self.block = funcs[name]
         self._functions: dict = {}
 
@@ -164,45 +166,92 @@ class UndisturbedBurn:
         return step_schedule(self.vehicle, REFERENCE_RESOLUTION, REFERENCE_BLOCK_STEPS)
 
     def function(self) -> ca.Function:
-        """``(scales, ignition) -> (r_u, v_u)``: the undisturbed burnout state [m, m/s, inertial]."""
+        """``(scales, ignition) -> xt``: the undisturbed burnout ``[r_u; v_u; t_b]`` [m, m/s, s,
+        inertial]. The start state, the thrust direction and the steps come from one SX call:
+        a few MX operations each would cost more than the burn (about a microsecond each)."""
         if "burnout" not in self._functions:
+            runs = self.schedule().runs
+            ss, gs = ca.SX.sym("scales", N_SCALES), ca.SX.sym("ignition", N_IGNITION)
+            ts = ss[SCALE_INDEX["burn_time"]]
+            start = ca.Function("spinopt_reference_start", [ss, gs], [
+                ca.vertcat(gs[0:3], gs[3:6] * ss[SCALE_INDEX["initial_speed"]], 0.0),
+                thrust_direction(gs[6:10]), ca.vertcat(*[ts * h for _, h in runs])])
+            self._functions["start"] = start
             scales = ca.MX.sym("scales", N_SCALES)
             ignition = ca.MX.sym("ignition", N_IGNITION)
-            d = thrust_direction(ignition[6:10])
-            xt = ca.vertcat(ignition[0:3], ignition[3:6] * scales[SCALE_INDEX["initial_speed"]], 0.0)
-            ts = scales[SCALE_INDEX["burn_time"]]
-            for n, h in self.schedule().runs:
-                xt = self.block.fold(n // REFERENCE_BLOCK_STEPS)(xt, ts * h, d, scales)
-            self._functions["burnout"] = ca.Function("spinopt_reference", [scales, ignition], [xt[0:3], xt[3:6]],
-                                                     ["scales", "ignition"], ["r_u", "v_u"])
+            xt, d, hs = start(scales, ignition)
+            for k, (n, _) in enumerate(runs):
+                xt = self.block.fold(n // REFERENCE_BLOCK_STEPS)(xt, hs[k], d, scales)
+            self._functions["burnout"] = ca.Function("spinopt_reference", [scales, ignition], [xt],
+                                                     ["scales", "ignition"], ["xt"])
         return self._functions["burnout"]
 
     def burnout(self, scales, ignition, *, threads: int = 2) -> np.ndarray:
         """The undisturbed burnout states (n, 6) [m, m/s, inertial] of rows of ``scales`` (n, 7)
-        and ``ignition`` (n, 10) (or one row of either for all), one burn per distinct row."""
+        and ``ignition`` (n, 10) (or one row of either for all): one burn for rows all alike, else
+        one a row, ``lanes()`` side by side."""
         s = np.atleast_2d(np.asarray(scales, dtype=float))
         g = np.atleast_2d(np.asarray(ignition, dtype=float))
         n = max(len(s), len(g))
         rows = np.hstack([np.broadcast_to(s, (n, N_SCALES)), np.broadcast_to(g, (n, N_IGNITION))])
-        unique, back = np.unique(rows, axis=0, return_inverse=True)
+        # one burn when every row is the same (a sweep, a design, undispersed scales); else one a
+        # row (finding the distinct rows of dispersed samples costs more than burning them all)
+        same = bool((rows == rows[0]).all())
+        unique, back = (rows[:1], np.zeros(n, dtype=int)) if same else (rows, np.arange(n))
+        width = self.lanes() if len(unique) > 1 else 1
         out = np.empty((len(unique), 6))
         for start in range(0, len(unique), BATCH_CHUNK):
             part = unique[start:start + BATCH_CHUNK]
-            # a few mapped sizes (powers of two, padded by repeating a row), kept: building a
-            # mapped function costs more than the burns
-            size = 1 << (len(part) - 1).bit_length()
-            padded = np.vstack([part, np.repeat(part[-1:], size - len(part), axis=0)])
-            r, v = self._mapped(size, threads)(padded[:, :N_SCALES].T, padded[:, N_SCALES:].T)
-            out[start:start + len(part)] = np.hstack([np.array(r).reshape(3, -1).T,
-                                                      np.array(v).reshape(3, -1).T])[:len(part)]
+            # a few mapped sizes (powers of two of lane groups, padded by repeating a row), kept:
+            # building a mapped function costs more than the burns
+            size = 1 << (-(-len(part) // width) - 1).bit_length()
+            padded = np.vstack([part, np.repeat(part[-1:], size * width - len(part), axis=0)])
+            xt = self._mapped(size, threads, width)(padded[:, :N_SCALES].T, padded[:, N_SCALES:].T)
+            out[start:start + len(part)] = np.array(xt).reshape(7, -1).T[:len(part), :6]
         return out[np.ravel(back)]
 
-    def _mapped(self, size: int, threads: int) -> ca.Function:
-        key = ("map", size, threads)
+    def _mapped(self, size: int, threads: int, width: int = 1) -> ca.Function:
+        key = ("map", size, threads, width)
         if key not in self._functions:
-            f = self.function()
+            f = self.function() if width == 1 else self.lane_function()
             self._functions[key] = f if size == 1 else f.map(size, "thread", threads)
         return self._functions[key]
+
+    def lanes(self) -> int:
+        """Undisturbed burns one call of ``lane_function`` takes side by side (1: no lane code),
+        as ``SixDof.lanes``; the lane block is compiled on first use (then cached on disk)."""
+        if "lanes" not in self._functions:
+            self._functions["lanes"] = (1, None)
+            if self.compiled:
+                lanes, flags = simd_lanes()
+                name = f"spinopt_reference_lanes{lanes}"
+                library = library_for(name, self.key, DEFAULT_FLAGS + flags)
+                if not library.exists():
+                    source = lanes_source(reference_block_function(self.vehicle, self.field, REFERENCE_BLOCK_STEPS),
+                                          lanes, name)
+                    library = compile_source(source, library.stem, flags=DEFAULT_FLAGS + flags,
+                                             library=library)[0] or library
+                if library.exists():
+                    self._functions["lanes"] = (lanes, ca.external(name, str(library)))
+        return self._functions["lanes"][0]
+
+    def lane_function(self) -> ca.Function:
+        """``function`` for ``lanes()`` rows side by side: ``(scales (7, L), ignition (10, L)) ->
+        xt (7, L)``."""
+        if "lane_burnout" not in self._functions:
+            lanes, block = self.lanes(), self._functions["lanes"][1]
+            runs = self.schedule().runs
+            self.function()  # builds the start function
+            start = self._functions["start"].map(lanes)
+            scales = ca.MX.sym("scales", N_SCALES, lanes)
+            ignition = ca.MX.sym("ignition", N_IGNITION, lanes)
+            xt, d, hs = start(scales, ignition)
+            xt, d, sc = interleave(xt), interleave(d), interleave(scales)
+            for k, (n, _) in enumerate(runs):
+                xt = block.fold(n // REFERENCE_BLOCK_STEPS)(xt, interleave(hs[k, :]), d, sc)
+            self._functions["lane_burnout"] = ca.Function(
+                "spinopt_reference_lanes", [scales, ignition], [deinterleave(xt, lanes)], ["scales", "ignition"], ["xt"])
+        return self._functions["lane_burnout"]
 
     def record(self, scales, ignition, times) -> tuple[np.ndarray, np.ndarray]:
         """The undisturbed position and velocity (each (3, k) [m, m/s, inertial]) at ``times`` [s]
@@ -351,8 +400,8 @@ class OrbitSixDof(SixDof):
               n_steps: int | None = None, lanes: bool = True, bucket: bool = True,
               error: bool = True) -> OrbitBatch:
         """``SixDof.batch`` from the ignition rows ``ignition`` (n, 10) or one row for all
-        (``IGNITION_NAMES``): the undisturbed burns first (one per distinct row of scales and
-        ignition, ``reference``), then the disturbed ones, sigma from each sample's own."""
+        (``IGNITION_NAMES``): the undisturbed burns first (``reference``: one for rows all alike,
+        else one a sample), then the disturbed ones, sigma from each sample's own."""
         start = time.perf_counter()
         p = _as_rows(params, N_PARAMS, "params")
         s = _as_rows(NOMINAL_SCALES if scales is None else scales, N_SCALES, "scales")
