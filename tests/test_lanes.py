@@ -46,3 +46,23 @@ def test_unsupported_operation_is_refused():
     x = ca.SX.sym("x")
     with pytest.raises(ValueError, match="no lane form"):
         lanes_source(ca.Function("f", [x], [ca.erf(x)]), 4, "f")
+
+
+@pytest.mark.parametrize("lanes, flags", [(2, ()), (4, ("-mavx2",)), (8, simd_lanes()[1])])
+def test_square_root_lanes_are_correctly_rounded(lanes, flags):
+    """Oracle: IEEE 754 (the square root is correctly rounded). The vector square root of the
+    lane code (SSE2, AVX or AVX-512 by the flags, lane by lane elsewhere) equals NumPy's sqrt bit
+    for bit, so the orbit-aware burn's lanes give the scalar code's field."""
+    if lanes == 8 and simd_lanes()[0] != 8:
+        pytest.skip("this CPU has no AVX-512")
+    x = ca.SX.sym("x")
+    name = f"test_sqrt_lanes{lanes}"
+    library, warning = compile_source(lanes_source(ca.Function("f", [x], [ca.sqrt(x)]), lanes, name), name,
+                                      flags=DEFAULT_FLAGS + tuple(flags))
+    assert warning is None
+    g = ca.external(name, str(library))
+    rng = np.random.default_rng(1)
+    values = np.concatenate([rng.uniform(0, 1, 400), 10.0 ** rng.uniform(-300, 300, 400), [0.0, 2.0, 5e13]])
+    values = values[: len(values) // lanes * lanes]
+    got = np.concatenate([np.array(g(values[k:k + lanes])).ravel() for k in range(0, len(values), lanes)])
+    assert np.array_equal(got, np.sqrt(values))
