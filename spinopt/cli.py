@@ -492,7 +492,9 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
 
 def _add_simulate(sub) -> None:
     p = sub.add_parser("simulate", help="simulate one burn and report sigma at burnout",
-                       description="Simulate one burn and report sigma at burnout.")
+                       description="Simulate one burn and report sigma at burnout; with a trajectory "
+                                   "section, also the orbit at burnout and its deviation from the "
+                                   "undisturbed one (orbit, orbit_deviation in --json).")
     _add_model_options(p)
     p.add_argument("--spin-rate", metavar="QUANTITY", help='spin rate, e.g. "120 rpm" (default: the file\'s)')
     p.add_argument("--integrator", default=None, choices=options.INTEGRATORS,
