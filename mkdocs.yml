@@ -21,6 +21,7 @@ nav:
   - Monte Carlo: montecarlo.md
   - Orbit: orbit.md
   - Native code and the cache: cache.md
+  - Injection: injection.md
   - Provenance: provenance.md
   - API reference:
       - api/index.md

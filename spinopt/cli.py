@@ -158,6 +158,10 @@ def _simulate_rows(problem, traj) -> list[tuple[str, str]]:
         ("run time", format_duration(info.seconds)),
         ("physics", ", ".join(f"{k} {v}" for k, v in problem.vehicle.options().items())),
     ]
+    if traj.injection is not None:  # a trajectory: the orbit at burnout and its deviation
+        from .models.injection import summary_rows
+
+        rows += summary_rows(traj.injection)
     if traj.model == "r110":  # R-110's tables listed exactly these fitted constants
         i = info.fit.as_dict()
         rows += [("R-110 fit", f"{i['fit']}, I_x/I at {i['inertia_ratio_option']} = {i['inertia_ratio']:.4g}"),
@@ -471,7 +475,9 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
 
 def _add_simulate(sub) -> None:
     p = sub.add_parser("simulate", help="simulate one burn and report sigma at burnout",
-                       description="Simulate one burn and report sigma at burnout.")
+                       description="Simulate one burn and report sigma at burnout; with a trajectory "
+                                   "section, also the orbit at burnout and its deviation from the "
+                                   "undisturbed one (orbit, orbit_deviation in --json).")
     _add_model_options(p)
     p.add_argument("--spin-rate", metavar="QUANTITY", help='spin rate, e.g. "120 rpm" (default: the file\'s)')
     p.add_argument("--integrator", default=None, choices=options.INTEGRATORS,

@@ -65,17 +65,14 @@ from .sixdof_schedule import (  # noqa: F401  (re-exported: the step rule is par
     BLOCK_STEPS, DEFAULT_METHOD, METHODS, MIN_STEPS, Schedule, _as_rows, _bucket, _floor, _round_steps,
     boundary_times, check_method, spin_bound, step_schedule, steps_for, steps_for_burn, transverse_rate_bound,
 )
-from .sixdof_error import N_ERROR, block_terms, sigma_error
-from .sixdof_equations import (  # noqa: F401  (the scale tables are part of this module's interface)
-    N_SCALES, NOMINAL_SCALES, SCALE_INDEX, SCALE_NAMES, StepSpan, VehicleModel, body_axes_rhs, cmul,
-    nonrolling_rhs, reciprocal,
+from .sixdof_error import N_ERROR, N_FIELD, block_terms, sigma_error
+from .sixdof_equations import (  # noqa: F401  (the scale tables and cross-checks are part of this module's interface)
+    N_PARAMS, N_SCALES, N_STATES, NOMINAL_SCALES, SCALE_INDEX, SCALE_NAMES, STATE_NAMES, STATE_UNITS,
+    StepSpan, VehicleModel, body_axes_rhs, cmul, cvodes_integrator, nonrolling_rhs, reciprocal,
+    rhs_expression, rhs_function,
 )
 from ..vehicle import PARAM_INDEX, PARAM_NAMES, Vehicle
 
-STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "p", "q", "r")
-STATE_UNITS = ("m",) * 3 + ("m/s",) * 3 + ("1",) * 4 + ("rad/s",) * 3
-N_STATES = len(STATE_NAMES)
-N_PARAMS = len(PARAM_NAMES)
 
 # The most steps one burn may take (about 8 s of dp5_nonrolling, 3 s of rk4): beyond it a run is
 # refused with the numbers, rather than exhausting time or memory.
@@ -91,27 +88,6 @@ METHOD_BLOCK_STEPS = {"rk4": 16, "dp5_nonrolling": 4}
 # Samples per mapped call in SixDof.batch: big groups are split into equal chunks of at most this
 # many, so repeated batches reuse a few mapped functions (and their work memory).
 BATCH_CHUNK = 256
-
-
-def rhs_expression(vehicle: Vehicle, gravity, t, x, params, scales=None):
-    """d(state)/dt as a CasADi expression [SI]; ``params`` in ``PARAM_NAMES`` order, ``scales``
-    (optional) in ``SCALE_NAMES`` order."""
-    return body_axes_rhs(VehicleModel(vehicle, gravity, params, scales), t, x)
-
-
-def rhs_function(vehicle: Vehicle, gravity=(0.0, 0.0, 0.0), *, scaled: bool = False) -> ca.Function:
-    """``xdot = f(t, x, params)`` with the vehicle's tables baked in (SX, named);
-    ``scaled``: ``f(t, x, params, scales)``."""
-    t = ca.SX.sym("t")
-    x = ca.SX.sym("x", N_STATES)
-    params = ca.SX.sym("params", N_PARAMS)
-    if not scaled:
-        return ca.Function("spinopt_rhs", [t, x, params], [rhs_expression(vehicle, gravity, t, x, params)],
-                           ["t", "x", "params"], ["xdot"])
-    scales = ca.SX.sym("scales", N_SCALES)
-    return ca.Function("spinopt_rhs", [t, x, params, scales],
-                       [rhs_expression(vehicle, gravity, t, x, params, scales)],
-                       ["t", "x", "params", "scales"], ["xdot"])
 
 
 # ----------------------------------------------------------------------------------------------
@@ -160,7 +136,7 @@ def _nonrolling_steps(model: VehicleModel, tableau: rk.Tableau, steps: int, t, x
 
     turns_a, _ = turns(p0)
     turns_b, end_b = turns(rate_b)
-    terms = []
+    terms, field_stages = [], []
     end = tableau.c.index(1.0) if (errors is not None or estimate is not None) else None
     for j in range(steps):
         seen = []
@@ -188,12 +164,22 @@ def _nonrolling_steps(model: VehicleModel, tableau: rk.Tableau, steps: int, t, x
                 theta = [rk.embedded_difference(tableau, [r[k] for r in rates[:-1]], h, rates[-1][k])
                          for k in (0, 1)]
                 terms.append(((e[3], e[4], e[5]), theta, (e[11], e[12]), cmul(ta, (tb[0], -tb[1]))))
+                if model.field is not None:  # the stages G's quadrature takes
+                    field_stages += [(xs, b) for (xs, _, _), b in zip(seen, tableau.b) if b != 0.0]
         t = t + h
     acc = None
     if estimate is not None:
         acc, burn_end = estimate
-        acc = block_terms(terms, h, p0, rate_b, burn_end - mid, [model.gravity[i] for i in range(3)],
-                          [x[6 + i] for i in range(4)], [x[3 + i] for i in range(3)], t, acc)
+        if model.field is None:
+            impulse = [model.gravity[i] * t for i in range(3)]
+        else:  # G carried on, the steps' own quadrature of the field at their stages
+            impulse = [acc[N_ERROR + i] for i in range(3)]
+            for xs, b in field_stages:
+                g = model.gravity_at(xs[0:3])
+                impulse = [impulse[i] + (b * h) * g[i] for i in range(3)]
+        acc = block_terms(terms, h, p0, rate_b, burn_end - mid, impulse,
+                          [x[6 + i] for i in range(4)], [x[3 + i] for i in range(3)], acc[:N_ERROR])
+        acc = acc if model.field is None else ca.vertcat(acc, *impulse)
     # Back to body variables: q = q_a (x) (cos theta/2, sin theta/2, 0, 0), w_b = conj(turn_b) w_B.
     half = 0.5 * p0 * (steps * h)
     ch, sh = ca.cos(half), ca.sin(half)
@@ -217,6 +203,12 @@ FRAMES = ("body", "nonrolling", "spin")
 METHOD_ERROR_STATES = {"rk4": 0, "dp5_nonrolling": N_ERROR}
 
 
+def error_states(estimate: bool, gravity) -> int:
+    """Error accumulators a burn carries after ``[x; t]``: ``N_ERROR`` with an estimate, plus
+    ``N_FIELD`` in a field of position (``sixdof_error``)."""
+    return (N_ERROR + (N_FIELD if hasattr(gravity, "acceleration") else 0)) if estimate else 0
+
+
 def block_function(vehicle: Vehicle, gravity, steps: int, *, method: str = DEFAULT_METHOD,
                    name: str | None = None, scaled: bool = True) -> ca.Function:
     """``steps`` steps of ``method``: ``([x; t; e], h, params, scales) -> [x; t; e]`` (SX, unrolled).
@@ -225,7 +217,9 @@ def block_function(vehicle: Vehicle, gravity, steps: int, *, method: str = DEFAU
     ``e`` the method's ``METHOD_ERROR_STATES`` error accumulators (``sixdof_error``; none for
     rk4); ``h`` [s] the step, ``params`` in ``PARAM_NAMES`` order, ``scales`` in ``SCALE_NAMES``
     order. ``scaled=False`` bakes the scales in at 1: ``([x; t; e], h, params) -> [x; t; e]``,
-    the signature of ``rk4_block_function``.
+    the signature of ``rk4_block_function``. ``gravity``: a uniform field [m/s^2], or a field of
+    position (``sixdof_orbit.CentralField``: ``x`` is then inertial, and ``e`` carries
+    ``N_FIELD`` more accumulators, ``error_states``).
     """
     tableau, frames = METHOD_SPECS[check_method(method)]
     return custom_block_function(vehicle, gravity, steps, tableau=tableau, frames=frames,
@@ -245,7 +239,7 @@ def custom_block_function(vehicle: Vehicle, gravity, steps: int, *, tableau: rk.
         raise ValueError(f"frames must be one of {', '.join(FRAMES)}, not {frames!r}")
     if estimate and (frames == "body" or tableau.b_hat is None):
         raise ValueError("an error estimate needs an embedded pair and rolled frames")
-    n_err = N_ERROR if estimate else 0
+    n_err = error_states(estimate, gravity)
     xt = ca.SX.sym("xt", N_STATES + 1 + n_err)
     h = ca.SX.sym("h")
     params = ca.SX.sym("params", N_PARAMS)
@@ -330,9 +324,11 @@ def initial_state(vehicle: Vehicle, params, scales=None):
 # The 6-DOF of one vehicle
 
 
-def _model_key(vehicle: Vehicle, gravity, method: str) -> str:
-    """What a vehicle's compiled 6-DOF depends on (besides spinopt's source and CasADi)."""
-    return f"{vehicle!r} gravity={tuple(gravity)!r} method={method}"
+def _model_key(vehicle: Vehicle, gravity, method: str, field=None) -> str:
+    """What a vehicle's compiled 6-DOF depends on (besides spinopt's source and CasADi); a field
+    of position (the orbit-aware burn) adds itself, so the uniform-field keys stay as they were."""
+    key = f"{vehicle!r} gravity={tuple(gravity)!r} method={method}"
+    return key if field is None else f"{key} field={field!r}"
 
 
 @dataclass
@@ -382,6 +378,9 @@ class SixDof:
     backend: Backend = field(default_factory=Backend)
     native: str = ""  # what runs: "compiled" or "virtual machine (why)" (native.Native.how)
     _burns: dict = field(default_factory=dict, repr=False)
+    # a field of position in place of ``gravity`` (``sixdof_orbit``: the orbit-aware burn, whose
+    # state is inertial and starts from a run-time ignition state); None: the uniform ``gravity``
+    gravity_field: object = None
 
     def right_hand_side(self) -> ca.Function:
         """``xdot = f(t, x, params)`` of this vehicle (``rhs_function``), built on first use."""
@@ -397,14 +396,15 @@ class SixDof:
     @classmethod
     def build(cls, vehicle: Vehicle, gravity=(0.0, 0.0, 0.0), *, method: str = DEFAULT_METHOD,
               flags: tuple[str, ...] | None = None, backend: Backend | None = None,
-              compile=None) -> "SixDof":
+              compile=None, gravity_field=None) -> "SixDof":
         """The 6-DOF of ``vehicle`` under ``gravity`` [m/s^2] with ``method`` (``METHODS``).
 
         ``backend`` (``spinopt.Backend``, default ``Backend()``): native code from the disk cache
         or built now (about a second; a cached library is loaded without building the symbolic
         graph), built in the background while this model runs CasADi's virtual machine, or the
         virtual machine. ``flags``: C compiler flags (default ``-O2`` plus FMA/AVX2 where this CPU
-        has them). ``compile`` is the deprecated form of ``backend``.
+        has them). ``compile`` is the deprecated form of ``backend``. ``gravity_field``: a field
+        of position in place of ``gravity`` (``sixdof_orbit.OrbitSixDof.build``).
         """
         backend = resolve(backend, compile, where="SixDof.build")
         check_method(method)
@@ -412,13 +412,14 @@ class SixDof:
         bs = METHOD_BLOCK_STEPS[method]
         names = (f"spinopt_{method}_block", f"spinopt_{method}_step")
         flags = DEFAULT_FLAGS + simd_flags() if flags is None else tuple(flags)
-        key = _model_key(vehicle, gravity, method)
+        key = _model_key(vehicle, gravity, method, gravity_field)
         start = time.perf_counter()
+        rhs_field = gravity if gravity_field is None else gravity_field
         graph = {}
 
         def build():
-            graph["block"] = block_function(vehicle, gravity, bs, method=method, name=names[0])
-            return [graph["block"], block_function(vehicle, gravity, 1, method=method, name=names[1])]
+            graph["block"] = block_function(vehicle, rhs_field, bs, method=method, name=names[0])
+            return [graph["block"], block_function(vehicle, rhs_field, 1, method=method, name=names[1])]
 
         def lanes():  # the lane code from the same graph, built beside the block
             graph["lanes"] = _obtain_lanes(key, method, lambda: graph["block"], backend, wait=False)
@@ -426,7 +427,8 @@ class SixDof:
         funcs, got = load_or_compile(f"spinopt_sixdof_{method}", key, names, build, backend, flags=flags,
                                      started=lanes)
         sim = cls(vehicle, gravity, None, funcs[names[0]], funcs[names[1]], got.compiled, got.warning,
-                  time.perf_counter() - start, method, bs, graph.get("block"), key, backend, got.how)
+                  time.perf_counter() - start, method, bs, graph.get("block"), key, backend, got.how,
+                  gravity_field=gravity_field)
         if "lanes" in graph and got.compiled and not backend.background:
             sim.lanes()  # built beside the block: a foreground build ends with both
         return sim
@@ -441,8 +443,9 @@ class SixDof:
 
     @property
     def error_states(self) -> int:
-        """Error accumulators the burn carries after ``[x; t]`` (``METHOD_ERROR_STATES``)."""
-        return METHOD_ERROR_STATES[self.method]
+        """Error accumulators the burn carries after ``[x; t]`` (``METHOD_ERROR_STATES``, plus
+        ``N_FIELD`` in a field of position)."""
+        return error_states(METHOD_ERROR_STATES[self.method] > 0, self.gravity_field or ())
 
     def _fold(self, block, n_steps: int, xt, time_scale, *args):
         # one fold of the block per run of equal steps; t carries on from run to run
@@ -527,8 +530,9 @@ class SixDof:
             self._burns["lanes"] = (1, None)
             if self.compiled:
                 def block():
-                    return self.block_sx or block_function(self.vehicle, self.gravity,
-                                                           self.block_steps, method=self.method)
+                    return self.block_sx or block_function(
+                        self.vehicle, self.gravity if self.gravity_field is None else self.gravity_field,
+                        self.block_steps, method=self.method)
 
                 lanes, name, got = _obtain_lanes(self.key, self.method, block, self.backend)
                 if got.warning:
@@ -648,6 +652,12 @@ class SixDof:
         scales = ca.DM(NOMINAL_SCALES if scales is None else scales)
         x0 = np.array(initial_state(self.vehicle, ca.DM(params), scales)).ravel()
         time_scale = float(scales[SCALE_INDEX["burn_time"]])
+        xt = self._record_from(x0, params, n_steps, scales, every, progress)
+        return self._finish_record(xt, params, n_steps, scales, time_scale, with_error)
+
+    def _record_from(self, x0, params, n_steps: int, scales, every: int, progress=None) -> np.ndarray:
+        """``[x; t; e]`` (columns) of ``record`` from the state ``x0``, every ``every`` steps."""
+        time_scale = float(scales[SCALE_INDEX["burn_time"]])
         # In calls of at most RECORD_CHUNK recorded points, each starting where the last ended
         # (the same operations in the same order): a mapaccum's work memory grows with its length,
         # and one call over a 1.4e7-step recording took more than 6 GB.
@@ -669,7 +679,9 @@ class SixDof:
                     finished += k * size
                     if progress is not None:
                         progress(finished, total)
-        xt = np.hstack(parts)
+        return np.hstack(parts)
+
+    def _finish_record(self, xt, params, n_steps, scales, time_scale, with_error):
         if not with_error:
             return xt[N_STATES], xt[:N_STATES]
         error = math.nan
@@ -695,30 +707,16 @@ class SixDof:
         return float(self.burn_scaled(n_steps)(x0, ca.DM(params), ca.DM(scales))[1])
 
 
-def cvodes_integrator(vehicle: Vehicle, gravity, grid: np.ndarray, *, rtol: float = 1e-11,
-                      atol: float = 1e-12, scaled: bool = False) -> ca.Function:
-    """Adaptive CVODES on the same right-hand side, output on ``grid`` [s] (cross-check only).
-
-    ``scaled``: the parameter input ``p`` is ``[params; scales]`` (put the grid in scaled time).
-    """
-    t = ca.SX.sym("t")
-    x = ca.SX.sym("x", N_STATES)
-    params = ca.SX.sym("params", N_PARAMS)
-    if scaled:
-        scales = ca.SX.sym("scales", N_SCALES)
-        ode, p = rhs_expression(vehicle, gravity, t, x, params, scales), ca.vertcat(params, scales)
-    else:
-        ode, p = rhs_expression(vehicle, gravity, t, x, params), params
-    dae = {"t": t, "x": x, "p": p, "ode": ode}
-    opts = {"reltol": rtol, "abstol": atol, "max_num_steps": 10_000_000}
-    return ca.integrator("spinopt_cvodes", "cvodes", dae, float(grid[0]), list(map(float, grid[1:])), opts)
-
-
 def _obtain_lanes(key: str, method: str, block, backend: Backend, *, wait: bool | None = None):
-    """(lanes, function name, native.Native) of the lane block of ``block()`` (the SX block) for
-    this machine's SIMD width, through the cache."""
+    """``obtain_lanes`` of the 6-DOF block of ``method``."""
+    return obtain_lanes(f"spinopt_{method}", key, block, backend, wait=wait)
+
+
+def obtain_lanes(stem: str, key: str, block, backend: Backend, *, wait: bool | None = None):
+    """(lanes, function name, native.Native) of the lane block of ``block()`` (an SX block) for
+    this machine's SIMD width, through the cache (one path for every lane build)."""
     lanes, flags = simd_lanes()
-    name = f"spinopt_{method}_lanes{lanes}"
+    name = f"{stem}_lanes{lanes}"
 
     def source():
         try:

@@ -12,12 +12,21 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from ..options import JET_DAMPING_MODELS, ROLL_MODELS
 from ..vehicle import (  # noqa: F401  (the scale tables: part of this module's interface)
-    HINGE_LIMIT, N_SCALES, NOMINAL_SCALES, PARAM_INDEX, SCALE_INDEX, SCALE_NAMES, Profile, Vehicle,
-    unit_vector,
+    HINGE_LIMIT, N_SCALES, NOMINAL_SCALES, PARAM_INDEX, PARAM_NAMES, SCALE_INDEX, SCALE_NAMES, Profile,
+    Vehicle, unit_vector,
 )
+
+
+# The 6-DOF's state (models.sixdof): position and velocity in reference axes [m, m/s], the attitude
+# quaternion body -> reference (scalar first), body rates (p, q, r) [rad/s].
+STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "p", "q", "r")
+STATE_UNITS = ("m",) * 3 + ("m/s",) * 3 + ("1",) * 4 + ("rad/s",) * 3
+N_STATES = len(STATE_NAMES)
+N_PARAMS = len(PARAM_NAMES)
 
 
 
@@ -123,7 +132,10 @@ class VehicleModel:
         s = NOMINAL_SCALES if scales is None else [scales[i] for i in range(N_SCALES)]
         ts = s[SCALE_INDEX["burn_time"]]
         self.vehicle = vehicle
-        self.gravity = ca.DM(gravity)
+        # ``gravity``: a uniform field [m/s^2] (3 numbers), or a field of position with an
+        # ``acceleration(r)`` method (``sixdof_orbit.CentralField``: the orbit-aware burn)
+        self.field = gravity if hasattr(gravity, "acceleration") else None
+        self.gravity = ca.DM(gravity) if self.field is None else None
         self.spin = params[PARAM_INDEX["spin_rate"]]
         self.thrust = Stretched(vehicle.thrust, s[SCALE_INDEX["thrust"]], ts)
         self.mass = Stretched(vehicle.mass, s[SCALE_INDEX["mass"]], ts)
@@ -162,6 +174,14 @@ class VehicleModel:
         self.jxe = 0.5 * (ix0 - i0) * ca.tan(2.0 * eps)
         self.ce, self.se = ca.cos(phi_eps), ca.sin(phi_eps)
         self.jxe_ce, self.jxe_se = self.jxe * self.ce, self.jxe * self.se
+
+    def gravity_at(self, position):
+        """The gravitational acceleration at ``position`` [m/s^2, reference axes]: the uniform
+        field itself (the same expression as before there was a field), or the field's
+        ``acceleration`` of the position."""
+        if self.field is None:
+            return self.gravity
+        return self.field.acceleration(position)
 
     def props(self, t, rate_time=None) -> Props:
         """Mass properties, damping and moment at ``t`` [s]; profile rates at ``rate_time``.
@@ -260,7 +280,7 @@ def body_axes_rhs(model: VehicleModel, t, x, rate_time=None):
         force = [a + c * inv_m for a, c in zip(force, model.coriolis_force(pr, p, q, r))]
     dv = rotate(qw, qx, qy, qz, force)
     dquat = quaternion_rate(qw, qx, qy, qz, p, q, r)
-    return ca.vertcat(x[3:6], ca.vertcat(*dv) + model.gravity, *dquat, dp, dq, dr)
+    return ca.vertcat(x[3:6], ca.vertcat(*dv) + model.gravity_at(x[0:3]), *dquat, dp, dq, dr)
 
 
 def cmul(a, b):
@@ -297,4 +317,49 @@ def nonrolling_rhs(model: VehicleModel, t, x, turn_a, turn_b, rate_b, rate_time)
     dv = rotate(qw, qx, qy, qz, (acc * f[0], acc * fy, acc * fz))
     ay, az = cmul(turn_a, (q, r))
     dquat = quaternion_rate(qw, qx, qy, qz, p - model.spin, ay, az)
-    return ca.vertcat(x[3:6], ca.vertcat(*dv) + model.gravity, *dquat, dp, dwy, dwz)
+    return ca.vertcat(x[3:6], ca.vertcat(*dv) + model.gravity_at(x[0:3]), *dquat, dp, dwy, dwz)
+
+
+# ----------------------------------------------------------------------------------------------
+# The right-hand side as a function, and CVODES on it (the adaptive cross-check)
+
+
+def rhs_expression(vehicle: Vehicle, gravity, t, x, params, scales=None):
+    """d(state)/dt as a CasADi expression [SI]; ``params`` in ``PARAM_NAMES`` order, ``scales``
+    (optional) in ``SCALE_NAMES`` order."""
+    return body_axes_rhs(VehicleModel(vehicle, gravity, params, scales), t, x)
+
+
+def rhs_function(vehicle: Vehicle, gravity=(0.0, 0.0, 0.0), *, scaled: bool = False) -> ca.Function:
+    """``xdot = f(t, x, params)`` with the vehicle's tables baked in (SX, named);
+    ``scaled``: ``f(t, x, params, scales)``."""
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", N_STATES)
+    params = ca.SX.sym("params", N_PARAMS)
+    if not scaled:
+        return ca.Function("spinopt_rhs", [t, x, params], [rhs_expression(vehicle, gravity, t, x, params)],
+                           ["t", "x", "params"], ["xdot"])
+    scales = ca.SX.sym("scales", N_SCALES)
+    return ca.Function("spinopt_rhs", [t, x, params, scales],
+                       [rhs_expression(vehicle, gravity, t, x, params, scales)],
+                       ["t", "x", "params", "scales"], ["xdot"])
+
+
+
+def cvodes_integrator(vehicle: Vehicle, gravity, grid: np.ndarray, *, rtol: float = 1e-11,
+                      atol: float = 1e-12, scaled: bool = False) -> ca.Function:
+    """Adaptive CVODES on the same right-hand side, output on ``grid`` [s] (cross-check only).
+
+    ``scaled``: the parameter input ``p`` is ``[params; scales]`` (put the grid in scaled time).
+    """
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", N_STATES)
+    params = ca.SX.sym("params", N_PARAMS)
+    if scaled:
+        scales = ca.SX.sym("scales", N_SCALES)
+        ode, p = rhs_expression(vehicle, gravity, t, x, params, scales), ca.vertcat(params, scales)
+    else:
+        ode, p = rhs_expression(vehicle, gravity, t, x, params), params
+    dae = {"t": t, "x": x, "p": p, "ode": ode}
+    opts = {"reltol": rtol, "abstol": atol, "max_num_steps": 10_000_000}
+    return ca.integrator("spinopt_cvodes", "cvodes", dae, float(grid[0]), list(map(float, grid[1:])), opts)

@@ -133,6 +133,9 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
     spinopt.errors.Interrupted
         Ctrl-C: the outstanding work cancelled, the cluster closed; ``kept`` says what is kept.
     """
+    from ..models.injection import refuse_trajectory
+
+    refuse_trajectory(problem, "the Monte Carlo")
     t_start = time.perf_counter()
     backend = resolve(backend, compile, where="monte_carlo")
     if threads is None:
