@@ -57,7 +57,7 @@ def test_square_root_lanes_are_correctly_rounded(lanes, flags):
         pytest.skip("this CPU has no AVX-512")
     x = ca.SX.sym("x")
     name = f"test_sqrt_lanes{lanes}"
-    library, warning = compile_source(lanes_source(ca.Function("f", [x], [ca.sqrt(x)]), lanes, name), name,
+    library, warning = compile_source(lanes_source(ca.Function("f", [x], [ca.sqrt(x)]), lanes, name), name, [name],
                                       flags=DEFAULT_FLAGS + tuple(flags))
     assert warning is None
     g = ca.external(name, str(library))
