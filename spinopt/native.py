@@ -27,7 +27,9 @@ import json
 import os
 import platform
 import re
+import signal
 import tempfile
+import threading
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -282,10 +284,16 @@ def obtain(entry: Entry, source: Callable[[], str | None], backend: Backend, *,
         if text is None:
             return _vm("no native form")
         build = _Build(entry, text, compiler, fd, report=not wait)
-        with _REGISTRY_LOCK:
-            _IN_FLIGHT[entry.library] = build
-        handed = True  # the build releases the lock when it ends
-        build.thread.start()
+        # Registered, handed and started as one step: a Ctrl-C between them would leave a build
+        # that cancel_builds cannot join, or a lock released twice. SIGINT is held back meanwhile.
+        held = _hold_sigint()
+        try:
+            with _REGISTRY_LOCK:
+                _IN_FLIGHT[entry.library] = build
+            handed = True  # the build releases the lock when it ends
+            build.thread.start()
+        finally:
+            _release_sigint(held)
     finally:
         if not handed:
             _unlock(fd)
@@ -307,6 +315,19 @@ def obtain(entry: Entry, source: Callable[[], str | None], backend: Backend, *,
     if note:
         return Native(None, got.how, note + (got.warning or "not rebuilt"))
     return got
+
+
+def _hold_sigint():
+    """Block SIGINT in this thread (the main thread, where Python handles it) until released;
+    a signal arriving meanwhile is delivered, as KeyboardInterrupt, when it is released."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        return None
+    return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+
+
+def _release_sigint(held) -> None:
+    if held is not None:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 def _after_wait(entry: Entry, error: str | None) -> Native:

@@ -67,8 +67,14 @@ def test_damaged_chunks_are_reported_and_computed_again(problem, tmp_path):
     files[0].write_bytes(b"")  # empty
     data = files[1].read_bytes()
     files[1].write_bytes(data[:len(data) // 2])  # truncated mid-file
+    # garbled in the middle of the sigma column's data (not in bytes a reader may skip, such as
+    # statistics: pyarrow 14 lays a file out differently from today's releases)
+    column = pq.ParquetFile(files[2]).metadata.row_group(0)
+    column = next(column.column(i) for i in range(column.num_columns)
+                  if column.column(i).path_in_schema == "sigma")
+    middle = column.data_page_offset + column.total_compressed_size // 2
     data = bytearray(files[2].read_bytes())
-    data[len(data) // 3:len(data) // 3 + 64] = b"\xa5" * 64  # garbled in the middle
+    data[middle - 8:middle + 8] = b"\xa5" * 16
     files[2].write_bytes(bytes(data))
     table = pq.read_table(files[3])  # a valid file whose data differ from their checksum
     sigma = table.column("sigma").to_numpy().copy()

@@ -320,8 +320,9 @@ class _Quiet:
         names = ["distributed"] + [n for n in logging.root.manager.loggerDict
                                    if n.startswith("distributed.")]
         self._levels = {n: logging.getLogger(n).level for n in names}
-        for n in names:  # a child with its own level ignores its parent's
-            logging.getLogger(n).setLevel(logging.CRITICAL)
+        for n in names:  # a child with its own level ignores its parent's; above CRITICAL, as
+            # the scheduler logs its closed comms to a client that is gone at CRITICAL
+            logging.getLogger(n).setLevel(logging.CRITICAL + 1)
 
     def off(self) -> None:
         for n, level in (self._levels or {}).items():

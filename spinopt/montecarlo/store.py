@@ -230,8 +230,11 @@ class RunStore:
         except Exception as exc:  # whatever pyarrow raises on a damaged file: the file is the cause
             what = "empty" if path.exists() and path.stat().st_size == 0 else "not a readable Parquet file"
             raise DamagedChunk(path, f"{what} ({type(exc).__name__}: {str(exc)[:120]})") from None
+        raw = (table.schema.metadata or {}).get(b"spinopt")
+        if raw is None:  # every chunk spinopt ever wrote carries it (pyarrow drops it on rewriting)
+            raise DamagedChunk(path, "it has no spinopt metadata, so spinopt did not write it")
         try:
-            meta = json.loads((table.schema.metadata or {}).get(b"spinopt", b"{}"))
+            meta = json.loads(raw)
             messages = [str(m) for m in meta.get("messages", [])]
             seconds = float(meta.get("seconds", 0.0))
         except (ValueError, TypeError, AttributeError) as exc:
