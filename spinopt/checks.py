@@ -1,6 +1,10 @@
-"""Checks of arguments shared by every layer: closed option sets, spin rates, whole numbers, and
-the output directory. Each raises ``SpinoptError`` naming the argument, the rule, the value and the
-fix; the command line names its own flag instead of the argument (``SpinoptError.argument``).
+"""Checks of the Python API's arguments, the one set every layer uses: closed option sets, whole
+numbers, real numbers, fractions and percentages, physical values (spin rates and their lists, in
+SI, as pint quantities or as text such as ``"120 rpm"``, ``spinopt.units.si_value``), and the
+output files and directories. Each raises ``SpinoptError`` naming the argument, the rule, the value
+and the fix; the command line names its own flag instead of the argument
+(``SpinoptError.argument``). The problem file has its own readers (``spinopt.problem``), whose
+errors name the file and the key.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from typing import Sequence
 import numpy as np
 
 from .errors import SpinoptError
+from .units import si_value, si_values
 
 
 def check_choice(value, choices: Sequence[str], argument: str) -> str:
@@ -27,31 +32,61 @@ def check_choice(value, choices: Sequence[str], argument: str) -> str:
 
 
 def check_whole_number(value, argument: str, minimum: int) -> int:
-    """``value`` as an int if it is a whole number >= ``minimum``."""
+    """``value`` as an int if it is a whole number >= ``minimum`` (an int, a NumPy integer, or a
+    float with no fraction such as ``1e5``; not a bool)."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or (
             not math.isfinite(value) or int(value) != value or value < minimum):
         raise SpinoptError(f"must be a whole number >= {minimum}; got {value!r}", argument=argument)
     return int(value)
 
 
-def check_spin_rate(value, argument: str = "spin_rate") -> float:
-    """A spin rate [rad/s]: finite and not negative (spin is about +x; give its magnitude)."""
+def check_real(value, argument: str) -> float:
+    """``value`` as a finite float (an int, a float or a NumPy number; not a bool, not text)."""
+    if isinstance(value, (bool, str)):
+        raise SpinoptError(f"must be a number; got {value!r}", argument=argument)
     try:
-        p = float(value)
+        x = float(value)
     except (TypeError, ValueError):
-        raise SpinoptError(f"must be a spin rate in rad/s; got {value!r}", argument=argument) from None
+        raise SpinoptError(f"must be a number; got {value!r}", argument=argument) from None
+    if not math.isfinite(x):
+        raise SpinoptError(f"must be finite; got {value!r}", argument=argument)
+    return x
+
+
+def check_fraction(value, argument: str) -> float:
+    """A probability or a confidence as a fraction strictly between 0 and 1 (``0.9`` for 90 %):
+    the Python API's convention; a value that reads as a percentage says so."""
+    c = check_real(value, argument)
+    if not 0.0 < c < 1.0:
+        example = f"{c / 100:g} for {c:g} %" if 1.0 < c < 100.0 else "0.9 for 90 %"
+        raise SpinoptError(f"{value!r} is outside (0, 1): give a fraction, e.g. {example}",
+                           argument=argument)
+    return c
+
+
+def check_percentile(value, argument: str = "percentile") -> float:
+    """A percentile's level in percent, strictly between 0 and 100 (``99.73``), as
+    ``numpy.percentile`` takes it: what an argument named ``percentile`` means everywhere."""
+    p = check_real(value, argument)
+    if not 0.0 < p < 100.0:
+        raise SpinoptError(f"{value!r} is outside (0, 100): give it in percent, e.g. 99.73 for the "
+                           "3-sigma level", argument=argument)
+    return p
+
+
+def check_spin_rate(value, argument: str = "spin_rate") -> float:
+    """A spin rate [rad/s]: a float in rad/s, a pint Quantity or text such as ``"120 rpm"``
+    (``units.si_value``), finite and not negative (spin is about +x; give its magnitude)."""
+    p = si_value(value, "angular_rate", argument)
     if not math.isfinite(p) or p < 0:
         raise SpinoptError(f"must be a finite value >= 0 rad/s; got {p} rad/s", argument=argument)
     return p
 
 
 def check_spin_rates(values, argument: str = "spin_rates") -> np.ndarray:
-    """Spin rates [rad/s] as a non-empty 1-D float array of finite values >= 0."""
-    try:
-        p = np.atleast_1d(np.asarray(values, dtype=float))
-    except (TypeError, ValueError):
-        raise SpinoptError(f"must be a list of spin rates in rad/s; got {values!r}",
-                           argument=argument) from None
+    """Spin rates [rad/s] as a non-empty 1-D float array of finite values >= 0: floats in rad/s, a
+    pint Quantity array or a list of texts such as ``"120 rpm"`` (``units.si_values``)."""
+    p = np.atleast_1d(si_values(values, "angular_rate", argument))
     if p.ndim != 1 or p.size == 0 or not np.all(np.isfinite(p)) or np.any(p < 0):
         raise SpinoptError("must be a non-empty list of finite values >= 0 rad/s", argument=argument)
     return p

@@ -1,10 +1,13 @@
 """The ``spinopt`` command line: a thin layer over the Python API.
 
-Exit codes (``spinopt.status``): 0 success, 1 a result that does not meet the request (failed
-numerically, an infeasible design), 2 bad input (the message says what and how to fix it; no
-traceback), 4 partial (a Monte Carlo that lost work: resume it), 130 interrupted (Ctrl-C: one line
-says what is kept and how to continue). The numerics import on first use, so ``spinopt --help``
-answers at once. Every command runs with one ``spinopt.Backend(background=True)``
+Exit codes (``spinopt.status``), decided in one place: a command's result goes through ``_finish``
+(its ``status`` maps to the code by ``status.exit_code``) and every other outcome through ``main``:
+0 ok, 1 a result that does not meet the request (infeasible, not verified, failed), 2 bad input
+(the message says what and how to fix it; no traceback), 3 an internal error (a defect; the
+traceback with ``--debug``), 4 partial (a Monte Carlo that lost work: resume it), 130 interrupted
+(Ctrl-C: one line says what is kept and how to continue). With ``--json`` every outcome, errors
+included, is one JSON object on stdout with ``status``, ``message`` and ``warnings``. The numerics
+import on first use, so ``spinopt --help`` answers at once. Every command runs with one ``spinopt.Backend(background=True)``
 (``NATIVE_HELP``): what is not compiled yet runs in CasADi's virtual machine while it builds, and
 the command waits for those builds before it exits.
 """
@@ -18,11 +21,11 @@ import sys
 import textwrap
 
 from . import __version__, options, status
-from .console import (check_output_paths, finite, print_json, print_rows, print_warnings, say,
-                      write_csv, write_plot)
+from .console import (check_output_paths, error_object, finite, montecarlo_rows, print_json, print_rows,
+                      print_warnings, say, simulate_rows, solve_rows, write_csv, write_plot)
 from .errors import Interrupted, ProblemError, SpinoptError
 from .progress import Progress
-from .text import format_duration
+from .text import format_percent, printable
 
 # Python argument names (SpinoptError.argument) -> the flag a command-line user typed.
 FLAGS = {
@@ -32,6 +35,7 @@ FLAGS = {
     "points": "--points", "model": "--model", "models": "--model", "surrogate": "--surrogate",
     "samples": "--samples", "seed": "--seed", "scheduler": "--scheduler", "workers": "--workers",
     "chunk_size": "--chunk-size", "threads": "--threads", "percentile": "--percentile",
+    "probability": "--percentile",
     "confidence": "--confidence", "resume": "--resume", "max_chunks": "--max-chunks",
     "method": "--method", "steps": "--steps",
 }
@@ -92,22 +96,29 @@ def _load(args):
     return load_problem(args.problem, allow_implausible=args.allow_implausible)
 
 
-def _finish(result, args, printed) -> int:
-    """Write the plot (after the result is computed), print the result and the warnings, and
-    exit by the result's status; a plot that fails after all still leaves the result printed, and
-    exits 2 with the reason."""
+def _finish(result, args, rows, data=None) -> int:
+    """Write the plot (after the result is computed), print the result (``rows(plot)`` as text,
+    or with --json the one object ``data()``, by default ``result.to_dict()``) and the warnings,
+    and exit by the result's status: the one place a result becomes an exit code. A plot that
+    fails after all still leaves the result printed, and exits 2 with the reason (with --json,
+    in the same object: ``status`` bad_input and ``error``, the result's own status in
+    ``result_status``)."""
     error = write_plot(result, getattr(args, "plot", None))
-    printed(None if error else getattr(args, "plot", None))
+    if args.json:
+        out = data() if data is not None else result.to_dict()
+        if error is not None:
+            out = {**out, "result_status": out.get("status"), "result_message": out.get("message"),
+                   **error_object(error, status.BAD_INPUT, _message(error), FLAGS)}
+        _print_json(out)
+    else:
+        rows(None if error else getattr(args, "plot", None))
     _print_warnings(result.warnings)
     if error is not None:
         say(f"spinopt: error: {_message(error)}", file=sys.stderr)
         return status.EXIT_BAD_INPUT
-    result_status = getattr(result, "status", None)
-    if result_status is None:  # a result type without a status yet
-        return status.EXIT_OK if result.success else status.EXIT_NOT_MET
     if not result.success:  # on stderr too, for a script that reads only the exit code and stderr
-        say(f"spinopt: {args.command}: {result_status}: {result.message}", file=sys.stderr)
-    return status.exit_code(result_status)
+        say(f"spinopt: {args.command}: {result.status}: {result.message}", file=sys.stderr)
+    return status.exit_code(result.status)
 
 
 def cmd_simulate(args) -> int:
@@ -125,51 +136,10 @@ def cmd_simulate(args) -> int:
     if args.csv:
         _write_csv(traj, args.csv)
 
-    def printed(plot):
-        if args.json:  # inputs: how each vehicle key was given (thrust: "file motors/x.eng", ...)
-            _print_json({**traj.to_dict(), "inputs": problem.inputs})
-        else:
-            _print_rows(_simulate_rows(problem, traj) + ([("csv", args.csv)] if args.csv else []), plot)
-    return _finish(traj, args, printed)
-
-
-def _simulate_rows(problem, traj) -> list[tuple[str, str]]:
-    d = traj.to_dict()
-
-    def deg(key):
-        return "not finite" if d[key] is None else f"{d[key]:.6g} deg"
-
-    info = traj.info
-    how = info.method if info.integrator == "rk" else info.integrator
-    model = traj.model if traj.model != "sixdof" else f"sixdof ({how}, {info.steps} steps)"
-    rows = [
-        ("problem", problem.name),
-        ("model", model),
-        ("spin rate", f"{traj.spin_rate_rpm:.6g} rpm"),
-        ("sigma at burnout", deg("sigma_deg")),
-        ("gamma, lambda at burnout", f"{deg('gamma_deg')}, {deg('lambda_deg')}"),
-    ]
-    if problem.gravity is not None and any(problem.gravity):
-        rows.append(("gravity turn (undisturbed)", deg("gravity_turn_deg") + ", not counted in sigma"))
-    rows += [
-        ("peak body tilt", deg("peak_body_tilt_deg")),
-        ("peak angle of attack", deg("peak_angle_of_attack_deg")),
-        ("speed at burnout", f"{traj.final()['speed']:.6g} m/s"),
-        ("run time", format_duration(info.seconds)),
-        ("physics", ", ".join(f"{k} {v}" for k, v in problem.vehicle.options().items())),
-    ]
-    if traj.model == "r110":  # R-110's tables listed exactly these fitted constants
-        i = info.fit.as_dict()
-        rows += [("R-110 fit", f"{i['fit']}, I_x/I at {i['inertia_ratio_option']} = {i['inertia_ratio']:.4g}"),
-                 ("  T/(mV) = k1 e^(k2 t)", f"k1 = {i['k1']:.5g} 1/s, k2 = {i['k2']:.5g} 1/s"),
-                 ("  eq. 24", f"C1bar = {i['C1bar']:.5g}, C2bar = {i['C2bar']:.5g} 1/s"),
-                 ("  n, c", f"{i['n']:.5g} rad/s, {i['damping']:.5g} 1/s")]
-        rows += [(f"  M/I, {name}", f"M0 = {i['M0_' + name]:.5g}, k = {i['k_' + name]:.5g} 1/s")
-                 for name in ("thrust_misalignment", "thrust_offset", "principal_axis_misalignment")
-                 if "M0_" + name in i]
-    if not traj.success:
-        rows.append(("result", traj.message))
-    return rows
+    # with --json, inputs: how each vehicle key was given (thrust: "file motors/x.eng", ...)
+    return _finish(traj, args, lambda plot: _print_rows(
+        simulate_rows(problem, traj) + ([("csv", args.csv)] if args.csv else []), plot),
+        lambda: {**traj.to_dict(), "inputs": problem.inputs})
 
 
 def cmd_sweep(args) -> int:
@@ -193,30 +163,32 @@ def cmd_sweep(args) -> int:
     with Progress("sweep") as progress:
         result = sweep(problem, np.linspace(lo, hi, args.points), models=models, progress=progress,
                        backend=args.backend, **_model_options(args, models))
-    return _finish(result, args, lambda plot: _print_sweep(args, problem, result, plot))
+    return _finish(result, args, lambda plot: _print_sweep(problem, result, plot),
+                   lambda: _sweep_json(args, result))
 
 
-def _print_sweep(args, problem, result, plot) -> None:
-    if args.json:
-        out = result.to_dict()
-        if args.gains:
-            from .vehicle import DISTURBANCE_NAMES, DISTURBANCE_SI_UNITS
+def _sweep_json(args, result) -> dict:
+    out = result.to_dict()
+    if args.gains:
+        from .vehicle import DISTURBANCE_NAMES, DISTURBANCE_SI_UNITS
 
-            # Y(t_b) per unit disturbance at azimuth 0, so sigma [rad] per SI unit of each.
-            out["gains"] = {name: {"unit": f"rad/({DISTURBANCE_SI_UNITS[name]})",
-                                   "real": result.gains[:, i].real.tolist(),
-                                   "imag": result.gains[:, i].imag.tolist()}
-                            for i, name in enumerate(DISTURBANCE_NAMES)}
-        _print_json(out)
-    else:
-        say(f"{problem.name}: sigma at burnout [deg]")
-        say(f"{'spin [rpm]':>11}" + "".join(f"{m:>14}" for m in result.models))
-        for i, rpm in enumerate(result.spin_rate_rpm):
-            say(f"{rpm:>11.5g}" + "".join(f"{result.sigma_deg[m][i]:>14.6g}" for m in result.models))
-        if plot:
-            say(f"plot: {plot}")
-        if not result.success:
-            say(f"result: {result.message}")
+        # Y(t_b) per unit disturbance at azimuth 0, so sigma [rad] per SI unit of each.
+        out["gains"] = {name: {"unit": f"rad/({DISTURBANCE_SI_UNITS[name]})",
+                               "real": result.gains[:, i].real.tolist(),
+                               "imag": result.gains[:, i].imag.tolist()}
+                        for i, name in enumerate(DISTURBANCE_NAMES)}
+    return out
+
+
+def _print_sweep(problem, result, plot) -> None:
+    say(f"{problem.name}: sigma at burnout [deg]")
+    say(f"{'spin [rpm]':>11}" + "".join(f"{m:>14}" for m in result.models))
+    for i, rpm in enumerate(result.spin_rate_rpm):
+        say(f"{rpm:>11.5g}" + "".join(f"{result.sigma_deg[m][i]:>14.6g}" for m in result.models))
+    if plot:
+        say(f"plot: {plot}")
+    if not result.success:
+        say(f"result: {result.message}")
 
 
 def cmd_solve(args) -> int:
@@ -230,34 +202,7 @@ def cmd_solve(args) -> int:
     with Progress("solve") as progress:
         result = solve(problem, verify=False if args.no_verify else None, surrogate=args.surrogate,
                        progress=progress, backend=args.backend)
-    return _finish(result, args, lambda plot: _print_json(result.to_dict()) if args.json else
-                   _print_rows(_solve_rows(problem, result), plot))
-
-
-def _solve_rows(problem, result) -> list[tuple[str, str]]:
-    sig = result.sigma_deg
-    rows = [("problem", problem.name),
-            ("find", f"{result.find} ({result.combine.replace('_', ' ')}, {result.surrogate} surrogate)"),
-            ("tolerance", f"{result.pointing_tolerance_deg:.6g} deg"),
-            ("success", "yes" if result.success else "no")]
-    if result.spin_rate is not None:
-        rows.append(("spin rate", f"{result.spin_rate_rpm:.6g} rpm"))
-    for name, text in result.budget_display.items():
-        mark = " (designed)" if name in result.designed else ""
-        rows.append((f"  {name}", text + mark))
-    for key, label in (("surrogate", "sigma, surrogate"), ("sixdof", "sigma, 6-DOF"),
-                       ("sixdof_azimuth_search", "sigma, 6-DOF azimuth search")):
-        if key in sig:
-            rows.append((label, f"{sig[key]:.6g} deg"))
-    if result.spin_rate is not None:
-        rows.append(("corrections", ", ".join(f"{n} {c:.5g}" for n, c in result.corrections.items()
-                                               if result.budget.get(n, 0) > 0)))
-    s, t = result.solver, result.timings
-    rows.append(("iterations", f"{result.iterations} surrogate solves, {s.ipopt_iterations} IPOPT "
-                               f"iterations, {s.sixdof_burns} 6-DOF burns"))
-    rows.append(("time", f"{format_duration(t.total_seconds)} (surrogate "
-                         f"{format_duration(t.surrogate_seconds)}, 6-DOF {format_duration(t.sixdof_seconds)})"))
-    return rows + [("result", result.message)]
+    return _finish(result, args, lambda plot: _print_rows(solve_rows(problem, result), plot))
 
 
 def cmd_export(args) -> int:
@@ -271,20 +216,15 @@ def cmd_export(args) -> int:
                         real=args.real, spin_rate=spin, steps_per_revolution=args.steps_per_revolution,
                         prefix=args.prefix, log=None if quiet else say, force=args.force,
                         progress=progress, backend=args.backend)
-    if quiet:
-        _print_json(result.to_dict())
-    else:
+    def rows(_plot):
         burn = result.manifest["functions"].get("burn")
-        if burn:
+        if burn:  # the exported burn is the classical RK4 (its C has no step-size control)
             v = burn["validity"]
             say(f"burn: {burn['steps']} RK4 steps, valid for spin rates up to "
                 f"{v['spin_rate_range_rpm'][1]:.5g} rpm (re-export with --spin-rate for faster spin)")
         say(f"wrote {result.out_dir}/manifest.json and {result.out_dir}/README.md "
             f"({len(result.files)} files, C code in {result.manifest['real']})")
-        if not result.success:
-            say(f"spinopt: export: {result.message}", file=sys.stderr)
-    _print_warnings(result.warnings)
-    return 0 if result.success else 1
+    return _finish(result, args, rows)
 
 
 def cmd_study(args) -> int:
@@ -301,12 +241,10 @@ def cmd_study(args) -> int:
     with Progress("study") as progress:
         study = run_study(problems[0], problems[1] if len(problems) > 1 else None, args.out,
                           points=args.points, progress=progress, backend=args.backend)
-    if args.json:
-        _print_json(study.to_dict())
-    else:
+    def rows(_plot):
         say(study.report.split("## Figures")[0].rstrip())
         say(f"\nreport and {len(study.figures)} figures in {args.out}")
-    return 0
+    return _finish(study, args, rows)
 
 
 def _percent(text: str, option: str) -> float:
@@ -320,107 +258,60 @@ def cmd_montecarlo(args) -> int:
     check_output_paths(args)
     problem = _load(args)
     spec = problem.monte_carlo
-    pct = (100.0 * _percent(args.percentile, "--percentile") if args.percentile is not None
-           else (spec.percentile if spec else options.DEFAULT_PERCENTILE))
+    # percentages on the command line and in the file, fractions in the Python API
+    prob = (_percent(args.percentile, "--percentile") if args.percentile is not None
+            else (spec.probability if spec else options.DEFAULT_PROBABILITY))
     conf = (_percent(args.confidence, "--confidence") if args.confidence is not None
             else (spec.confidence if spec else options.DEFAULT_CONFIDENCE))
     if args.plan:
-        return _montecarlo_plan(args, problem, pct, conf)
+        return _montecarlo_plan(args, problem, prob, conf)
     if args.resume and not args.out:
         raise SpinoptError("command line: --resume continues a run written with --out; give --out DIR")
     from .montecarlo import monte_carlo
 
     with Progress("montecarlo") as progress:
         result = monte_carlo(problem, samples=args.samples, seed=args.seed, model=args.model,
-                             percentile=pct, confidence=conf, chunk_size=args.chunk_size,
+                             probability=prob, confidence=conf, chunk_size=args.chunk_size,
                              threads=args.threads, scheduler=args.scheduler, workers=args.workers,
                              out_dir=args.out, resume=args.resume, max_chunks=args.max_chunks,
                              sensitivity=not args.no_sensitivity, progress=progress,
                              backend=args.backend)
-    return _finish(result, args, lambda plot: _print_json(result.to_dict()) if args.json else
-                   _print_rows(_montecarlo_rows(problem, result, args.out), plot))
+    return _finish(result, args, lambda plot: _print_rows(montecarlo_rows(problem, result, args.out), plot))
 
 
-def _montecarlo_plan(args, problem, pct: float, conf: float) -> int:
+def _montecarlo_plan(args, problem, prob: float, conf: float) -> int:
     """Wilks' sample size for the sign-off statistic, and which sample bounds it at --samples."""
     from .montecarlo import plan
     from .montecarlo.statistics import bound_order_statistic
 
-    wilks = plan(pct, conf)
+    pct = 100.0 * prob
+    wilks = plan(prob, conf)
     spec = problem.monte_carlo
     n = args.samples if args.samples is not None else (spec.samples if spec else options.DEFAULT_SAMPLES)
     from .checks import check_whole_number
 
     n = check_whole_number(n, "samples", 1)
     order = bound_order_statistic(n, pct, conf)
-    out = {"percentile": pct, "confidence": 100.0 * conf, "samples_needed": wilks.n,
-           "samples": n, "bound": order.to_dict()}
+    out = {"status": str(status.Status.OK), "message": order.message, "warnings": [],
+           "percentile": pct, "confidence": 100.0 * conf, "probability_percent": pct,
+           "confidence_percent": 100.0 * conf, "samples_needed": wilks.n, "samples": n,
+           "bound": order.to_dict()}
     if args.json:
         _print_json(out)
     else:
         _print_rows([("problem", problem.name),
-                     ("statistic", f"{pct:g}th percentile of sigma, one-sided upper bound at {100 * conf:g} % confidence"),
+                     ("statistic", f"{format_percent(pct)}th percentile of sigma, one-sided upper bound at {format_percent(100 * conf)} % confidence"),
                      ("samples needed", f"{wilks.n} (Wilks: the largest of {wilks.n} samples is the bound)"),
                      (f"with {n} samples", order.message)])
     return 0
 
 
-def _montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
-    import numpy as np
-
-    s, info = result.statistics, result.info
-    steps = result.columns.get("steps")
-    model = result.model
-    if model == "sixdof" and steps is not None and np.any(steps > 0):
-        used = steps[steps > 0]
-        model += f" ({used.min()} to {used.max()} RK4 steps a burn)"
-    rows = [("problem", problem.name), ("model", model),
-            ("samples", f"{result.samples} drawn (seed {result.seed}): {result.n_ok} ok, "
-                        f"{result.n_rejected} rejected, {result.n_failed} failed"
-                        + (f", {result.lost} lost by the cluster" if result.lost else "")),
-            ("spin rate", f"{result.spin_rate_rpm:.6g} rpm nominal")]
-    if s is not None:
-        deg = math.degrees
-        rows.append(("sigma at burnout", f"mean {deg(s.mean):.4g} deg, std {deg(s.std):.4g} deg, "
-                                         f"median {deg(s.median):.4g} deg, max {deg(s.max):.4g} deg"))
-        bound = ("no bound: " + s.bound.upper_order.message if s.percentile_upper_bound is None else
-                 f"at most {deg(s.percentile_upper_bound):.4g} deg with {100 * s.confidence:g} % confidence "
-                 f"(sample {s.bound.upper_order.rank_from_top} from the top)")
-        rows.append((f"{s.percentile:g}th percentile", f"{deg(s.percentile_estimate):.4g} deg; {bound}"))
-        rows.append(("samples needed", f"{s.samples_needed} for any bound (Wilks)"))
-        if s.exceedance is not None:
-            e = s.exceedance
-            rows.append((f"P(sigma > {deg(s.tolerance):.4g} deg)",
-                         f"{e.estimate:.4g} ({e.exceedances} samples), {100 * s.confidence:g} % interval "
-                         f"[{e.interval[0]:.3g}, {e.interval[1]:.3g}]"))
-    if result.sensitivity is not None and result.sensitivity.shares:
-        sens = result.sensitivity
-        what = ("share of E[sigma^2], linear model" if sens.method == "linear_shares" else
-                f"Sobol' total-order index, {sens.runs} {sens.model} runs")
-        ranked = sorted(sens.shares.items(), key=lambda kv: -kv[1])
-        rows.append(("sensitivity", f"{what}: " + ", ".join(f"{k} {v:.3g}" for k, v in ranked)))
-    if result.surrogate is not None:
-        c = result.surrogate
-        diff = ("n/a" if c.relative_difference_max is None else
-                f"median {100 * c.relative_difference_median:.3g} %, max {100 * c.relative_difference_max:.3g} %")
-        rows.append(("linear vs 6-DOF", f"{diff} inside its validity; outside it on "
-                                        f"{100 * c.outside_validity:.3g} % of the samples"
-                     + ("; the linear model takes the nominal vehicle, so this includes the "
-                        "vehicle dispersions" if c.nominal_vehicle else "")))
-        if c.control_variate_mean is not None:
-            rows.append(("mean, control variate", f"{math.degrees(c.control_variate_mean):.6g} deg "
-                         f"+- {math.degrees(c.control_variate_std_error):.2g} (plain "
-                         f"+- {math.degrees(c.plain_std_error):.2g}; {c.linear_samples} linear samples)"))
-    gone = f", {info.workers_lost} lost" if info.workers_lost else ""
-    rows.append(("time", f"{format_duration(info.seconds)} ({info.samples_per_second:.4g} samples/s on "
-                         f"{info.scheduler}, {info.workers} worker(s){gone}, {info.threads} thread(s))"))
-    if out_dir:
-        rows.append(("samples written", f"{out_dir} ({info.chunks} chunks, {info.chunks_resumed} resumed)"))
-    return rows + [("status", str(result.status)), ("result", result.message)]
+DEBUG_HELP = ("on an internal error (exit 3, a defect in spinopt) show the traceback; without it one "
+              "line says what broke")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="spinopt", formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Spin-rate and misalignment-budget design for spin-stabilised solid-rocket "
                     "stages (after NASA TR R-110). Problem files: see problems/README.md.",
@@ -429,6 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
                              textwrap.fill(status.EXIT_CODES_HELP, 94, initial_indent="",
                                                               subsequent_indent="  ")]))
     parser.add_argument("--version", action="version", version=f"spinopt {__version__}")
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_simulate(sub)
     _add_sweep(sub)
@@ -436,6 +328,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_solve(sub)
     _add_export(sub)
     _add_montecarlo(sub)
+    for command in sub.choices.values():  # after the command too: spinopt solve x.yaml --debug
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=DEBUG_HELP)
+        if command.epilog is None:
+            command.epilog = status.EXIT_CODES_HELP
     return parser
 
 
@@ -585,7 +481,9 @@ def _add_montecarlo(sub) -> None:
     p.add_argument("--chunk-size", type=int, default=None, metavar="N",
                    help=f"samples a chunk (default {options.DEFAULT_CHUNK_SIZE['sixdof']} for the 6-DOF, "
                         f"{options.DEFAULT_CHUNK_SIZE['linear']} for the linear model)")
-    p.add_argument("--out", default=None, metavar="DIR", help="write the samples as Parquet, one file a chunk, and a manifest")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="write the samples as Parquet, one file a chunk, and _manifest.json "
+                        "(pandas.read_parquet(DIR) reads the samples)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--max-chunks", type=int, default=None, metavar="N",
                    help="stop after N chunks (continue with --resume)")
@@ -647,17 +545,57 @@ def _show_warning(shown):
     return show
 
 
+class _UsageError(Exception):
+    """A command line argparse refuses (an unknown flag, a missing argument): bad input, exit 2."""
+
+    def __init__(self, parser: argparse.ArgumentParser, message: str):
+        self.parser, self.message = parser, message
+        super().__init__(message)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its usage errors raised to ``main`` (which owns every exit code and, with
+    --json, prints them as one JSON object) instead of exiting from inside the parser."""
+
+    def error(self, message):
+        raise _UsageError(self, message)
+
+
+_OUTCOME_WORDS = {status.BAD_INPUT: "error", status.INTERNAL_ERROR: "internal error",
+                  status.INTERRUPTED: "interrupted"}
+
+
+def _outcome(json_mode: bool, code_status: str, exc: BaseException, message: str,
+             traceback_text: str | None = None, **extra) -> int:
+    """An outcome without a result: the message on stderr (``spinopt: error: ...``), and with
+    --json the one JSON object; the exit code from ``status.exit_code``."""
+    say(f"spinopt: {_OUTCOME_WORDS[code_status]}: {message}", file=sys.stderr)
+    if json_mode:
+        _print_json({**error_object(exc, code_status, message, FLAGS, traceback_text), **extra,
+                     "warnings": []})
+    return status.exit_code(code_status)
+
+
 def main(argv=None) -> int:
     import warnings
 
+    argv = sys.argv[1:] if argv is None else list(argv)
+    json_mode = "--json" in argv  # known before parsing, so a usage error can answer in JSON too
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except _UsageError as exc:
+        exc.parser.print_usage(sys.stderr)
+        return _outcome(json_mode, status.BAD_INPUT, exc, exc.message,
+                        usage=exc.parser.format_usage().strip())
+    json_mode = bool(getattr(args, "json", False))
+    debug = bool(getattr(args, "debug", False))
     finished = False
     try:
         args.backend = _backend(args)
         with warnings.catch_warnings():
             # Numerical edge cases (overflow, 0/0) are reported in the results themselves
-            # (success, message, warnings); NumPy's own RuntimeWarnings would only repeat them.
+            # (status, message, warnings); NumPy's own RuntimeWarnings would only repeat them.
             warnings.simplefilter("ignore", RuntimeWarning)
             warnings.showwarning = _show_warning(warnings.showwarning)
             code = args.func(args)
@@ -665,22 +603,43 @@ def main(argv=None) -> int:
         finished = True
         return code
     except SpinoptError as exc:
-        say(f"spinopt: error: {_message(exc)}", file=sys.stderr)
-        return status.EXIT_BAD_INPUT
+        return _outcome(json_mode, status.BAD_INPUT, exc, _message(exc))
     except KeyboardInterrupt as exc:  # Ctrl-C: the run stopped cleanly; say what is kept, no traceback
         if sys.stderr.isatty():
             print(file=sys.stderr)  # off a progress bar's line
         kept = exc.kept if isinstance(exc, Interrupted) else "nothing of this command is kept"
-        say(f"spinopt: interrupted: {kept}", file=sys.stderr)
-        return status.EXIT_INTERRUPTED
+        return _outcome(json_mode, status.INTERRUPTED, exc, kept, kept=kept)
     except BrokenPipeError:
         # The reader of our output went away (e.g. `spinopt sweep ... | head -1`): stop quietly.
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 1
+    except OSError as exc:  # the environment: a disk that filled, a directory removed mid-run
+        where = f"{exc.filename}: " if exc.filename else ""
+        return _outcome(json_mode, status.BAD_INPUT, exc,
+                        f"{where}{exc.strerror or exc}; free the space or fix the path and "
+                        "run again" + ("" if debug else " (--debug shows where it happened)"),
+                        _traceback() if debug else None)
+    except Exception as exc:  # a defect in spinopt: exit 3, the traceback only under --debug
+        what = f"{type(exc).__name__}: {printable(str(exc))[:500]}"
+        text = _traceback() if debug else None
+        if text is not None:
+            print(text, file=sys.stderr, end="")
+        return _outcome(json_mode, status.INTERNAL_ERROR, exc,
+                        f"{what}. This is a defect in spinopt, not in your input: "
+                        + ("the traceback is above; please report it with the command and the "
+                           "problem file" if debug else
+                           "rerun with --debug for the traceback, and report it with the command "
+                           "and the problem file"), text)
     finally:
         if not finished:  # an error or Ctrl-C: stop the builds and remove their files
             _cancel_builds()
+
+
+def _traceback() -> str:
+    import traceback
+
+    return traceback.format_exc()
 
 
 if __name__ == "__main__":

@@ -6,7 +6,9 @@ message, a warning, a path, all of it can come from a file, and none of it may d
 terminal. ``--json`` output is escaped by ``json.dumps`` itself. The output paths a command takes
 (``--plot``, ``--csv``; ``--out`` directories are checked by the functions that write them) are
 checked by ``check_output_paths`` before anything runs, and a plot that still fails at the end
-(``write_plot``) leaves the printed result in place.
+(``write_plot``) leaves the printed result in place. ``error_object`` is the ``--json`` form of
+an outcome without a result (bad input, an internal error, Ctrl-C); ``*_rows`` are the commands'
+tables.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import sys
 
 from .errors import SpinoptError
 from .options import PLOT_FORMATS
-from .text import printable
+from .text import format_duration, format_percent, json_ready, printable
 
 
 def say(text="", file=None) -> None:
@@ -28,14 +30,9 @@ def say(text="", file=None) -> None:
 
 
 def finite(x):
-    """Strict JSON: NaN and infinities become null (the message or warnings say why)."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: finite(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [finite(v) for v in x]
-    return x
+    """Strict JSON data (``spinopt.text.json_ready``): NaN and infinities become null (the
+    message or warnings say why)."""
+    return json_ready(x, strict=True)
 
 
 def print_json(data) -> None:
@@ -104,3 +101,147 @@ def write_csv(traj, path: str) -> None:
     except OSError as exc:
         raise SpinoptError(f"cannot write the CSV file ({exc.strerror or exc})", path=path,
                            argument="--csv") from None
+
+
+def error_object(exc: BaseException, status: str, message: str, flags: dict | None = None,
+                 traceback_text: str | None = None) -> dict:
+    """The ``--json`` form of an outcome without a result: ``status`` (``bad_input``,
+    ``internal_error``, ``interrupted``), ``message`` (the line stderr shows) and ``error``: the
+    exception's type, the file or directory at fault (``path``), the problem-file key
+    (``key``), the Python argument and the flag a user typed (``argument``, ``flag``), the rule
+    and fix without those prefixes (``detail``), and with --debug the traceback."""
+    error = {"type": "usage" if type(exc).__name__ == "_UsageError" else type(exc).__name__}
+    if isinstance(exc, SpinoptError):
+        error.update(path=exc.path, key=getattr(exc, "key", None), argument=exc.argument,
+                     flag=(flags or {}).get(exc.argument) if getattr(exc, "key", None) is None else None,
+                     detail=exc.detail)
+    elif isinstance(exc, OSError):
+        error.update(path=exc.filename, detail=exc.strerror or str(exc))
+    else:
+        error.update(detail=str(exc))
+    if traceback_text is not None:
+        error["traceback"] = traceback_text
+    return {"status": status, "message": message, "error": error}
+
+
+# ----------------------------------------------------------------------------------------------
+# The tables of the commands (two columns: what, value)
+
+
+def simulate_rows(problem, traj) -> list[tuple[str, str]]:
+    d = traj.to_dict()
+
+    def deg(key):
+        return "not finite" if d[key] is None else f"{d[key]:.6g} deg"
+
+    info = traj.info
+    how = info.method if info.integrator == "rk" else info.integrator
+    model = traj.model if traj.model != "sixdof" else f"sixdof ({how}, {info.steps} steps)"
+    rows = [
+        ("problem", problem.name),
+        ("model", model),
+        ("spin rate", f"{traj.spin_rate_rpm:.6g} rpm"),
+        ("sigma at burnout", deg("sigma_deg")),
+        ("gamma, lambda at burnout", f"{deg('gamma_deg')}, {deg('lambda_deg')}"),
+    ]
+    if problem.gravity is not None and any(problem.gravity):
+        rows.append(("gravity turn (undisturbed)", deg("gravity_turn_deg") + ", not counted in sigma"))
+    rows += [
+        ("peak body tilt", deg("peak_body_tilt_deg")),
+        ("peak angle of attack", deg("peak_angle_of_attack_deg")),
+        ("speed at burnout", f"{traj.final()['speed']:.6g} m/s"),
+        ("run time", format_duration(info.seconds)),
+        ("physics", ", ".join(f"{k} {v}" for k, v in problem.vehicle.options().items())),
+    ]
+    if traj.model == "r110":  # R-110's tables listed exactly these fitted constants
+        i = info.fit.as_dict()
+        rows += [("R-110 fit", f"{i['fit']}, I_x/I at {i['inertia_ratio_option']} = {i['inertia_ratio']:.4g}"),
+                 ("  T/(mV) = k1 e^(k2 t)", f"k1 = {i['k1']:.5g} 1/s, k2 = {i['k2']:.5g} 1/s"),
+                 ("  eq. 24", f"C1bar = {i['C1bar']:.5g}, C2bar = {i['C2bar']:.5g} 1/s"),
+                 ("  n, c", f"{i['n']:.5g} rad/s, {i['damping']:.5g} 1/s")]
+        rows += [(f"  M/I, {name}", f"M0 = {i['M0_' + name]:.5g}, k = {i['k_' + name]:.5g} 1/s")
+                 for name in ("thrust_misalignment", "thrust_offset", "principal_axis_misalignment")
+                 if "M0_" + name in i]
+    if not traj.success:
+        rows.append(("result", traj.message))
+    return rows
+
+
+def solve_rows(problem, result) -> list[tuple[str, str]]:
+    sig = result.sigma_deg
+    rows = [("problem", problem.name),
+            ("find", f"{result.find} ({result.combine.replace('_', ' ')}, {result.surrogate} surrogate)"),
+            ("tolerance", f"{result.pointing_tolerance_deg:.6g} deg"),
+            ("success", "yes" if result.success else f"no ({str(result.status).replace('_', ' ')})")]
+    if result.spin_rate is not None:
+        rows.append(("spin rate", f"{result.spin_rate_rpm:.6g} rpm"))
+    for name, text in result.budget_display.items():
+        mark = " (designed)" if name in result.designed else ""
+        rows.append((f"  {name}", text + mark))
+    for key, label in (("surrogate", "sigma, surrogate"), ("sixdof", "sigma, 6-DOF"),
+                       ("sixdof_azimuth_search", "sigma, 6-DOF azimuth search")):
+        if key in sig:
+            rows.append((label, f"{sig[key]:.6g} deg"))
+    if result.spin_rate is not None:
+        rows.append(("corrections", ", ".join(f"{n} {c:.5g}" for n, c in result.corrections.items()
+                                               if result.budget.get(n, 0) > 0)))
+    s, t = result.solver, result.timings
+    rows.append(("iterations", f"{result.iterations} surrogate solves, {s.ipopt_iterations} IPOPT "
+                               f"iterations, {s.sixdof_burns} 6-DOF burns"))
+    rows.append(("time", f"{format_duration(t.total_seconds)} (surrogate "
+                         f"{format_duration(t.surrogate_seconds)}, 6-DOF {format_duration(t.sixdof_seconds)})"))
+    return rows + [("result", result.message)]
+
+
+def montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
+    import numpy as np
+
+    s, info = result.statistics, result.info
+    steps = result.columns.get("steps")
+    model = result.model
+    if model == "sixdof" and steps is not None and np.any(steps > 0):
+        used = steps[steps > 0]  # the method that ran (info.method: dp5_nonrolling by default)
+        model += f" ({info.method or 'fixed'} method, {used.min()} to {used.max()} steps a burn)"
+    rows = [("problem", problem.name), ("model", model),
+            ("samples", f"{result.samples} drawn (seed {result.seed}): {result.n_ok} ok, "
+                        f"{result.n_rejected} rejected, {result.n_failed} failed"
+                        + (f", {result.lost} lost by the cluster" if result.lost else "")),
+            ("spin rate", f"{result.spin_rate_rpm:.6g} rpm nominal")]
+    if s is not None:
+        deg = math.degrees
+        rows.append(("sigma at burnout", f"mean {deg(s.mean):.4g} deg, std {deg(s.std):.4g} deg, "
+                                         f"median {deg(s.median):.4g} deg, max {deg(s.max):.4g} deg"))
+        bound = ("no bound: " + s.bound.upper_order.message if s.percentile_upper_bound is None else
+                 f"at most {deg(s.percentile_upper_bound):.4g} deg with {format_percent(100 * s.confidence)} % confidence "
+                 f"(sample {s.bound.upper_order.rank_from_top} from the top)")
+        rows.append((f"{format_percent(s.percentile)}th percentile", f"{deg(s.percentile_estimate):.4g} deg; {bound}"))
+        rows.append(("samples needed", f"{s.samples_needed} for any bound (Wilks)"))
+        if s.exceedance is not None:
+            e = s.exceedance
+            rows.append((f"P(sigma > {deg(s.tolerance):.4g} deg)",
+                         f"{e.estimate:.4g} ({e.exceedances} samples), {format_percent(100 * s.confidence)} % interval "
+                         f"[{e.interval[0]:.3g}, {e.interval[1]:.3g}]"))
+    if result.sensitivity is not None and result.sensitivity.shares:
+        sens = result.sensitivity
+        what = ("share of E[sigma^2], linear model" if sens.method == "linear_shares" else
+                f"Sobol' total-order index, {sens.runs} {sens.model} runs")
+        ranked = sorted(sens.shares.items(), key=lambda kv: -kv[1])
+        rows.append(("sensitivity", f"{what}: " + ", ".join(f"{k} {v:.3g}" for k, v in ranked)))
+    if result.surrogate is not None:
+        c = result.surrogate
+        diff = ("n/a" if c.relative_difference_max is None else
+                f"median {100 * c.relative_difference_median:.3g} %, max {100 * c.relative_difference_max:.3g} %")
+        rows.append(("linear vs 6-DOF", f"{diff} inside its validity; outside it on "
+                                        f"{100 * c.outside_validity:.3g} % of the samples"
+                     + ("; the linear model takes the nominal vehicle, so this includes the "
+                        "vehicle dispersions" if c.nominal_vehicle else "")))
+        if c.control_variate_mean is not None:
+            rows.append(("mean, control variate", f"{math.degrees(c.control_variate_mean):.6g} deg "
+                         f"+- {math.degrees(c.control_variate_std_error):.2g} (plain "
+                         f"+- {math.degrees(c.plain_std_error):.2g}; {c.linear_samples} linear samples)"))
+    gone = f", {info.workers_lost} lost" if info.workers_lost else ""
+    rows.append(("time", f"{format_duration(info.seconds)} ({info.samples_per_second:.4g} samples/s on "
+                         f"{info.scheduler}, {info.workers} worker(s){gone}, {info.threads} thread(s))"))
+    if out_dir:
+        rows.append(("samples written", f"{out_dir} ({info.chunks} chunks, {info.chunks_resumed} resumed)"))
+    return rows + [("status", str(result.status)), ("result", result.message)]

@@ -30,7 +30,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from .errors import ProblemError
-from .options import (DEFAULT_CONFIDENCE, DEFAULT_PERCENTILE, DEFAULT_SAMPLES,
+from .options import (DEFAULT_CONFIDENCE, DEFAULT_PROBABILITY, DEFAULT_SAMPLES,
                       DEFAULT_SEED, DISTRIBUTIONS, MONTE_CARLO_MODELS)
 from .units import echo, format_number
 from .vehicle import DISTURBANCE_NAMES, SCALE_NAMES
@@ -307,14 +307,20 @@ class Dispersions:
 @dataclass(frozen=True)
 class MonteCarloSpec:
     """The problem's ``monte_carlo`` section: how many samples, which seed and model, and the
-    sign-off statistic (``percentile`` [%] bounded at ``confidence`` [fraction])."""
+    sign-off statistic: the ``probability`` quantile of sigma (the file's ``percentile``, as a
+    fraction) bounded at ``confidence`` (a fraction)."""
 
     samples: int = DEFAULT_SAMPLES
     seed: int = DEFAULT_SEED
     model: str = "sixdof"  # one of MONTE_CARLO_MODELS
-    percentile: float = DEFAULT_PERCENTILE  # [%]
+    probability: float = DEFAULT_PROBABILITY  # fraction: monte_carlo.percentile / 100
     confidence: float = DEFAULT_CONFIDENCE  # fraction
     chunk_size: int | None = None  # default per model: DEFAULT_CHUNK_SIZE
+
+    @property
+    def percentile(self) -> float:
+        """The same level in percent, as the file writes it [%]."""
+        return 100.0 * self.probability
 
 
 # ----------------------------------------------------------------------------------------------
@@ -577,7 +583,7 @@ def read_monte_carlo(raw, reader) -> MonteCarloSpec:
         if k in m:
             value = parse_percent(m[k], path=reader.path, key=f"monte_carlo.{k}")
             check_probability(value, path=reader.path, key=f"monte_carlo.{k}")
-            out[k] = 100.0 * value if k == "percentile" else value
+            out["probability" if k == "percentile" else k] = value
     return MonteCarloSpec(**out)
 
 

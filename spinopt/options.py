@@ -51,6 +51,9 @@ SCHEDULER_CHOICES = ("local",)  # or the address of a running Dask scheduler, tc
 DEFAULT_SAMPLES = 10_000
 DEFAULT_SEED = 0
 DEFAULT_PERCENTILE = 99.73  # [%], the 3-sigma level of a normal
+# The same level as a fraction, the Python API's convention; written as the file's "99.73 %" is
+# read (float("99.73") / 100), so that 100 * DEFAULT_PROBABILITY is DEFAULT_PERCENTILE exactly.
+DEFAULT_PROBABILITY = DEFAULT_PERCENTILE / 100.0
 DEFAULT_CONFIDENCE = 0.9  # fraction
 # Samples a chunk evaluates at once: the unit of the batched 6-DOF, of a Dask task and of a
 # Parquet file; large enough to amortise a call, small enough to stream progress. The linear

@@ -4,6 +4,12 @@ The layouts mirror NASA TR R-110: body attitude theta against psi (fig. 3), sigm
 (fig. 4), pitch and yaw Euler angles against time (figs. 5, 6), sigma at burnout against spin rate
 (figs. 7 to 16). Figures are ``matplotlib.figure.Figure`` objects made without pyplot, so nothing
 here touches pyplot's global state or needs a display.
+
+The plots of results take ``ax=``, as python-control's do: ``None`` draws on a new ``Figure``
+(laid out and returned as before), an ``Axes`` draws the headline panel into it (sigma against
+time, against spin, its histogram), and an array of as many Axes as the figure has panels draws
+every panel; the caller's figure is then neither laid out nor titled. ``axes_of(fig, ax)`` gives
+back the Axes drawn into, which the results' ``.plot`` returns.
 """
 
 from __future__ import annotations
@@ -18,7 +24,9 @@ from matplotlib.figure import Figure
 from .models import MODELS
 from .models.linear import combine
 from .models.validity import SMALL_ANGLE_LIMIT, outside_validity
+from .text import format_percent
 from .units import RPM
+from .vehicle import DISTURBANCE_LABELS
 
 MODEL_STYLES = {"sixdof": dict(color="k", lw=1.8), "linear": dict(color="tab:blue", ls="--", lw=1.4),
                 "r110": dict(color="tab:red", ls=":", lw=1.6)}
@@ -28,12 +36,7 @@ EULER_SEQUENCE = "Euler angles z-y-x (yaw psi, then pitch theta, then roll phi; 
 LOG_AXIS_RATIO = 30.0
 TITLE_WIDTH = 70  # characters per title line at the default figure widths
 DPI = 130
-LABELS = {
-    "thrust_misalignment": "thrust misalignment",
-    "thrust_offset": "thrust offset",
-    "principal_axis_misalignment": "principal-axis misalignment",
-    "initial_pitch_rate": "initial pitch rate",
-}
+LABELS = DISTURBANCE_LABELS  # in DISTURBANCE_NAMES order, the columns of a design's contributions
 
 
 def _label(model: str) -> str:
@@ -53,11 +56,60 @@ def _title(fig_or_ax, text: str, *, suptitle: bool = False):
         fig.spinopt_title = text
 
 
-def _finish(fig: Figure, path=None) -> Figure:
-    fig.tight_layout()
+def _finish(fig: Figure, path=None, own: bool = True) -> Figure:
+    """Lay out a figure made here (not a caller's, whose layout is theirs) and write it."""
+    if own:
+        fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=DPI)
     return fig
+
+
+def _given_axes(ax, panels: tuple[str, ...], shape: tuple[int, ...], what: str, headline: str | None = None):
+    """The caller's ``ax``: (figure, axes, every panel?). One Axes takes the ``headline`` panel
+    (default ``panels[0]``); an array must hold one Axes a panel, in the order of ``panels`` (the
+    figure's layout, row by row), and is reshaped to ``shape``."""
+    headline = headline or panels[0]
+    from matplotlib.axes import Axes
+
+    if isinstance(ax, Axes):
+        return ax.figure, ax, False
+    arr = np.asarray(ax, dtype=object)
+    if arr.size != len(panels) or not all(isinstance(a, Axes) for a in arr.flat):
+        from .errors import SpinoptError
+
+        raise SpinoptError(f"{what} draws {len(panels)} panels ({', '.join(panels)}): give one "
+                           f"matplotlib Axes for the {headline} panel alone, or {len(panels)} Axes "
+                           f"for all of them; got {_describe_axes(ax)}", argument="ax")
+    return arr.flat[0].figure, arr.reshape(shape) if len(shape) == 2 and shape[1] > 1 else arr.ravel(), True
+
+
+def _describe_axes(ax) -> str:
+    try:
+        return f"{len(ax)} objects"
+    except TypeError:
+        return type(ax).__name__
+
+
+def _new(fig: Figure, axes) -> Figure:
+    """Remember the Axes of a figure made here (``axes_of``)."""
+    fig.spinopt_axes = axes
+    return fig
+
+
+def _single(ax, figsize, what: str):
+    """(figure, Axes, made here?) of a one-panel plot: a new figure, or the caller's Axes."""
+    if ax is None:
+        fig = Figure(figsize=figsize)
+        return _new(fig, fig.subplots(1, 1)), fig.spinopt_axes, True
+    fig, given, _ = _given_axes(ax, ("main",), (1,), what)
+    return fig, given if not isinstance(given, np.ndarray) else given[0], False
+
+
+def axes_of(fig: Figure, ax=None):
+    """The Axes a plot drew into: the caller's ``ax`` when given, else those of the new figure (one
+    Axes, or an array in the figure's layout)."""
+    return ax if ax is not None else getattr(fig, "spinopt_axes", fig.axes)
 
 
 def save(fig: Figure, directory, name: str) -> tuple[str, str]:
@@ -92,11 +144,20 @@ def _sigma_axis(ax, values_deg) -> None:
         ax.grid(True, alpha=0.3)
 
 
-def plot_trajectory(traj, path=None) -> Figure:
-    """Four panels: attitude (R-110 fig. 3), sigma (fig. 4), pitch and yaw (figs. 5, 6)."""
+def plot_trajectory(traj, path=None, *, ax=None) -> Figure:
+    """Four panels: attitude (R-110 fig. 3), sigma (fig. 4), pitch and yaw (figs. 5, 6); into
+    ``ax`` (one Axes: sigma alone; four: every panel) when given (module notes)."""
     t, o = traj.time, traj.outputs
-    fig = Figure(figsize=(11, 8.5))
-    axes = fig.subplots(2, 2)
+    if ax is None:
+        fig = Figure(figsize=(11, 8.5))
+        axes, full, own = _new(fig, fig.subplots(2, 2)).spinopt_axes, True, True
+    else:
+        fig, axes, full = _given_axes(ax, ("attitude", "sigma", "pitch", "yaw"), (2, 2), "plot_trajectory",
+                                      headline="sigma")
+        own = False
+    if not full:
+        _sigma_panel(axes, traj)
+        return _finish(fig, path, own)
     ax = axes[0, 0]
     # R-110 fig. 3 shows the last seconds of burning; show the last third of the burn.
     last = t >= t[-1] * 2 / 3
@@ -107,14 +168,7 @@ def plot_trajectory(traj, path=None) -> Figure:
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
 
-    ax = axes[0, 1]
-    ax.plot(t, np.degrees(o["sigma"]), color="k", lw=1.2)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("sigma [deg]")
-    _title(ax, "velocity-vector deviation sigma (cf. R-110 fig. 4)")
-    ax.annotate(f"burnout: {traj.sigma_final_deg:.4g} deg", xy=(t[-1], traj.sigma_final_deg),
-                xytext=(0.03, 0.92), textcoords="axes fraction")
-    ax.grid(True, alpha=0.3)
+    _sigma_panel(axes[0, 1], traj)
 
     for ax, key, label, fig_no in ((axes[1, 0], "pitch", "pitch Euler angle theta", 5),
                                    (axes[1, 1], "yaw", "yaw Euler angle psi", 6)):
@@ -124,25 +178,48 @@ def plot_trajectory(traj, path=None) -> Figure:
         _title(ax, f"{label} (cf. R-110 fig. {fig_no})")
         ax.grid(True, alpha=0.3)
     problem = traj.problem
-    _title(fig, f"{_name(traj)}: {_label(traj.model)}, {traj.spin_rate_rpm:.4g} rpm, "
-                f"{_disturbance_text(problem)}; {EULER_SEQUENCE}", suptitle=True)
-    return _finish(fig, path)
+    if own:
+        _title(fig, f"{_name(traj)}: {_label(traj.model)}, {traj.spin_rate_rpm:.4g} rpm, "
+                    f"{_disturbance_text(problem)}; {EULER_SEQUENCE}", suptitle=True)
+    return _finish(fig, path, own)
 
 
-def plot_sweep(sweep, path=None, *, title: str | None = None, tolerance_deg: float | None = None) -> Figure:
+def _sigma_panel(ax, traj) -> None:
+    """sigma against time, with its burnout value (R-110 fig. 4)."""
+    t = traj.time
+    ax.plot(t, np.degrees(traj.outputs["sigma"]), color="k", lw=1.2)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("sigma [deg]")
+    _title(ax, "velocity-vector deviation sigma (cf. R-110 fig. 4)")
+    ax.annotate(f"burnout: {traj.sigma_final_deg:.4g} deg", xy=(t[-1], traj.sigma_final_deg),
+                xytext=(0.03, 0.92), textcoords="axes fraction")
+    ax.grid(True, alpha=0.3)
+
+
+def plot_sweep(sweep, path=None, *, title: str | None = None, tolerance_deg: float | None = None,
+               ax=None) -> Figure:
     """sigma at burnout against spin rate, one curve per model (R-110 figs. 7 to 16 form).
 
     With the 6-DOF and a surrogate, a lower panel shows each surrogate's error against the 6-DOF
-    [%], so curves that lie on top of each other above stay readable. Where the linear model flags
-    itself (``validity.outside_validity``) the spins are shaded.
+    [%], so curves that lie on top of each other above stay readable (given ``ax``: when it holds
+    two Axes). Where the linear model flags itself (``validity.outside_validity``) the spins are
+    shaded.
     """
     surrogates = [m for m in sweep.models if m != "sixdof"]
     panel = "sixdof" in sweep.models and bool(surrogates)
-    fig = Figure(figsize=(8.5, 7.5 if panel else 5.5))
-    if panel:
-        ax, err_ax = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})
+    own = ax is None
+    if own:
+        fig = Figure(figsize=(8.5, 7.5 if panel else 5.5))
+        if panel:
+            ax, err_ax = _new(fig, fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})).spinopt_axes
+        else:
+            ax, err_ax = _new(fig, fig.subplots(1, 1)).spinopt_axes, None
+    elif panel:
+        fig, given, full = _given_axes(ax, ("sigma", "surrogate error"), (2,), "plot_sweep")
+        ax, err_ax = (given[0], given[1]) if full else (given, None)
     else:
-        ax, err_ax = fig.subplots(1, 1), None
+        fig, ax, _ = _given_axes(ax, ("sigma",), (1,), "plot_sweep")
+        ax, err_ax = (ax if not isinstance(ax, np.ndarray) else ax[0]), None
     rpm = sweep.spin_rate_rpm
     markers = len(rpm) <= 40
     for model, sig in sweep.sigma_deg.items():
@@ -175,16 +252,15 @@ def plot_sweep(sweep, path=None, *, title: str | None = None, tolerance_deg: flo
     (err_ax or ax).set_xlabel("spin rate p0 [rpm]")
     _title(ax, title or f"{_name(sweep)}: sigma at burnout against spin rate; "
                         f"{_disturbance_text(sweep.problem)}")
-    return _finish(fig, path)
+    return _finish(fig, path, own)
 
 
-def plot_design(design, path=None) -> Figure:
+def plot_design(design, path=None, *, ax=None) -> Figure:
     """sigma at burnout against spin for a design: the combined surrogate sigma (with the 6-DOF
     corrections), each disturbance's contribution at its design magnitude, the tolerance line and
     the design point (surrogate and 6-DOF); spins where the surrogate is outside its validity are
-    shaded."""
-    fig = Figure(figsize=(8.5, 5.8))
-    ax = fig.subplots(1, 1)
+    shaded. Into ``ax`` when given."""
+    fig, ax, own = _single(ax, (8.5, 5.8), "plot_design")
     scan = design.scan
     if scan is not None:
         rpm = np.asarray(scan.spin_rates) / RPM
@@ -220,7 +296,7 @@ def plot_design(design, path=None) -> Figure:
             "spin_and_budget": "spin rate and budget"}.get(design.find, design.find)
     status = "" if design.success else ", not met"
     _title(ax, f"{_name(design)}: {what} for sigma <= {design.pointing_tolerance_deg:.4g} deg{status}")
-    return _finish(fig, path)
+    return _finish(fig, path, own)
 
 
 def plot_attitude_comparison(trajectories: dict, path=None, *, last_seconds: float = 5.0) -> Figure:
@@ -299,10 +375,10 @@ def _statistic_lines(ax, stats, *, vertical: bool = True) -> None:
         line(math.degrees(stats.tolerance), color="tab:green", ls="-.",
              label=f"tolerance {math.degrees(stats.tolerance):.4g} deg")
     line(math.degrees(stats.percentile_estimate), color="tab:red", ls="--",
-         label=f"{stats.percentile:g}th percentile {math.degrees(stats.percentile_estimate):.4g} deg")
+         label=f"{format_percent(stats.percentile)}th percentile {math.degrees(stats.percentile_estimate):.4g} deg")
     if stats.percentile_upper_bound is not None:
         line(math.degrees(stats.percentile_upper_bound), color="tab:red", ls=":",
-             label=f"its {100 * stats.confidence:g} % upper bound "
+             label=f"its {format_percent(100 * stats.confidence)} % upper bound "
                    f"{math.degrees(stats.percentile_upper_bound):.4g} deg")
 
 
@@ -317,16 +393,22 @@ def covariance_ellipse(x, y, k: float, points: int = 181) -> tuple[np.ndarray, n
     return np.mean(x) + e[0], np.mean(y) + e[1]
 
 
-def plot_monte_carlo(result, path=None) -> Figure:
+def plot_monte_carlo(result, path=None, *, ax=None) -> Figure:
     """Four panels of a Monte Carlo: the histogram and the empirical CDF of sigma at burnout with
     the tolerance and the percentile with its upper bound; gamma against lambda at burnout (R-110
-    eq. A14) with the 1-, 2- and 3-sigma covariance ellipses; the sensitivity shares."""
-    fig = Figure(figsize=(11, 8.5))
-    axes = fig.subplots(2, 2)
+    eq. A14) with the 1-, 2- and 3-sigma covariance ellipses; the sensitivity shares. Into ``ax``
+    when given (one Axes: the histogram alone; four: every panel)."""
+    own = ax is None
+    if own:
+        fig = Figure(figsize=(11, 8.5))
+        axes, full = _new(fig, fig.subplots(2, 2)).spinopt_axes, True
+    else:
+        fig, axes, full = _given_axes(ax, ("histogram", "CDF", "gamma-lambda", "sensitivity"), (2, 2),
+                                      "plot_monte_carlo")
     ok = result.ok
     sig = np.degrees(result.sigma[ok])
     stats = result.statistics
-    ax = axes[0, 0]
+    ax = axes[0, 0] if full else axes
     if sig.size:
         ax.hist(sig, bins=min(80, max(10, int(np.sqrt(sig.size)))), color="0.6", edgecolor="0.4", lw=0.3)
     if stats is not None:
@@ -336,6 +418,8 @@ def plot_monte_carlo(result, path=None) -> Figure:
     ax.legend(fontsize=7)
     ax.grid(True, alpha=0.3)
     _title(ax, f"sigma at burnout, {result.n_ok} samples ({result.model})")
+    if not full:
+        return _finish(fig, path, own)
 
     ax = axes[0, 1]
     if sig.size:
@@ -386,24 +470,24 @@ def plot_monte_carlo(result, path=None) -> Figure:
     else:
         ax.axis("off")
         ax.text(0.5, 0.5, "no sensitivity analysis", ha="center", va="center")
-    _title(fig, f"{_name(result)}: Monte Carlo of sigma at burnout, {result.samples} samples, seed "
-                f"{result.seed}, {result.spin_rate_rpm:.4g} rpm nominal", suptitle=True)
-    return _finish(fig, path)
+    if own:
+        _title(fig, f"{_name(result)}: Monte Carlo of sigma at burnout, {result.samples} samples, seed "
+                    f"{result.seed}, {result.spin_rate_rpm:.4g} rpm nominal", suptitle=True)
+    return _finish(fig, path, own)
 
 
-def plot_probabilistic_design(design, path=None) -> Figure:
+def plot_probabilistic_design(design, path=None, *, ax=None) -> Figure:
     """A probabilistic design: the surrogate's upper confidence bound of the percentile of sigma
     against spin (or against the common dispersion scale, for a budget) on the fixed samples,
-    the tolerance, and the answer with its 6-DOF check."""
-    fig = Figure(figsize=(8.5, 5.8))
-    ax = fig.subplots(1, 1)
+    the tolerance, and the answer with its 6-DOF check. Into ``ax`` when given."""
+    fig, ax, own = _single(ax, (8.5, 5.8), "plot_probabilistic_design")
     scan = design.statistic_scan
-    pct = f"{100 * design.probability:g}th percentile"
+    pct = f"{format_percent(100 * design.probability)}th percentile"
     if scan is not None:
         x = np.asarray(scan.values)
         x = x / RPM if design.find == "min_spin_rate" else x
         ax.plot(x, np.degrees(scan.bound), color="k", lw=1.6,
-                label=f"{pct} of sigma, {100 * design.confidence:g} % upper bound (linear surrogate, "
+                label=f"{pct} of sigma, {format_percent(100 * design.confidence)} % upper bound (linear surrogate, "
                       f"{scan.samples} samples, final correction)")
     ax.axhline(design.pointing_tolerance_deg, color="tab:green", ls="-.",
                label=f"tolerance {design.pointing_tolerance_deg:.4g} deg")
@@ -423,5 +507,5 @@ def plot_probabilistic_design(design, path=None) -> Figure:
     what = "minimum spin rate" if design.find == "min_spin_rate" else "dispersion budget"
     status = "" if design.success else ", not met"
     _title(ax, f"{_name(design)}: {what} for sigma <= {design.pointing_tolerance_deg:.4g} deg in "
-               f"{100 * design.probability:g} % of flights ({100 * design.confidence:g} % confidence){status}")
-    return _finish(fig, path)
+               f"{format_percent(100 * design.probability)} % of flights ({format_percent(100 * design.confidence)} % confidence){status}")
+    return _finish(fig, path, own)

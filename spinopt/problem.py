@@ -129,8 +129,11 @@ class Problem:
     motor: MotorCurve | None = None  # the thrust curve of vehicle.thrust.file, if any
     trajectory: TrajectorySpec | None = None  # spinopt.trajectory_spec; sets vehicle.initial_speed
 
-    def with_spin_rate(self, spin_rate: float) -> "Problem":
-        return replace(self, spin_rate=float(spin_rate))
+    def with_spin_rate(self, spin_rate) -> "Problem":
+        """This problem at another spin rate: rad/s, a pint Quantity or text such as ``"150 rpm"``."""
+        from .checks import check_spin_rate
+
+        return replace(self, spin_rate=check_spin_rate(spin_rate))
 
     def with_disturbances(self, disturbances: Disturbances) -> "Problem":
         return replace(self, disturbances=disturbances)

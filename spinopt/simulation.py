@@ -1,9 +1,12 @@
 """Simulate one burn or sweep the spin rate, with any of the three models.
 
 ``simulate`` returns a ``Trajectory`` (time histories in SI, ``sigma_final`` in rad); ``sweep``
-returns a ``Sweep`` (sigma at burnout against spin rate, per model). Both carry ``success``,
-``message`` and ``warnings`` and plot themselves; plotting and printing live elsewhere. The model
+returns a ``Sweep`` (sigma at burnout against spin rate, per model). Both carry ``status``
+(``spinopt.status.Status``: ``ok``, or ``failed`` when the model produced non-finite values),
+``success``, ``message`` and ``warnings``, give their numbers as a pandas DataFrame
+(``to_pandas``) and plot themselves (``plot``); plotting and printing live elsewhere. The model
 is chosen by name from ``spinopt.models.MODELS``, each with its own closed set of options.
+Spin rates may be given in SI (rad/s), as pint quantities or as text such as ``"120 rpm"``.
 """
 
 from __future__ import annotations
@@ -19,11 +22,13 @@ from .backend import Backend, resolve
 from .checks import check_spin_rate, check_spin_rates
 from .errors import SpinoptError
 from .models import MODEL_NAMES, RunInfo, get_model
-from .models.results import Peaks
+from .models.results import HISTORY_UNITS, Peaks, data_frame
 from .problem import Problem
 from .progress import adapt, estimate
-from .text import format_count, format_duration
+from .status import Outcome, Status
+from .text import finite_or_none, format_count, format_duration
 from .units import RPM
+from .vehicle import DISTURBANCE_NAMES, DISTURBANCE_SI_UNITS
 
 __all__ = ["MODEL_NAMES", "Sweep", "Trajectory", "check_sweep_points", "simulate", "sweep"]
 
@@ -50,17 +55,17 @@ def check_sweep_points(points: int, models: Sequence[str], argument: str = "poin
     return seconds
 
 
-def _finite_or_none(x: float):
-    """A float for JSON: ``None`` where not finite (strict JSON has no NaN or Infinity)."""
-    return float(x) if math.isfinite(x) else None
+_finite_or_none = finite_or_none
 
 
 @dataclass(eq=False)
-class Trajectory(Peaks):
+class Trajectory(Outcome, Peaks):
     """One burn. Angles in rad, rates in rad/s, time in s; ``*_deg`` properties for display.
 
     ``outputs`` holds the time histories by name (``spinopt.models.results.HISTORY_UNITS``), all
-    over ``time``; ``directions`` the surrogates' complex X, Y, w (non-rolling axes).
+    over ``time``; ``directions`` the surrogates' complex X, Y, w (non-rolling axes). ``status``
+    is ``ok``, or ``failed`` (with the reason in ``message``) when the burn produced non-finite
+    values; ``success`` is ``status is Status.OK``.
     """
 
     model: str
@@ -68,7 +73,7 @@ class Trajectory(Peaks):
     time: np.ndarray  # [s]
     outputs: dict[str, np.ndarray]  # sigma, gamma, lambda, roll, pitch, yaw, body_tilt, ...
     sigma_final: float  # [rad]
-    success: bool = True
+    status: Status = Status.OK
     message: str = "ok"
     warnings: list[str] = field(default_factory=list)
     info: RunInfo = field(default_factory=RunInfo)
@@ -109,6 +114,7 @@ class Trajectory(Peaks):
             "peak_body_tilt_deg": _finite_or_none(math.degrees(self.peak_body_tilt)),
             "peak_angle_of_attack_deg": _finite_or_none(math.degrees(self.peak_angle_of_attack)),
             "speed_at_burnout_m_per_s": _finite_or_none(fin.get("speed", math.nan)),
+            "status": str(self.status),
             "success": self.success,
             "message": self.message,
             "warnings": list(self.warnings),
@@ -122,23 +128,47 @@ class Trajectory(Peaks):
         name = self.problem.name if self.problem is not None else "stage"
         head = (f"Trajectory({self.model}, {name}, {self.spin_rate_rpm:.5g} rpm: sigma at burnout "
                 f"{self.sigma_final_deg:.5g} deg, peak body tilt {math.degrees(self.peak_body_tilt):.3g} deg")
-        tail = "" if self.success else f"; FAILED: {self.message}"
+        tail = "" if self.success else f"; {str(self.status).upper()}: {self.message}"
         return f"{head}; {len(self.time)} samples, {len(self.warnings)} warnings{tail})"
 
-    def plot(self, path=None):
-        """Attitude, sigma and Euler angles against time (``spinopt.plots.plot_trajectory``)."""
-        from .plots import plot_trajectory
+    def to_pandas(self):
+        """The time histories as a ``pandas.DataFrame``, one row a recorded time [SI, angles in
+        rad]: a column per scalar history (``time`` first), a vector history as ``<name>_x``,
+        ``_y``, ``_z``; ``df.attrs["units"]`` maps each column to its SI unit (the convention of
+        every ``to_pandas``). Needs pandas (``pip install pandas``)."""
+        columns: dict[str, np.ndarray] = {}
+        units: dict[str, str] = {}
+        for name, value in self.outputs.items():
+            value = np.asarray(value)
+            unit = HISTORY_UNITS.get(name, "1")
+            if value.ndim == 1:
+                columns[name], units[name] = value, unit
+            elif value.ndim == 2 and value.shape[0] == 3:  # a vector over time (position, velocity)
+                for axis, row in zip("xyz", value):
+                    columns[f"{name}_{axis}"], units[f"{name}_{axis}"] = row, unit
+        return data_frame(columns, units, "Trajectory.to_pandas")
 
-        return plot_trajectory(self, path)
+    def plot(self, path=None, *, ax=None):
+        """Attitude, sigma and Euler angles against time (``spinopt.plots.plot_trajectory``),
+        drawn into ``ax`` (a 2 x 2 array of Axes for every panel, or one Axes for sigma against
+        time alone) or, when ``ax`` is None, into a new ``Figure``; written to ``path`` when given.
+        Returns the Axes drawn into (``ax`` itself, or the new figure's 2 x 2 array)."""
+        from .plots import axes_of, plot_trajectory
+
+        return axes_of(plot_trajectory(self, path, ax=ax), ax)
 
 
 @dataclass(eq=False)
-class Sweep:
-    """sigma at burnout against spin rate, one array per model [rad, rad/s]."""
+class Sweep(Outcome):
+    """sigma at burnout against spin rate, one array per model [rad, rad/s].
+
+    ``status`` is ``ok``, or ``failed`` (``message`` says at how many spin rates) when a model
+    gave a non-finite sigma; ``success`` is ``status is Status.OK``.
+    """
 
     spin_rates: np.ndarray  # [rad/s]
     sigma: dict[str, np.ndarray]  # model -> sigma_final [rad]
-    success: bool = True
+    status: Status = Status.OK
     message: str = "ok"
     warnings: list[str] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)  # model -> wall time [s]
@@ -170,6 +200,7 @@ class Sweep:
         out = {
             "model": ",".join(self.models),
             "spin_rate_rpm": [float(x) for x in self.spin_rate_rpm],
+            "status": str(self.status),
             "success": self.success,
             "message": self.message,
             "warnings": list(self.warnings),
@@ -195,18 +226,39 @@ class Sweep:
         name = self.problem.name if self.problem is not None else "stage"
         rpm = self.spin_rate_rpm
         peaks = ", ".join(f"{m} max {np.nanmax(s):.4g} deg" for m, s in self.sigma_deg.items())
-        tail = "" if self.success else f"; FAILED: {self.message}"
+        tail = "" if self.success else f"; {str(self.status).upper()}: {self.message}"
         return (f"Sweep({', '.join(self.models)}, {name}: {len(rpm)} spin rates {rpm.min():.4g} to "
                 f"{rpm.max():.4g} rpm; sigma {peaks}; {len(self.warnings)} warnings{tail})")
 
-    def plot(self, path=None):
-        """sigma against spin rate, one curve per model (``spinopt.plots.plot_sweep``)."""
-        from .plots import plot_sweep
+    def to_pandas(self):
+        """The sweep as a ``pandas.DataFrame``, one row a spin rate [SI, angles in rad]:
+        ``spin_rate``, then ``sigma_<model>`` for each model, ``peak_body_tilt_<model>`` for the
+        surrogates, ``integration_error_<model>`` for the 6-DOF and, with the linear model, its
+        complex gains ``gain_<disturbance>`` [rad per SI unit of the disturbance];
+        ``df.attrs["units"]`` maps each column to its unit. Needs pandas."""
+        columns: dict[str, np.ndarray] = {"spin_rate": np.asarray(self.spin_rates)}
+        units = {"spin_rate": "rad/s"}
+        for prefix, values in (("sigma", self.sigma), ("peak_body_tilt", self.peak_body_tilt),
+                               ("integration_error", self.error)):
+            for model, v in values.items():
+                columns[f"{prefix}_{model}"], units[f"{prefix}_{model}"] = np.asarray(v), "rad"
+        if self.gains is not None:
+            for i, name in enumerate(DISTURBANCE_NAMES):
+                columns[f"gain_{name}"] = np.asarray(self.gains)[:, i]
+                units[f"gain_{name}"] = f"rad/({DISTURBANCE_SI_UNITS[name]})"
+        return data_frame(columns, units, "Sweep.to_pandas")
 
-        return plot_sweep(self, path)
+    def plot(self, path=None, *, ax=None):
+        """sigma against spin rate, one curve per model (``spinopt.plots.plot_sweep``), drawn into
+        ``ax`` (one Axes for the curves; with the 6-DOF and a surrogate, an array of two adds the
+        surrogates' error panel below) or into a new ``Figure``; written to ``path`` when given.
+        Returns the Axes drawn into."""
+        from .plots import axes_of, plot_sweep
+
+        return axes_of(plot_sweep(self, path, ax=ax), ax)
 
 
-def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "sixdof",
+def simulate(problem: Problem, spin_rate=None, *, model: str = "sixdof",
              backend: Backend | None = None, progress: Callable | None = None,
              **options) -> Trajectory:
     """Simulate the burn of ``problem`` at ``spin_rate`` [rad/s] (default: the file's spin rate).
@@ -215,8 +267,8 @@ def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "
     ----------
     problem : Problem
         The stage, its disturbances and gravity (``spinopt.load_problem``).
-    spin_rate : float, optional
-        Spin rate p0 [rad/s], >= 0.
+    spin_rate : float, pint Quantity or str, optional
+        Spin rate p0, >= 0: a float in rad/s, a pint Quantity or text such as ``"120 rpm"``.
     model : str
         ``sixdof`` (truth), ``linear`` (small-angle, exact) or ``r110`` (closed form).
     backend : Backend, optional
@@ -236,8 +288,8 @@ def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "
     Returns
     -------
     Trajectory
-        Time histories [SI, angles in rad]; ``success`` is False (with the reason in ``message``)
-        when the result is not finite.
+        Time histories [SI, angles in rad]; ``status`` is ``failed`` (with the reason in
+        ``message``) when the result is not finite.
     """
     spec = get_model(model)
     p0 = check_spin_rate(problem.spin_rate if spin_rate is None else spin_rate)
@@ -249,7 +301,8 @@ def simulate(problem: Problem, spin_rate: float | None = None, *, model: str = "
     run = spec.simulate(problem, p0, **options)
     ok = bool(np.isfinite(run.sigma_final)) and all(
         np.all(np.isfinite(v)) for v in run.outputs.values())
-    return Trajectory(model, p0, run.outputs["time"], dict(run.outputs), run.sigma_final, ok,
+    return Trajectory(model, p0, run.outputs["time"], dict(run.outputs), run.sigma_final,
+                      Status.OK if ok else Status.FAILED,
                       "ok" if ok else f"{model}: the burn produced non-finite values",
                       [*problem.warnings, *run.warnings], run.info, problem, run.directions)
 
@@ -263,8 +316,9 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     ----------
     problem : Problem
         The stage and its disturbances.
-    spin_rates : array_like
-        Spin rates [rad/s], each >= 0.
+    spin_rates : array_like, pint Quantity or list of str
+        Spin rates, each >= 0: floats in rad/s, a pint Quantity array, or texts such as
+        ``["40 rpm", "400 rpm"]`` (``spinopt.units.si_values``).
     models : sequence of str
         Any of ``MODEL_NAMES``.
     progress : callable, optional
@@ -283,8 +337,12 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     models = tuple(models)
     if not models:
         raise SpinoptError(f"give at least one model of {', '.join(MODEL_NAMES)}", argument="models")
-    if np.size(spin_rates) > MAX_SWEEP_POINTS:
-        check_sweep_points(int(np.size(spin_rates)), models, argument="spin_rates")
+    try:  # the count first: a slip of 1e7 spin rates is refused before they are converted
+        count = len(spin_rates)
+    except TypeError:
+        count = int(np.size(spin_rates))
+    if count > MAX_SWEEP_POINTS:
+        check_sweep_points(count, models, argument="spin_rates")
     spin_rates = check_spin_rates(spin_rates)
     estimate(progress, check_sweep_points(len(spin_rates), models, argument="spin_rates"),
              f"{len(spin_rates)} spin rates, {', '.join(models)}")
@@ -329,5 +387,5 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     ok = not bad
     message = "ok" if ok else "non-finite sigma at " + ", ".join(
         f"{n} of {len(spin_rates)} spin rates ({m})" for m, n in bad.items())
-    return Sweep(spin_rates, sigma, ok, message, warnings, seconds, problem, gains, peaks, errors, accuracy,
+    return Sweep(spin_rates, sigma, Status.OK if ok else Status.FAILED, message, warnings, seconds, problem, gains, peaks, errors, accuracy,
                  native)

@@ -32,15 +32,45 @@ EXIT_INTERNAL = 3  # a defect in spinopt: the traceback is shown with --debug
 EXIT_PARTIAL = 4  # work was lost; the message says how to resume
 EXIT_INTERRUPTED = 130  # Ctrl-C: what was finished is kept
 
+# What the command line's JSON says in "status" when there is no result to carry one: the input
+# was refused, spinopt broke, or Ctrl-C stopped the command.
+BAD_INPUT = "bad_input"
+INTERNAL_ERROR = "internal_error"
+INTERRUPTED = "interrupted"
+
 _EXIT = {Status.OK: EXIT_OK, Status.INFEASIBLE: EXIT_NOT_MET, Status.NOT_VERIFIED: EXIT_NOT_MET,
-         Status.FAILED: EXIT_NOT_MET, Status.PARTIAL: EXIT_PARTIAL}
+         Status.FAILED: EXIT_NOT_MET, Status.PARTIAL: EXIT_PARTIAL, BAD_INPUT: EXIT_BAD_INPUT,
+         INTERNAL_ERROR: EXIT_INTERNAL, INTERRUPTED: EXIT_INTERRUPTED}
 
 EXIT_CODES_HELP = (
     "exit codes: 0 ok; 1 the result does not meet the request (infeasible, not verified, failed); "
-    "2 bad input (a file, an option, a scheduler address); 3 an internal error (--debug shows the "
-    "traceback); 4 partial: work was lost, rerun with --resume to finish it; 130 interrupted")
+    "2 bad input (a file, an option, a scheduler address); 3 an internal error, a defect in "
+    "spinopt (--debug shows the traceback); 4 partial: work was lost, rerun with --resume to "
+    "finish it; 130 interrupted. With --json every outcome is one JSON object on stdout whose "
+    '"status" says which: ok, infeasible, not_verified, failed, partial, bad_input, '
+    "internal_error or interrupted")
 
 
 def exit_code(status: Status | str) -> int:
-    """The command line's exit code for a result's ``status``."""
-    return _EXIT[Status(status)]
+    """The command line's exit code for a result's ``status``, or for one of the outcomes without
+    a result (``BAD_INPUT``, ``INTERNAL_ERROR``, ``INTERRUPTED``)."""
+    key = status if status in (BAD_INPUT, INTERNAL_ERROR, INTERRUPTED) else Status(status)
+    return _EXIT[key]
+
+
+def status_of(success: bool, failure: Status = Status.FAILED) -> Status:
+    """``Status.OK`` when ``success``, else ``failure``: for results whose only way to fail is one."""
+    return Status.OK if success else failure
+
+
+class Outcome:
+    """The part of the result contract every result type shares (a mixin of the dataclasses that
+    carry a ``status`` field): ``success`` is ``status is Status.OK``, kept because scripts read it.
+    """
+
+    status: Status
+
+    @property
+    def success(self) -> bool:
+        """Whether the result is the answer asked for (``status`` is ``Status.OK``)."""
+        return Status(self.status) is Status.OK

@@ -4,12 +4,16 @@
 would otherwise recolour the terminal or retitle its window), so every printer of the command line
 and every echoed value in a message goes through it. ``format_duration`` writes a time the way a
 person says it (``9.0 s``, ``140 ms``, ``2 min 5 s``), ``format_bytes`` a size (``2.3 GB``).
-Standard library only: the command line's progress display imports this before any numerics.
+``json_ready`` makes result data plain JSON (the one sanitiser of every ``to_dict`` and of the
+command line's ``--json``). Standard library only: the command line's progress display imports
+this before any numerics.
 """
 
 from __future__ import annotations
 
 import math
+import os
+from enum import Enum
 
 
 def printable(text, *, newlines: bool = False) -> str:
@@ -81,3 +85,49 @@ def format_count(n: float) -> str:
     if abs(n) < 1e7 and n == int(n):
         return f"{int(n):,}"
     return f"{n:.3g}"
+
+
+def finite_or_none(x):
+    """``x`` as a float, or ``None`` where it is not finite (strict JSON has no NaN or Infinity)."""
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def json_ready(x, *, strict: bool = False):
+    """``x`` as plain JSON data: dicts (keys as text), lists (from tuples and arrays), NumPy
+    scalars as Python numbers, paths and enumerations (a ``Status``) as text. ``strict``: NaN and
+    infinities become ``None`` too (the command line's ``--json`` is strict JSON; the message or
+    the warnings say why a number is missing). Duck-typed on ``item``/``tolist``, so this module
+    needs no NumPy."""
+    if isinstance(x, dict):
+        return {(k.value if isinstance(k, Enum) else k): json_ready(v, strict=strict) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_ready(v, strict=strict) for v in x]
+    if isinstance(x, Enum):
+        return x.value
+    if isinstance(x, (str, bool)) or x is None:
+        return x
+    if isinstance(x, os.PathLike):
+        return os.fspath(x)
+    if type(x) not in (int, float) and hasattr(x, "item"):  # a NumPy array or scalar
+        if getattr(x, "ndim", 0):
+            return json_ready(x.tolist(), strict=strict)
+        x = x.item()
+    if strict and isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def format_percent(percent: float, digits: int = 6) -> str:
+    """A percentage [%] to ``digits`` significant digits, or as many more as it takes to stay
+    true: a level below 100 is never shown as 100, one above 0 never as 0 (``99.9999999`` stays
+    ``99.9999999``, where ``:g`` writes ``100``). No ``%`` sign: the caller writes the unit."""
+    p = float(percent)
+    if not math.isfinite(p):
+        return str(p)
+    for d in range(digits, 18):
+        text = f"{p:.{d}g}"
+        shown = float(text)
+        if (shown < 100.0 or p >= 100.0) and (shown > 0.0 or p <= 0.0):
+            return text
+    return repr(p)  # pragma: no cover (17 digits always round-trip)

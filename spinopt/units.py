@@ -557,8 +557,16 @@ def parse_quantity(value, dimension: str, *, path: str | None = None, key: str |
             return 0.0
         fail(f"{echo(text)} needs a unit: write {what} such as {example}; only an exact 0 may go "
              "without one")
+    return _in_si(reading.number, reading.unit, dimension, text, fail, reading.names)
+
+
+def _in_si(number, unit: str, dimension: str, text: str, fail, names=()):
+    """``number`` (a float, or an array of them) given in ``unit`` as SI, after the checks that
+    the unit has ``dimension`` (angles told apart by their unit names); ``fail(message)`` raises."""
+    what = DIMENSIONS[dimension][0]
+    example = _example(dimension)
     try:
-        units = registry().parse_units(reading.unit)
+        units = registry().parse_units(unit)
         base = Q_(1.0, units).to_base_units()
         factor = float(base.magnitude)
     except Exception as exc:  # pint raises several types (undefined unit, offset units, ...)
@@ -587,15 +595,82 @@ def parse_quantity(value, dimension: str, *, path: str | None = None, key: str |
              f"without one, e.g. {example}")
     if not ok:
         fail(f"expected {what} (e.g. {example}), got {echo(text)} ({_describe(q)}"
-             f"{_readings(reading.names)})")
-    si = reading.number * factor
+             f"{_readings(names)})")
+    if not isinstance(number, (int, float)):  # an array of magnitudes (a pint Quantity array)
+        return number * factor
+    si = number * factor
     if not math.isfinite(si):
-        fail(f"{echo(text)} is not a finite number in SI ({format_number(reading.number)} x "
+        fail(f"{echo(text)} is not a finite number in SI ({format_number(number)} x "
              f"{format_number(factor)}); give a value below {sys.float_info.max:.3g} in SI units")
     if si != 0 and abs(si) < sys.float_info.min:
         fail(f"{echo(text)} is too small to compute with in SI (below {sys.float_info.min:.3g}); give 0 "
              "or a representable value")
     return si + 0.0  # -0.0 -> 0.0
+
+
+def _is_quantity(value) -> bool:
+    """A pint Quantity (of any registry), told by its shape: ``magnitude``, ``units``, ``to``."""
+    return all(hasattr(value, a) for a in ("magnitude", "units", "to"))
+
+
+def si_value(value, dimension: str, argument: str) -> float:
+    """A physical value given to the Python API, as an SI float: a number is taken as SI already
+    (rad/s for a spin rate), a pint Quantity is converted, and text such as ``"120 rpm"`` is read
+    by the file's grammar (``parse_quantity``: one number and one unit; a bare number other than
+    0 is refused). The one helper every public function uses at its boundary; errors are
+    ``SpinoptError`` naming ``argument`` (the command line's flag)."""
+    from .errors import SpinoptError
+
+    def fail(message):
+        raise SpinoptError(message, argument=argument)
+
+    if isinstance(value, bool):
+        fail(f"expected {DIMENSIONS[dimension][0]} (a number in SI, a pint Quantity or text such as "
+             f"{_example(dimension)}), got {value!r}")
+    if isinstance(value, str):
+        try:
+            return parse_quantity(value, dimension, key=argument)
+        except ProblemError as exc:
+            raise SpinoptError(exc.detail, argument=argument) from None
+    if _is_quantity(value):
+        magnitude = value.magnitude
+        if not isinstance(magnitude, (int, float)) and getattr(magnitude, "ndim", 0) == 0:
+            magnitude = float(magnitude)
+        if not isinstance(magnitude, (int, float)):
+            fail(f"expected one value, got a Quantity of shape {getattr(magnitude, 'shape', '?')}")
+        return _in_si(float(magnitude), str(value.units), dimension, f"{magnitude:g} {value.units}", fail)
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        fail(f"expected {DIMENSIONS[dimension][0]} (a number in SI, a pint Quantity or text such as "
+             f"{_example(dimension)}), got {echo(value)}")
+
+
+def si_values(values, dimension: str, argument: str):
+    """Several physical values as a float array in SI (``si_value`` for each): numbers taken as SI,
+    a pint Quantity array converted at once, or a sequence of numbers, quantities and texts."""
+    import numpy as np
+
+    from .errors import SpinoptError
+
+    if isinstance(values, (str, bool)) or _is_quantity(values) and np.ndim(values.magnitude) == 0:
+        return np.array([si_value(values, dimension, argument)])
+    if _is_quantity(values):
+        def fail(message):
+            raise SpinoptError(message, argument=argument)
+
+        magnitude = np.asarray(values.magnitude, dtype=float)
+        return np.asarray(_in_si(magnitude, str(values.units), dimension, f"{values.units}", fail), dtype=float)
+    try:
+        return np.asarray(values, dtype=float)  # numbers: SI already (the fast path of a long list)
+    except (TypeError, ValueError):
+        pass
+    try:
+        items = list(values)
+    except TypeError:
+        raise SpinoptError(f"expected a list of values of {DIMENSIONS[dimension][0]}, got "
+                           f"{echo(values)}", argument=argument) from None
+    return np.array([si_value(v, dimension, f"{argument}[{i}]") for i, v in enumerate(items)], dtype=float)
 
 
 def _si_factor(unit: str) -> float:

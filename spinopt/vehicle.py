@@ -37,6 +37,20 @@ DISTURBANCE_SI_UNITS = {
     "principal_axis_misalignment": "rad",
     "initial_pitch_rate": "rad/s",
 }
+# What messages, titles and reports call each disturbance (the one copy of these words).
+DISTURBANCE_LABELS = {
+    "thrust_misalignment": "thrust misalignment",
+    "thrust_offset": "thrust offset",
+    "principal_axis_misalignment": "principal-axis misalignment",
+    "initial_pitch_rate": "initial pitch rate",
+}
+# The dimension of each disturbance's magnitude (``spinopt.units.DIMENSIONS``).
+DISTURBANCE_DIMENSIONS = {
+    "thrust_misalignment": "angle",
+    "thrust_offset": "length",
+    "principal_axis_misalignment": "angle",
+    "initial_pitch_rate": "angular_rate",
+}
 PARAM_NAMES = ("spin_rate",) + tuple(
     n for name in DISTURBANCE_NAMES for n in (name, name + "_azimuth")
 )
@@ -321,8 +335,16 @@ class Disturbances:
             out += [d.value, d.azimuth]
         return out
 
-    def only(self, name: str, value: float | None = None, azimuth: float | None = None) -> "Disturbances":
-        """These disturbances with all but ``name`` set to zero (for per-disturbance studies)."""
+    def only(self, name: str, value=None, azimuth=None) -> "Disturbances":
+        """These disturbances with all but ``name`` set to zero (for per-disturbance studies);
+        ``value`` (its magnitude) and ``azimuth`` in SI, as pint Quantities or as text such as
+        ``"0.2 deg"`` (``units.si_value``)."""
+        from .units import si_value
+
+        if value is not None:
+            value = si_value(value, DISTURBANCE_DIMENSIONS[name], "value")
+        if azimuth is not None:
+            azimuth = si_value(azimuth, "angle", "azimuth")
         d = getattr(self, name)
         d = replace(d, value=d.value if value is None else value,
                     azimuth=d.azimuth if azimuth is None else azimuth)

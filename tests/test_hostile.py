@@ -291,7 +291,9 @@ def test_a_csv_path_in_a_missing_directory_is_refused_before_the_run(tmp_path, c
 
 def test_a_plot_that_fails_at_the_end_leaves_the_result_printed(tmp_path, capsys, monkeypatch):
     """Reproducer: a Monte Carlo whose plot failed lost its computed result. Oracle: the result is
-    printed in full (the same JSON as without a plot), then the plot's error, exit 2."""
+    printed in full (the same JSON as without a plot) in the one JSON object, with the plot's error
+    (status bad_input, the result's own status and message kept as result_status and
+    result_message), then the error on stderr, exit 2."""
     from spinopt.montecarlo.result import MonteCarloResult
 
     def broken(self, path=None):
@@ -303,8 +305,13 @@ def test_a_plot_that_fails_at_the_end_leaves_the_result_printed(tmp_path, capsys
     assert main(args) == 0
     plain = capsys.readouterr().out
     drop = ("info",)  # timings differ between runs
-    assert {k: v for k, v in json.loads(out).items() if k not in drop} == \
-        {k: v for k, v in json.loads(plain).items() if k not in drop}
+    failed, whole = json.loads(out), json.loads(plain)
+    assert (failed.pop("status"), failed.pop("result_status")) == ("bad_input", whole["status"])
+    assert failed.pop("result_message") == whole["message"]
+    assert "could not write the plot" in failed.pop("message")
+    assert failed.pop("error")["argument"] == "--plot"
+    assert {k: v for k, v in failed.items() if k not in drop} == \
+        {k: v for k, v in whole.items() if k not in drop and k not in ("status", "message")}
     assert f"{tmp_path / 'mc.png'}: --plot: could not write the plot (No space left on device); the " \
            "result above is complete" in err
     assert "Traceback" not in err

@@ -119,7 +119,7 @@ def test_resume_after_an_interruption_gives_the_uninterrupted_answer(tmp_path, f
     for k, v in whole.columns.items():
         np.testing.assert_array_equal(resumed.columns[k], v, err_msg=k)
     assert resumed.statistics.percentile_upper_bound == whole.statistics.percentile_upper_bound
-    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    manifest = json.loads((tmp_path / "_manifest.json").read_text())
     assert (manifest["seed"], manifest["samples"], manifest["chunk_size"]) == (2, 200, 50)
     assert {"spinopt", "casadi", "numpy", "pyarrow"} <= set(manifest["versions"])
     import pyarrow.parquet as pq
@@ -196,7 +196,7 @@ def test_statistics_match_a_loop_of_simulate(dispersed):
     """Independent method: each sample run alone through ``spinopt.simulate`` (one recorded
     burn at its own step count), then numpy's mean, median and percentile of those sigmas, and
     their largest, which bounds the 95th percentile at 95 % confidence from 59 samples (Wilks)."""
-    r = monte_carlo(dispersed, samples=59, seed=8, percentile=95.0, confidence=0.95,
+    r = monte_carlo(dispersed, samples=59, seed=8, probability=0.95, confidence=0.95,
                     sensitivity=False, control_variate=False)
     sigma = []
     for i in range(59):
@@ -370,7 +370,7 @@ def test_failed_samples_are_recorded_and_do_not_stop_the_run(dispersed, monkeypa
         return xf, steps, error
 
     monkeypatch.setattr(engine, "evaluate_sixdof", flaky)
-    r = monte_carlo(dispersed, samples=40, seed=1, percentile=90.0, sensitivity=False,
+    r = monte_carlo(dispersed, samples=40, seed=1, probability=0.9, sensitivity=False,
                     control_variate=False)
     high = r["spin_rate"] > dispersed.spin_rate * 1.02
     low = r["spin_rate"] < dispersed.spin_rate * 0.98
@@ -401,12 +401,13 @@ def test_result_interfaces_and_command_line(tmp_path, capsys, problems_dir):
         300, 1, "linear", 99.73, 90.0)
     assert data["exceedance"]["tolerance_deg"] == pytest.approx(0.5)
     assert any("vehicle dispersions" in w for w in data["warnings"])
-    assert png.stat().st_size > 0 and (out / "manifest.json").exists()
+    assert png.stat().st_size > 0 and (out / "_manifest.json").exists()
     assert main(["montecarlo", str(p), "--samples", "300", "--model", "linear"]) == 0
     table = capsys.readouterr().out
     assert "99.73th percentile" in table and "samples needed" in table
     r = monte_carlo(spinopt.load_problem(p), samples=300, model="linear")
-    assert isinstance(r.plot(), Figure) and len(r.plot().axes) == 4
+    axes = r.plot()  # the Axes of a new Figure, in its 2 x 2 layout
+    assert axes.shape == (2, 2) and isinstance(axes[0, 0].figure, Figure) and len(axes[0, 0].figure.axes) == 4
     assert repr(r).startswith("MonteCarloResult(linear, ") and "\n" not in repr(r)
     assert spinopt.monte_carlo is monte_carlo
 

@@ -37,7 +37,7 @@ STAGE = SCOUT_YAML + """dispersions:
   transverse_inertia: {distribution: normal, std: 1 %}
 """
 # 40 chunks of 100 samples: a kill at the first chunk lands with most of them outstanding.
-COMMON = dict(samples=4000, seed=7, chunk_size=100, percentile=99.0, confidence=0.9,
+COMMON = dict(samples=4000, seed=7, chunk_size=100, probability=0.99, confidence=0.9,
               sensitivity=False, control_variate=False)
 
 

@@ -79,7 +79,7 @@ def test_verified_minimum_spin_meets_the_tolerance_on_the_6dof():
     tol = 0.5 * DEG
     assert d.success, d.message
     assert tol * (1 - ACTIVE_RTOL) <= d.sigma["sixdof"] <= tol
-    fresh = monte_carlo(p, samples=500, seed=3, percentile=99.0, confidence=0.9, spin_rate=d.spin_rate,
+    fresh = monte_carlo(p, samples=500, seed=3, probability=0.99, confidence=0.9, spin_rate=d.spin_rate,
                         sensitivity=False, control_variate=False)
     assert fresh.statistics.percentile_upper_bound == d.sigma["sixdof"]
     above = d.statistic_scan.values > d.spin_rate

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from spinopt.errors import ProblemError
-from spinopt.problem import (DEFAULT_SPIN_RATE_RANGE, BudgetItem, Problem, load_problem,
+from spinopt.problem import (DEFAULT_SPIN_RATE_RANGE, BudgetItem, load_problem,
                              problem_from_dict)
 from spinopt.units import DISPLAY_UNITS, format_quantity, parse_quantity, to_si, to_unit
 from spinopt.vehicle import Disturbance, Disturbances, Profile
@@ -254,13 +254,25 @@ def test_design_block_and_defaults():
     assert (b.combine, b.surrogate, b.verify, b.spin_cost) == ("rss", "r110", False, 0.0)
 
 
-def test_problem_replace_helpers(scout):
-    """Oracle: dataclasses.replace semantics; the original is unchanged (frozen)."""
-    faster = scout.with_spin_rate(200 * RPM)
-    assert faster.spin_rate == 200 * RPM and scout.spin_rate == pytest.approx(120 * RPM)
-    quiet = scout.with_disturbances(Disturbances())
-    assert quiet.disturbances.active() == () and scout.disturbances.active() == ("thrust_misalignment",)
-    assert isinstance(quiet, Problem) and quiet.vehicle is scout.vehicle
+def test_with_spin_rate_reads_a_spin_as_the_file_does(scout, problems_dir):
+    """Oracle: the problem file. The Scout-like file with its spin rate rewritten to 200 rpm, read
+    by load's own path, gives the spin that with_spin_rate gets from "200 rpm", from a pint
+    Quantity and from 200 * RPM, bit for bit; the rest of the problem is the file's; a spin the
+    file would refuse is refused, naming the argument."""
+    from spinopt.errors import SpinoptError
+    from spinopt.units import registry
+
+    data = yaml.safe_load((problems_dir / "scout_like.yaml").read_text())
+    data["spin_rate"] = "200 rpm"
+    from_file = problem_from_dict(data, "scout_200.yaml")
+    for given in ("200 rpm", registry().Quantity(200, "rpm"), 200 * RPM):
+        faster = scout.with_spin_rate(given)
+        assert faster.spin_rate == from_file.spin_rate
+        assert faster.vehicle == from_file.vehicle and faster.disturbances == from_file.disturbances
+    assert scout.spin_rate == load_problem(problems_dir / "scout_like.yaml").spin_rate  # frozen
+    with pytest.raises(SpinoptError, match=">= 0 rad/s") as exc:
+        scout.with_spin_rate(-1.0)
+    assert exc.value.argument == "spin_rate"
 
 
 def test_examples_load(problems_dir):

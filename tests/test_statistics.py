@@ -478,14 +478,15 @@ def test_bad_samples(values, message):
 
 
 def test_bad_options_and_counts():
-    """Oracle: the closed option sets list their choices; counts must be positive integers."""
-    with pytest.raises(SpinoptError, match="'exclude', 'worst'"):
+    """Oracle: the closed option sets list their choices; counts must be whole numbers >= 1 (the
+    project's one set of argument checks, spinopt.checks)."""
+    with pytest.raises(SpinoptError, match="failed: must be one of exclude, worst; got 'drop'"):
         st.percentile_bound([1.0], 50, 0.5, failed="drop")
-    with pytest.raises(SpinoptError, match="'upper', 'lower'"):
+    with pytest.raises(SpinoptError, match="side: must be one of upper, lower"):
         st.bound_order_statistic(10, 50, 0.5, side="both")
-    with pytest.raises(SpinoptError, match="rank = 0"):
+    with pytest.raises(SpinoptError, match="rank: must be a whole number >= 1; got 0"):
         st.wilks_sample_size(99, 0.9, 0)
-    with pytest.raises(SpinoptError, match="integer"):
+    with pytest.raises(SpinoptError, match="whole number"):
         st.bound_order_statistic(10.5, 50, 0.5)
     with pytest.raises(SpinoptError, match="tolerance"):
         st.exceedance_probability([1.0], float("nan"), 0.5)

@@ -8,33 +8,36 @@ from pathlib import Path
 import casadi as ca
 
 from ..errors import SpinoptError
-
+from ..status import Outcome, Status
 
 
 @dataclass
-class ExportResult:
-    """What ``export`` wrote and how the compile check went."""
+class ExportResult(Outcome):
+    """What ``export`` wrote and how the compile check went.
+
+    ``status`` is ``ok``, or ``failed`` (the reason in ``message``) when a library did not build
+    or did not match the in-memory function; ``success`` is ``status is Status.OK``.
+    """
 
     out_dir: Path
     functions: tuple[str, ...]  # keys exported, FUNCTION_CHOICES order
     files: list[Path]
     manifest: dict
     checks: list[dict] = field(default_factory=list)  # one per compiled function
-    success: bool = True
+    status: Status = Status.OK
     message: str = "ok"
     warnings: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict:
         return {"out_dir": str(self.out_dir), "functions": list(self.functions),
                 "files": [str(f) for f in self.files], "checks": self.checks,
-                "success": self.success, "message": self.message, "warnings": list(self.warnings),
-                "source": self.manifest.get("problem", {}).get("source")}
+                "status": str(self.status), "success": self.success, "message": self.message,
+                "warnings": list(self.warnings), "source": self.manifest.get("problem", {}).get("source")}
 
     def __repr__(self) -> str:
-        status = "success" if self.success else f"FAILED: {self.message}"
+        status = "success" if self.success else f"{str(self.status).upper()}: {self.message}"
         return (f"ExportResult({', '.join(self.functions)} to {self.out_dir}: {len(self.files)} files, "
                 f"{len(self.checks)} compile checks; {status}; {len(self.warnings)} warnings)")
-
 
 
 @dataclass

@@ -34,7 +34,6 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 import casadi as ca
-import numpy as np
 
 from .. import native
 from ..backend import Backend, resolve
@@ -46,10 +45,11 @@ from ..options import EXPORT_FUNCTIONS as FUNCTION_CHOICES
 from ..options import REAL_TYPES as REAL_CHOICES
 from ..problem import Problem, load_problem
 from ..progress import adapt
+from ..status import Status
 from ..vehicle import PARAM_NAMES, PARAM_UNITS
 from .check import EXPORT_FLAGS, compile_and_check
 from .docs import layout_header, readme
-from ..text import format_duration
+from ..text import format_duration, json_ready
 from .exportables import Exportable, build_exportables, burn_steps
 from .result import Exported, ExportResult
 
@@ -184,8 +184,8 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
     Returns
     -------
     ExportResult
-        The files written, the manifest, the compile checks; ``success`` False with the reason
-        when compiling or a check failed.
+        The files written, the manifest, the compile checks; ``status`` ``failed`` with the
+        reason in ``message`` when compiling or a check failed.
     """
     say = log or (lambda _msg: None)
     backend = resolve(backend, where="export")
@@ -225,9 +225,9 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
         result.checks += checks
         result.files += libraries
         if error:
-            result.success, result.message = False, error
+            result.status, result.message = Status.FAILED, error
     manifest["checks"] = result.checks
-    (out / "manifest.json").write_text(json.dumps(manifest, indent=2, default=_json_default) + "\n")
+    (out / "manifest.json").write_text(json.dumps(json_ready(manifest), indent=2) + "\n")
     (out / "README.md").write_text(readme(manifest))
     files += [out / "manifest.json", out / "README.md"]
     return result
@@ -294,16 +294,6 @@ def _manifest(problem: Problem, real: str, prefix: str, flags: tuple, entries: d
         "functions": entries,
         "layout_header": layout,
     }
-
-
-def _json_default(x):
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    if isinstance(x, Path):
-        return str(x)
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
-
-
 
 
 # ----------------------------------------------------------------------------------------------

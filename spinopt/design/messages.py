@@ -12,15 +12,10 @@ import numpy as np
 
 from ..models.linear import combine
 from ..units import DISPLAY_UNITS, RPM, format_number, format_quantity
-from ..vehicle import DISTURBANCE_NAMES
+from ..vehicle import DISTURBANCE_LABELS, DISTURBANCE_NAMES
 from .nlp import DesignSetup, SurrogatePoint
 
-LABELS = {
-    "thrust_misalignment": "thrust misalignment",
-    "thrust_offset": "thrust offset",
-    "principal_axis_misalignment": "principal-axis misalignment",
-    "initial_pitch_rate": "initial pitch rate",
-}
+LABELS = DISTURBANCE_LABELS
 FIX_HINTS = {
     "thrust_misalignment": "tighten the nozzle alignment",
     "thrust_offset": "tighten the thrust-line offset",

@@ -37,30 +37,28 @@ import numpy as np
 
 from ..backend import Backend, resolve
 from ..errors import SpinoptError
+from ..text import format_percent
 from ..models import linear, validity
 from ..models.reference import has_gravity, surrogate_sigma
 from ..montecarlo.cost import check_run_size
 from ..montecarlo.engine import LinearSurrogate
 from ..montecarlo.result import MonteCarloResult
 from ..montecarlo.run import monte_carlo
-from ..montecarlo.sampling import Sampler, screen
+from ..montecarlo.sampling import FAILED, OK, REASON_OK, Sampler, screen
 from ..montecarlo.statistics import bound_order_statistic
 from ..options import DEFAULT_CHUNK_SIZE
 from ..problem import Problem
 from ..progress import phased
+from ..status import Status
 from ..units import RPM
 from ..vehicle import DISTURBANCE_NAMES
 from .gains import scan_grid
 from .nlp import dips
-from .solver import check_corrections
+# the design loop's constants, the same as the worst-case design's (ACTIVE_RTOL, VERIFY_MARGIN)
+from .solver import ACTIVE_RTOL, MAX_CORRECTIONS, VERIFY_MARGIN, check_corrections
 from .result import Design, DesignIteration, DesignTimings, Robustness, SolverStats
 
 DEFAULT_DESIGN_SAMPLES = 4000
-# Where the constraint is active the 6-DOF bound must lie in [tol (1 - ACTIVE_RTOL), tol].
-ACTIVE_RTOL = 0.005
-# After a correction the surrogate aims this fraction inside the tolerance.
-VERIFY_MARGIN = 1e-3
-MAX_CORRECTIONS = 6
 SCAN_CHUNK = 24  # grid spins evaluated at once in the top-down scan
 # The budget's common scale is searched on a logarithmic grid over this range.
 SCALE_RANGE = (1e-3, 1e3)
@@ -82,7 +80,16 @@ class StatisticScan:
 
 @dataclass(eq=False, repr=False)
 class ProbabilisticDesign(Design):
-    """A design with ``combine: probability`` (``Design`` and the numbers of its Monte Carlo).
+    """A design with ``combine: probability``: a ``Design`` with the numbers of its Monte Carlo
+    attached.
+
+    ``solve`` returns one type, ``Design``; this subclass adds fields and changes nothing of the
+    base: every field of ``Design`` means the same, ``status`` is one of the same statuses
+    (``ok``, ``infeasible``, ``not_verified``, or ``failed`` when the verifying Monte Carlo gave no
+    statistics), and code written for a ``Design`` (the command line's table and JSON, the exit
+    code) works on it unchanged. A subclass rather than an optional field of ``Design``, so the
+    statistics read as ``design.probability`` and ``design.monte_carlo`` and the plot is the one
+    of a statistic against spin.
 
     ``sigma`` holds ``surrogate`` (the linear surrogate's upper bound of the percentile at the
     answer, uncorrected) and ``sixdof`` (the 6-DOF Monte Carlo's) [rad]; ``budget`` the RMS
@@ -90,7 +97,7 @@ class ProbabilisticDesign(Design):
     6-DOF to surrogate ratio of the bound applied to the surrogate.
     """
 
-    probability: float = 0.0  # fraction
+    probability: float = 0.0  # fraction (the file's percentage / 100)
     confidence: float = 0.0
     samples: int = 0
     seed: int = 0
@@ -103,18 +110,22 @@ class ProbabilisticDesign(Design):
     def to_dict(self) -> dict:
         out = super().to_dict()
         mc = self.monte_carlo
+        # probability and confidence in percent, as the file writes them (the unit in the key
+        # names too; the unsuffixed keys are kept for scripts written before)
         out.update(probability=100.0 * self.probability, confidence=100.0 * self.confidence,
-                   samples=self.samples, seed=self.seed, dispersion_scale=self.dispersion_scale,
+                   probability_percent=100.0 * self.probability,
+                   confidence_percent=100.0 * self.confidence, samples=self.samples, seed=self.seed, dispersion_scale=self.dispersion_scale,
                    dispersion_factors=dict(self.dispersion_factors), validity_share=self.validity_share,
                    sixdof_monte_carlo=None if mc is None else mc.to_dict())
         return out
 
-    def plot(self, path=None):
+    def plot(self, path=None, *, ax=None):
         """The surrogate's bound against spin (or scale), the tolerance and the 6-DOF check
-        (``spinopt.plots.plot_probabilistic_design``)."""
-        from ..plots import plot_probabilistic_design
+        (``spinopt.plots.plot_probabilistic_design``), drawn into ``ax`` or a new ``Figure``;
+        written to ``path`` when given. Returns the Axes drawn into."""
+        from ..plots import axes_of, plot_probabilistic_design
 
-        return plot_probabilistic_design(self, path)
+        return axes_of(plot_probabilistic_design(self, path, ax=ax), ax)
 
 
 class _CommonSamples:
@@ -145,7 +156,7 @@ class _CommonSamples:
     def rows(self, factors: np.ndarray | None) -> tuple[np.ndarray, object]:
         """The samples that pass the physical screen with magnitudes times ``factors``."""
         inputs = self.inputs if factors is None else self.inputs.with_magnitude_factors(factors)
-        return np.flatnonzero(screen(self.problem.vehicle, inputs) == 0), inputs
+        return np.flatnonzero(screen(self.problem.vehicle, inputs) == REASON_OK), inputs
 
     def sigma(self, spin: float, factors: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The screened samples (their indices) and their linear-surrogate sigma [rad] at nominal
@@ -293,7 +304,7 @@ class _ProbabilisticRun:
         else:
             prob, spin = self.scaled_problem(x), self.problem.spin_rate
         result = monte_carlo(prob, samples=self.n, seed=self.seed, model="sixdof",
-                             percentile=100.0 * self.spec.probability, confidence=self.spec.confidence,
+                             probability=self.spec.probability, confidence=self.spec.confidence,
                              spin_rate=spin, tolerance=self.tol, sensitivity=False,
                              control_variate=False, backend=self.backend,
                              progress=phased(self.progress, f"6-DOF Monte Carlo check {len(self.history) + 1}"))
@@ -366,9 +377,9 @@ class _ProbabilisticRun:
         with np.errstate(divide="ignore", invalid="ignore"):
             r = c["sigma"] / c["linear_sigma"]
         ratio = np.ones(self.n)
-        good = (c["status"] == 0) & np.isfinite(r) & (c["linear_sigma"] > 0)
+        good = (c["status"] == OK) & np.isfinite(r) & (c["linear_sigma"] > 0)
         ratio[idx[good]] = r[good]
-        ratio[idx[c["status"] == 2]] = np.inf
+        ratio[idx[c["status"] == FAILED]] = np.inf
         self.ratio = ratio
 
     def budget_at(self, x: float) -> dict[str, float]:
@@ -388,9 +399,9 @@ class _ProbabilisticRun:
         bound = np.array([self.stat(float(v)) for v in values])
         return StatisticScan(np.asarray(values), bound, self.n)
 
-    def common(self, success: bool, message: str, **fields) -> ProbabilisticDesign:
+    def common(self, status: Status, message: str, **fields) -> ProbabilisticDesign:
         return ProbabilisticDesign(
-            success=success, message=message, find=self.spec.find, combine="probability",
+            status=status, message=message, find=self.spec.find, combine="probability",
             surrogate="linear", pointing_tolerance=self.tol, warnings=self.warnings,
             problem=self.problem, history=self.history,
             corrections={n: self.corr for n in DISTURBANCE_NAMES}, probability=self.spec.probability,
@@ -403,7 +414,7 @@ class _ProbabilisticRun:
         return DesignTimings(self.t_sur, self.setup_seconds, self.t_six, 0.0, _time.perf_counter() - self.start)
 
     def infeasible(self, it: int) -> ProbabilisticDesign:
-        p_text = f"{100 * self.spec.probability:g} % of flights ({100 * self.spec.confidence:g} % confidence)"
+        p_text = f"{format_percent(100 * self.spec.probability)} % of flights ({format_percent(100 * self.spec.confidence)} % confidence)"
         if self.spec.find == "min_spin_rate":
             hi = self.spec.spin_rate_range[1]
             at = self.stat(hi)
@@ -419,7 +430,7 @@ class _ProbabilisticRun:
                    f"{math.degrees(self.tol):.4g} deg, at {self.problem.spin_rate / RPM:.4g} rpm: the "
                    "disturbances left out of the budget exceed it on their own")
             spin = self.problem.spin_rate
-        return self.common(False, msg, spin_rate=spin, budget=_rms(self.problem, self.problem.dispersions),
+        return self.common(Status.INFEASIBLE, msg, spin_rate=spin, budget=_rms(self.problem, self.problem.dispersions),
                            iterations=it + 1, solver=self.stats(), timings=self.timings(),
                            statistic_scan=self.scan())
 
@@ -455,7 +466,13 @@ class _ProbabilisticRun:
             scale = float(x)
             factors = {n: float(f) for n, f in zip(DISTURBANCE_NAMES, self.factors(x)) if n in self.spec.budget}
         msg = self.message(x, sigma, converged, scale)
-        return self.common(converged and six is not None if result is not None else converged, msg,
+        if result is None:  # not verified on purpose (verify=False): the surrogate's answer
+            status = Status.OK
+        elif result.statistics is None:  # no 6-DOF sample could be run
+            status = Status.FAILED
+        else:
+            status = Status.OK if converged and six is not None else Status.NOT_VERIFIED
+        return self.common(status, msg,
                            spin_rate=float(spin), budget=self.budget_at(x),
                            designed=tuple(factors) if find == "budget" else (), sigma=sigma,
                            active=bool(active), iterations=len(self.history), solver=self.stats(),
@@ -464,8 +481,8 @@ class _ProbabilisticRun:
                            statistic_scan=scan, monte_carlo=result)
 
     def message(self, x, sigma, converged, scale) -> str:
-        p_text = (f"sigma's {100 * self.spec.probability:g}th percentile is at most "
-                  f"{{:.4g}} deg with {100 * self.spec.confidence:g} % confidence")
+        p_text = (f"sigma's {format_percent(100 * self.spec.probability)}th percentile is at most "
+                  f"{{:.4g}} deg with {format_percent(100 * self.spec.confidence)} % confidence")
         where = "6-DOF Monte Carlo" if "sixdof" in sigma else "linear surrogate (not verified)"
         value = sigma.get("sixdof", sigma["surrogate"])
         if self.spec.find == "min_spin_rate":

@@ -11,6 +11,7 @@ import numpy as np
 
 from ..models.results import json_plain
 from ..problem import Problem
+from ..status import Outcome, Status
 from ..units import DISPLAY_UNITS, RPM, format_quantity
 from ..vehicle import Disturbance, Disturbances
 
@@ -95,8 +96,14 @@ class DesignIteration:
 
 
 @dataclass(eq=False)
-class Design:
+class Design(Outcome):
     """A design: spin rate [rad/s], disturbance magnitudes [SI], sigma per model [rad].
+
+    ``status`` (``spinopt.status.Status``): ``ok`` (met, and verified on the 6-DOF when asked),
+    ``infeasible`` (no point of the search range meets the tolerance: ``message`` says which
+    disturbance stands in the way), ``not_verified`` (the 6-DOF did not confirm the surrogate's
+    answer within the correction rounds), or ``failed`` (the 6-DOF check gave no usable number);
+    ``success`` is ``status is Status.OK``.
 
     ``sigma`` holds ``surrogate`` (the corrected surrogate at the design), ``sixdof`` (the 6-DOF
     combination of single-disturbance burns: the worst case over azimuths in the linear regime, or
@@ -104,7 +111,7 @@ class Design:
     on the full 6-DOF found). ``corrections`` are the 6-DOF to surrogate gain ratios applied.
     """
 
-    success: bool
+    status: Status
     message: str
     find: str
     combine: str
@@ -153,6 +160,7 @@ class Design:
             return {k: math.degrees(v) for k, v in d.items()}
 
         return {
+            "status": str(self.status),
             "success": self.success,
             "message": self.message,
             "find": self.find,
@@ -182,12 +190,13 @@ class Design:
         what = f"{self.find} ({self.combine}, {self.surrogate} surrogate)"
         spin = "" if self.spin_rate is None else f" at {self.spin_rate_rpm:.5g} rpm"
         sig = ", ".join(f"{k} {v:.4g} deg" for k, v in self.sigma_deg.items())
-        status = "success" if self.success else "FAILED"
+        status = "success" if self.success else str(self.status).upper()
         return (f"Design({name}: {what}{spin}; sigma {sig or 'n/a'} against "
                 f"{self.pointing_tolerance_deg:.4g} deg; {status}; {len(self.warnings)} warnings)")
 
-    def plot(self, path=None):
-        """sigma against spin for the design (``spinopt.plots.plot_design``)."""
-        from ..plots import plot_design
+    def plot(self, path=None, *, ax=None):
+        """sigma against spin for the design (``spinopt.plots.plot_design``), drawn into ``ax`` or,
+        when None, a new ``Figure``; written to ``path`` when given. Returns the Axes drawn into."""
+        from ..plots import axes_of, plot_design
 
-        return plot_design(self, path)
+        return axes_of(plot_design(self, path, ax=ax), ax)

@@ -25,6 +25,7 @@ from ..problem import Problem
 from ..units import RPM
 from ..vehicle import DISTURBANCE_NAMES
 from ..progress import adapt
+from ..status import Status
 from .gains import (N_DIST, SCAN_MAX_POINTS, SCAN_POINTS_PER_RIPPLE, GainModel, check_scan_work, gain_model,
                     scan_grid)
 from .messages import deg, diagnose_budget, diagnose_min_spin, rpm, success_message
@@ -98,7 +99,7 @@ class _DesignRun:
             self.warnings.append(f"IPOPT: {point.nlp.status} (solve {it + 1})")
         return point
 
-    def design(self, success: bool, message: str, **fields) -> Design:
+    def design(self, status: Status, message: str, **fields) -> Design:
         worst = self.check.worst_error if self.check else None
         if worst is not None and worst[1] > sixdof_error.TOLERANCE:
             note = (f"the 6-DOF check's integration-error estimate reaches {worst[0]:.2g} rad, "
@@ -107,7 +108,7 @@ class _DesignRun:
                 self.warnings.append(note)
         if self.check is not None:
             self.warnings += [w for w in self.check.sim.warnings if w not in self.warnings]
-        return Design(success=success, message=message, find=self.spec.find, combine=self.spec.combine,
+        return Design(status=status, message=message, find=self.spec.find, combine=self.spec.combine,
                       surrogate=self.model.name, pointing_tolerance=self.setup.tol,
                       warnings=self.warnings, problem=self.problem, history=self.history,
                       corrections=_by_name(self.corr), **fields)
@@ -148,7 +149,7 @@ class _DesignRun:
             sigma = {"sixdof": float(combine(s_alone, s.combine))}
             self.t_six += _time.perf_counter() - t0
             msg += f" [6-DOF: sigma {deg(sigma['sixdof'], 3)} at {rpm(p_chk)}]"
-        return self.design(False, msg, spin_rate=None, budget=_by_name(s.x), sigma=sigma,
+        return self.design(Status.INFEASIBLE, msg, spin_rate=None, budget=_by_name(s.x), sigma=sigma,
                            iterations=it + 1, solver=self.stats(None, it + 1), timings=self.timings(),
                            scan=DesignScan(self.grid, contrib))
 
@@ -211,7 +212,8 @@ class _DesignRun:
                    f"{deg(sigma['sixdof'], 4)} against the tolerance {deg(s.tol, 4)}; the surrogate "
                    "and the 6-DOF disagree (large angles?): check the peak body tilt with spinopt "
                    "simulate. " + msg)
-        return self.design(converged, msg, spin_rate=float(p), budget=_by_name(x), designed=designed,
+        return self.design(Status.OK if converged else Status.NOT_VERIFIED, msg, spin_rate=float(p),
+                           budget=_by_name(x), designed=designed,
                            sigma=sigma, contributions=contributions, active=point.active,
                            iterations=len(self.history), solver=self.stats(point, len(self.history)),
                            timings=self.timings(t_report), robustness=robust,
@@ -252,10 +254,11 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
     Returns
     -------
     Design
-        Spin rate [rad/s], budget [SI], sigma per model [rad]; an infeasible problem is
-        ``success=False`` with the reason in ``message``. With ``combine: probability``, a
-        ``design.probabilistic.ProbabilisticDesign`` (a percentile of sigma over the dispersions,
-        on a Monte Carlo).
+        Spin rate [rad/s], budget [SI], sigma per model [rad], and ``status``: ``ok``,
+        ``infeasible`` (the reason in ``message``) or ``not_verified`` (the 6-DOF did not confirm
+        it within ``max_corrections`` rounds). With ``combine: probability`` the ``Design`` is a
+        ``design.probabilistic.ProbabilisticDesign``: the same fields and status, with the
+        statistics of its Monte Carlo attached (``probability``, ``monte_carlo``, ...).
     """
     spec = problem.design
     if spec is None:

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..checks import check_whole_number
 from ..errors import SpinoptError
+from ..text import json_ready
 
 # The surrogates' histories: 24 output times a revolution (the nutation turns about as fast as
 # the spin), at least 2001 and at most MAX_RECORDED_POINTS; their burnout is exact at any count.
@@ -26,6 +27,8 @@ HISTORY_UNITS = {
     "time": "s", "sigma": "rad", "gamma": "rad", "lambda": "rad", "pitch": "rad", "yaw": "rad",
     "body_tilt": "rad", "angle_of_attack": "rad", "transverse_rate": "rad/s", "spin": "rad/s",
     "speed": "m/s", "roll": "rad", "gravity_turn": "rad",
+    # the 6-DOF's own: inertial position and velocity (3 components each) and |q| - its drift test
+    "position": "m", "velocity": "m/s", "quaternion_norm": "1",
 }
 
 
@@ -141,16 +144,18 @@ def history_points(spin_rate: float, burn_time: float, n_points: int | None) -> 
         "is exact)"]
 
 
-def json_plain(x):
-    """Plain JSON data from dataclass dicts: tuples to lists, NumPy scalars to floats, arrays to
-    lists (the result types' ``to_dict``)."""
-    if isinstance(x, dict):
-        return {k: json_plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [json_plain(v) for v in x]
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    return x
+# Plain JSON data from dataclass dicts (the result types' ``to_dict``): ``spinopt.text.json_ready``.
+json_plain = json_ready
 
+
+def data_frame(columns: dict, units: dict, what: str):
+    """A ``pandas.DataFrame`` of ``columns`` (name -> 1-D array, equal lengths) with the unit of
+    each in ``df.attrs["units"]``: the convention of every result's ``to_pandas`` (plain column
+    names, the same as the result's own keys, values in SI). pandas is imported here, on first use;
+    without it the error says how to install it."""
+    from .._compat import optional_import
+
+    pd = optional_import("pandas", what, "pandas")
+    df = pd.DataFrame({k: np.asarray(v) for k, v in columns.items()})
+    df.attrs["units"] = {k: units[k] for k in columns}
+    return df

@@ -281,9 +281,13 @@ class DaskRunner:
             except Exception:  # a cluster going away: nothing is left to cancel
                 pass
 
-    def close(self) -> None:
+    def close(self, interrupted: bool = False) -> None:
         """Cancel what is outstanding, close the client and any cluster this runner started;
-        bounded, quiet (a dead scheduler or a Ctrl-C must not end in a cascade of tracebacks)."""
+        bounded, quiet (a dead scheduler or a Ctrl-C must not end in a cascade of tracebacks).
+        ``interrupted`` (Ctrl-C): distributed's loggers stay silenced after the close, as the
+        command ends: a local cluster's scheduler, in this process, can still log the shutdown of
+        its connections (with a traceback) after ``close`` returns, and a user who pressed Ctrl-C
+        must see the one line saying what is kept, never a traceback."""
         self._quiet.on()
         try:
             self._cancel()
@@ -294,7 +298,8 @@ class DaskRunner:
                 except Exception:  # its workers may already be dead (killed, or Ctrl-C)
                     pass
         finally:
-            self._quiet.off()
+            if not interrupted:
+                self._quiet.off()
 
     @staticmethod
     def _close_quietly(client) -> None:

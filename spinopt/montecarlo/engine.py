@@ -33,7 +33,8 @@ from ..options import SIXDOF_METHOD
 from ..problem import Problem
 from ..units import RPM
 from ..vehicle import DISTURBANCE_NAMES, SCALE_NAMES, Vehicle
-from .sampling import FAILED, OK, REJECTED, Inputs, Sampler, screen, speed_gain_factor
+from .sampling import (FAILED, OK, REASON_NON_FINITE, REASON_OK, REASON_RAISED, REASON_TOO_MANY_STEPS,
+                       REJECTED, Inputs, Sampler, screen, speed_gain_factor)
 
 N_DIST = len(DISTURBANCE_NAMES)
 # The linear gains' fastest phase in spin is that of the spin or the nutation at burnout,
@@ -386,9 +387,9 @@ class ChunkEvaluator:
             else:
                 self._sixdof(sub, ok, out, messages)
         bad = (status == OK) & ~(np.isfinite(out["sigma"]) & np.isfinite(out["gamma"]) & np.isfinite(out["lambda"]))
-        reason = np.where(bad & (reason == 0), 6, reason).astype(np.int8)
-        reason[np.flatnonzero(out.pop("_raised", np.zeros(n, bool)))] = 7
-        reason[(status == OK) & (out["steps"] > MAX_STEPS)] = 8
+        reason = np.where(bad & (reason == REASON_OK), REASON_NON_FINITE, reason).astype(np.int8)
+        reason[np.flatnonzero(out.pop("_raised", np.zeros(n, bool)))] = REASON_RAISED
+        reason[(status == OK) & (out["steps"] > MAX_STEPS)] = REASON_TOO_MANY_STEPS
         status = np.where(bad, FAILED, status).astype(np.int8)
         cols.update(status=status, reason=reason, **out)
         stop = start + n if stop is None else stop
@@ -427,7 +428,7 @@ def failed_chunk(evaluator: ChunkEvaluator, start: int, stop: int, message: str)
     inputs = evaluator.sampler.draw(start, stop)
     n = inputs.n
     cols = input_columns(inputs, evaluator.nominal_spin)
-    cols.update(status=np.full(n, FAILED, np.int8), reason=np.full(n, 7, np.int8),
+    cols.update(status=np.full(n, FAILED, np.int8), reason=np.full(n, REASON_RAISED, np.int8),
                 **{k: np.full(n, np.nan) for k in ("sigma", "gamma", "lambda", "speed", "linear_sigma",
                                                    "peak_body_tilt_bound", "integration_error")},
                 steps=np.zeros(n, np.int64), validity_tier=np.full(n, -1, np.int8))

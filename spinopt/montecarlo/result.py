@@ -7,11 +7,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from ..models.results import json_plain
+from ..models.results import data_frame, json_plain
 from ..problem import Problem
-from ..status import Status
+from ..status import Outcome, Status
+from ..text import format_percent
 from ..units import RPM
-from .sampling import FAILED, OK, REJECTED
+from .sampling import FAILED, OK, REASONS, REJECTED
 from .statistics import ExceedanceProbability, PercentileBound
 
 
@@ -175,7 +176,7 @@ class MonteCarloInfo:
 
 
 @dataclass(eq=False)
-class MonteCarloResult:
+class MonteCarloResult(Outcome):
     """A Monte Carlo of sigma at burnout over the problem's dispersions [SI, angles in rad].
 
     ``columns`` holds one array per named column over the samples in order: the drawn inputs
@@ -189,7 +190,12 @@ class MonteCarloResult:
     ``status`` (``spinopt.status.Status``): ``ok`` for a complete run, ``partial`` when samples
     were lost by the cluster (``lost`` of them, not in ``columns``) or the run was stopped early
     (``max_chunks``): resume it; ``failed`` when no sample could be evaluated. ``success`` is
-    ``status is Status.OK``. The per-sample status is the column, ``result["status"]``.
+    ``status is Status.OK``. The per-sample status is the column, ``result["status"]``
+    (``sampling.OK``, ``REJECTED``, ``FAILED``), its reason the ``reason`` column
+    (``sampling.REASONS``).
+
+    ``probability`` and ``confidence`` are fractions (0.9973, 0.9), as everywhere in the Python
+    API; ``percentile`` is the same level in percent (99.73), as the file and ``--json`` write it.
     """
 
     status: Status
@@ -198,7 +204,7 @@ class MonteCarloResult:
     samples: int
     seed: int
     spin_rate: float  # the nominal spin [rad/s] the spin factor multiplies
-    percentile: float  # [%]
+    probability: float  # fraction: the level of the percentile bounded (0.9973)
     confidence: float  # fraction
     columns: dict[str, np.ndarray]
     statistics: SigmaStatistics | None
@@ -211,8 +217,9 @@ class MonteCarloResult:
     lost: int = 0  # samples the cluster lost (status partial): a resume computes exactly these
 
     @property
-    def success(self) -> bool:
-        return self.status is Status.OK
+    def percentile(self) -> float:
+        """The level of the percentile bounded, in percent (``100 * probability``) [%]."""
+        return 100.0 * self.probability
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name]
@@ -265,7 +272,7 @@ class MonteCarloResult:
         from ..models import sixdof_error
 
         err = self.columns.get("integration_error")
-        ok = self.columns["status"] == 0
+        ok = self.columns["status"] == OK
         if err is None or not ok.any():
             return None
         worst = sixdof_error.worst(self.sigma[ok], err[ok])
@@ -288,8 +295,12 @@ class MonteCarloResult:
             "seed": self.seed,
             "model": self.model,
             "spin_rate_rpm": self.spin_rate_rpm,
+            # in percent, as the file writes them (the unit in the key names too; the unsuffixed
+            # keys are kept for scripts written before)
             "percentile": self.percentile,
             "confidence": 100.0 * self.confidence,
+            "probability_percent": self.percentile,
+            "confidence_percent": 100.0 * self.confidence,
             "sigma_deg": s.to_dict() if s is not None else None,
             "samples_needed": s.samples_needed if s is not None else None,
             "ok": self.n_ok,
@@ -324,16 +335,31 @@ class MonteCarloResult:
         if s is None:
             return f"{head}: no statistics; {self.message})"
         bound = ("no bound" if s.percentile_upper_bound is None else
-                 f"upper bound {math.degrees(s.percentile_upper_bound):.4g} deg at {100 * s.confidence:g} %")
+                 f"upper bound {math.degrees(s.percentile_upper_bound):.4g} deg at {format_percent(100 * s.confidence)} %")
         tail = "" if self.success else f"; {str(self.status).upper()}: {self.message}"
-        return (f"{head}: sigma mean {math.degrees(s.mean):.4g} deg, {s.percentile:g}th percentile "
+        return (f"{head}: sigma mean {math.degrees(s.mean):.4g} deg, {format_percent(s.percentile)}th percentile "
                 f"{math.degrees(s.percentile_estimate):.4g} deg ({bound}); {self.n_rejected} rejected, "
                 f"{self.n_failed} failed, {len(self.warnings)} warnings{tail})")
 
-    def plot(self, path=None):
-        """Histogram and CDF of sigma, gamma against lambda with covariance ellipses, and the
-        sensitivity shares (``spinopt.plots.plot_monte_carlo``)."""
-        from ..plots import plot_monte_carlo
+    def to_pandas(self):
+        """The samples as a ``pandas.DataFrame``, one row a sample in order (``sample`` is its
+        index in the run): the columns of ``columns`` [SI, angles in rad], ``df.attrs["units"]``
+        mapping each to its unit (the store's ``column_units``, the same words the Parquet
+        manifest uses) and ``df.attrs["reasons"]`` the reason codes. Needs pandas."""
+        from .store import column_units
 
-        return plot_monte_carlo(self, path)
+        units = column_units()
+        df = data_frame(self.columns, {k: units.get(k, "1") for k in self.columns},
+                        "MonteCarloResult.to_pandas")
+        df.attrs["reasons"] = dict(REASONS)
+        return df
+
+    def plot(self, path=None, *, ax=None):
+        """Histogram and CDF of sigma, gamma against lambda with covariance ellipses, and the
+        sensitivity shares (``spinopt.plots.plot_monte_carlo``), drawn into ``ax`` (a 2 x 2 array
+        of Axes, or one Axes for the histogram alone) or a new ``Figure``; written to ``path``
+        when given. Returns the Axes drawn into."""
+        from ..plots import axes_of, plot_monte_carlo
+
+        return axes_of(plot_monte_carlo(self, path, ax=ax), ax)
 

@@ -17,21 +17,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import warnings as _warnings
+
 from ..backend import Backend, resolve
-from ..checks import check_choice
+from ..checks import check_choice, check_fraction, check_percentile, check_spin_rate, check_whole_number
 from ..dispersions import MonteCarloSpec
 from ..errors import DeferredInterrupt, Interrupted, SpinoptError
+from ..text import format_percent
 from ..models.validity import TIERS
 from ..options import DEFAULT_CHUNK_SIZE, MONTE_CARLO_MODELS
 from ..problem import Problem
+from ..units import si_value
 from . import analysis
 from ..progress import estimate, phased
 from ..status import Status
 from .cost import run_size
 from .engine import Chunk, ChunkEvaluator, evaluate_or_fail, failed_chunk, input_columns
 from .result import MonteCarloInfo, MonteCarloResult
-from .sampling import FAILED, REASONS, SCHEME
-from .statistics import check_confidence, wilks_sample_size
+from .sampling import FAILED, OK, REASON_OK, REASONS, REJECTED, SCHEME
+from .statistics import wilks_sample_size
 from .store import DamagedChunk
 
 # A share of samples outside the linear model's validity above this is worth a warning.
@@ -44,37 +48,46 @@ CONTROL_VARIATE_MAX = 1_000_000
 DEFAULT_SENSITIVITY_ROWS = 1024  # rows of the 6-DOF's Saltelli design, a power of two
 
 
-def _whole(value, argument: str, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise SpinoptError(f"must be a whole number >= {minimum}; got {value!r}", argument=argument)
-    return int(value)
+def probability_argument(probability, percentile, *, where: str, stacklevel: int = 3) -> float | None:
+    """The ``probability`` [fraction] a call asked for, from ``probability`` or the deprecated
+    ``percentile`` [%] (a DeprecationWarning; both at once is an error); None when neither."""
+    if percentile is not None:
+        if probability is not None:
+            raise SpinoptError("give probability (a fraction, e.g. 0.9973) or the deprecated "
+                               "percentile (in percent), not both", argument="percentile")
+        _warnings.warn(f"{where}(percentile=...) in percent is deprecated: pass probability= as a "
+                       f"fraction (probability={check_percentile(percentile) / 100:g} for "
+                       f"percentile={percentile:g}), the Python API's convention for every "
+                       "probability", DeprecationWarning, stacklevel=stacklevel)
+        return check_percentile(percentile) / 100.0
+    return None if probability is None else check_fraction(probability, "probability")
 
 
-def _percentile(value) -> float:
-    try:
-        p = float(value)
-    except (TypeError, ValueError):
-        raise SpinoptError(f"must be a percentile in percent, e.g. 99.73; got {value!r}",
-                           argument="percentile") from None
-    if not 0.0 < p < 100.0:
-        raise SpinoptError(f"must be in (0, 100) percent, e.g. 99.73; got {value!r}", argument="percentile")
-    return p
-
-
-def plan(percentile: float, confidence: float, rank: int = 1):
-    """The samples Wilks' formula needs for the ``rank``-th largest to bound the percentile at the
-    confidence (``statistics.wilks_sample_size``): no simulation."""
-    return wilks_sample_size(_percentile(percentile), check_confidence(confidence), rank)
+def plan(probability: float | None = None, confidence: float | None = None, rank: int = 1, *,
+         percentile: float | None = None):
+    """The samples Wilks' formula needs for the ``rank``-th largest sample to bound the
+    ``probability`` quantile (a fraction, e.g. 0.9973) at ``confidence`` (a fraction, e.g. 0.9)
+    (``statistics.wilks_sample_size``): no simulation. ``percentile`` [%] is the deprecated
+    spelling of ``probability``."""
+    p = probability_argument(probability, percentile, where="plan")
+    if p is None:
+        raise SpinoptError("give the probability to bound, a fraction such as 0.9973",
+                           argument="probability")
+    if confidence is None:
+        raise SpinoptError("give the confidence of the bound, a fraction such as 0.9",
+                           argument="confidence")
+    return wilks_sample_size(100.0 * p, check_fraction(confidence, "confidence"), rank)
 
 
 def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | None = None,
-                model: str | None = None, percentile: float | None = None,
-                confidence: float | None = None, spin_rate: float | None = None,
-                tolerance: float | None = None, chunk_size: int | None = None, threads: int | None = None,
+                model: str | None = None, probability: float | None = None,
+                confidence: float | None = None, spin_rate=None, tolerance=None,
+                chunk_size: int | None = None, threads: int | None = None,
                 scheduler: str | None = None, workers: int | None = None, out_dir=None,
                 resume: bool = False, max_chunks: int | None = None, sensitivity: bool = True,
                 sensitivity_rows: int = DEFAULT_SENSITIVITY_ROWS, control_variate: bool = True,
-                backend: Backend | None = None, progress=None, compile=None) -> MonteCarloResult:
+                backend: Backend | None = None, progress=None, compile=None,
+                percentile: float | None = None) -> MonteCarloResult:
     """Monte Carlo of sigma at burnout over ``problem.dispersions``.
 
     Parameters
@@ -84,15 +97,17 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
     samples, seed, model, chunk_size : optional
         Override ``monte_carlo.samples``, ``seed``, ``model`` (``sixdof`` or ``linear``) and
         ``chunk_size``.
-    percentile : float, optional
-        The percentile of sigma to bound [%], e.g. 99.73.
+    probability : float, optional
+        The quantile of sigma to bound, a fraction (0.9973 for the 99.73th percentile; default
+        ``monte_carlo.percentile`` of the file). ``percentile`` [%] is its deprecated spelling.
     confidence : float, optional
-        Confidence of its one-sided upper bound (fraction, e.g. 0.9).
-    spin_rate : float, optional
-        Nominal spin rate [rad/s] the spin factor multiplies (default: the problem's).
-    tolerance : float, optional
-        Pointing tolerance [rad] for the exceedance probability (default:
-        ``design.pointing_tolerance`` when the problem has a design block).
+        Confidence of its one-sided upper bound, a fraction (0.9 for 90 %).
+    spin_rate : float, pint Quantity or str, optional
+        Nominal spin rate the spin factor multiplies: rad/s, a Quantity or text such as
+        ``"120 rpm"`` (default: the problem's).
+    tolerance : float, pint Quantity or str, optional
+        Pointing tolerance for the exceedance probability: rad, a Quantity or text such as
+        ``"0.5 deg"`` (default: ``design.pointing_tolerance`` when the problem has a design block).
     threads : int, optional
         CasADi map threads of the in-process 6-DOF (default: the backend's, the usable CPUs).
     scheduler : str, optional
@@ -134,10 +149,11 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
         Ctrl-C: the outstanding work cancelled, the cluster closed; ``kept`` says what is kept.
     """
     t_start = time.perf_counter()
+    probability = probability_argument(probability, percentile, where="monte_carlo")
     backend = resolve(backend, compile, where="monte_carlo")
     if threads is None:
         threads = backend.threads
-    run = _settings(problem, samples=samples, seed=seed, model=model, percentile=percentile,
+    run = _settings(problem, samples=samples, seed=seed, model=model, probability=probability,
                     confidence=confidence, spin_rate=spin_rate, tolerance=tolerance,
                     chunk_size=chunk_size, threads=threads, scheduler=scheduler, workers=workers,
                     out_dir=out_dir, resume=resume, max_chunks=max_chunks,
@@ -184,7 +200,7 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
         reasons = {}
         if columns:
             codes, counts = np.unique(columns["reason"], return_counts=True)
-            reasons = {REASONS[int(c)]: int(k) for c, k in zip(codes, counts) if c != 0}
+            reasons = {REASONS[int(c)]: int(k) for c, k in zip(codes, counts) if c != REASON_OK}
         warnings += _run_warnings(problem, run.model, columns, stats)
 
         sens = surrogate = None
@@ -214,7 +230,7 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
             sampling_scheme=SCHEME, out_dir=None if store is None else str(store.directory),
             sensitivity_runs=sens.runs if sens is not None else 0)
         return MonteCarloResult(status, message, model=run.model, samples=n, seed=run.seed,
-                                spin_rate=run.nominal_spin, percentile=run.percentile,
+                                spin_rate=run.nominal_spin, probability=run.probability,
                                 confidence=run.confidence, columns=columns, statistics=stats,
                                 sensitivity=sens, surrogate=surrogate, reasons=reasons,
                                 warnings=warnings, info=info, problem=problem, lost=lost)
@@ -277,7 +293,7 @@ class _Settings:
     model: str
     chunk_size: int
     threads: int
-    percentile: float  # [%]
+    probability: float  # fraction
     confidence: float  # fraction
     max_chunks: int | None
     sensitivity_rows: int
@@ -285,8 +301,13 @@ class _Settings:
     nominal_spin: float  # [rad/s]
     workers: int | None
 
+    @property
+    def percentile(self) -> float:
+        """The level in percent, as the statistics take it (``100 * probability``) [%]."""
+        return 100.0 * self.probability
 
-def _settings(problem: Problem, *, samples, seed, model, percentile, confidence, spin_rate,
+
+def _settings(problem: Problem, *, samples, seed, model, probability, confidence, spin_rate,
               tolerance, chunk_size, threads, scheduler, workers, out_dir, resume, max_chunks,
               sensitivity_rows) -> _Settings:
     """Every argument checked (a SpinoptError naming it) before anything runs."""
@@ -301,23 +322,25 @@ def _settings(problem: Problem, *, samples, seed, model, percentile, confidence,
         raise SpinoptError("resume continues a run written with out_dir; give out_dir", argument="resume")
     if tolerance is None and problem.design is not None:
         tolerance = problem.design.pointing_tolerance
+    elif tolerance is not None:
+        tolerance = si_value(tolerance, "angle", "tolerance")
     if scheduler is not None:
         from .distributed import check_scheduler
 
         check_scheduler(scheduler)
     return _Settings(
-        samples=_whole(spec.samples if samples is None else samples, "samples", 1),
-        seed=_whole(spec.seed if seed is None else seed, "seed", 0),
+        samples=check_whole_number(spec.samples if samples is None else samples, "samples", 1),
+        seed=check_whole_number(spec.seed if seed is None else seed, "seed", 0),
         model=model,
-        chunk_size=_whole(DEFAULT_CHUNK_SIZE[model] if cs is None else cs, "chunk_size", 1),
-        threads=_whole(threads, "threads", 1),
-        percentile=_percentile(spec.percentile if percentile is None else percentile),
-        confidence=check_confidence(spec.confidence if confidence is None else confidence),
-        max_chunks=None if max_chunks is None else _whole(max_chunks, "max_chunks", 0),
-        sensitivity_rows=_whole(sensitivity_rows, "sensitivity_rows", 2),
+        chunk_size=check_whole_number(DEFAULT_CHUNK_SIZE[model] if cs is None else cs, "chunk_size", 1),
+        threads=check_whole_number(threads, "threads", 1),
+        probability=check_fraction(spec.probability if probability is None else probability, "probability"),
+        confidence=check_fraction(spec.confidence if confidence is None else confidence, "confidence"),
+        max_chunks=None if max_chunks is None else check_whole_number(max_chunks, "max_chunks", 0),
+        sensitivity_rows=check_whole_number(sensitivity_rows, "sensitivity_rows", 2),
         tolerance=tolerance,
-        nominal_spin=problem.spin_rate if spin_rate is None else float(spin_rate),
-        workers=None if workers is None else _whole(workers, "workers", 1))
+        nominal_spin=problem.spin_rate if spin_rate is None else check_spin_rate(spin_rate),
+        workers=None if workers is None else check_whole_number(workers, "workers", 1))
 
 
 def _open_store(problem: Problem, run: _Settings, out_dir, resume: bool):
@@ -392,7 +415,7 @@ def _evaluate(evaluator: ChunkEvaluator, todo: list, record, scheduler, workers)
             lost = runner.run(evaluator, todo, record,
                               lambda a, b, msg: record(failed_chunk(evaluator, a, b, msg)), interrupt)
         finally:
-            runner.close()
+            runner.close(interrupted=interrupt.hit)  # after Ctrl-C, quiet to the end (distributed)
     return _ClusterRun(lost, time.perf_counter() - t0, runner.workers, runner.workers_most,
                        runner.workers_lost)
 
@@ -464,7 +487,7 @@ def _run_warnings(problem: Problem, model: str, columns: dict, stats) -> list[st
     if not columns:
         return out
     status = columns["status"]
-    ok = status == 0
+    ok = status == OK
     vehicle = problem.dispersions.vehicle_names
     if model == "linear" and vehicle:
         out.append(f"model linear: the vehicle dispersions ({', '.join(vehicle)}) are not carried "
@@ -479,7 +502,7 @@ def _run_warnings(problem: Problem, model: str, columns: dict, stats) -> list[st
                     f"{math.degrees(float(np.nanmax(columns['peak_body_tilt_bound'][ok]))):.3g} deg)")
             out.append(text + (": rely on model sixdof" if model == "linear" else
                                ": the 6-DOF is the answer; the surrogate comparison is indicative there"))
-    rejected = int(np.count_nonzero(status == 1))
+    rejected = int(np.count_nonzero(status == REJECTED))
     if rejected:
         out.append(f"{rejected} of {len(status)} samples rejected as outside the dispersion model "
                    "(see reasons); they are left out of the statistics")
@@ -495,11 +518,11 @@ def _run_warnings(problem: Problem, model: str, columns: dict, stats) -> list[st
 
 
 def _message(stats) -> str:
-    p = f"{stats.percentile:g}th percentile of sigma"
+    p = f"{format_percent(stats.percentile)}th percentile of sigma"
     if stats.percentile_upper_bound is None:
         return f"{p}: {math.degrees(stats.percentile_estimate):.4g} deg (too few samples for a bound)"
     text = (f"{p} {math.degrees(stats.percentile_estimate):.4g} deg, at most "
-            f"{math.degrees(stats.percentile_upper_bound):.4g} deg with {100 * stats.confidence:g} % "
+            f"{math.degrees(stats.percentile_upper_bound):.4g} deg with {format_percent(100 * stats.confidence)} % "
             "confidence")
     if stats.tolerance is not None:
         verdict = "meets" if stats.meets_tolerance else "does not meet"

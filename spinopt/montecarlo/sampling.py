@@ -45,18 +45,31 @@ SMALL_ANGLE = ("thrust_misalignment", "principal_axis_misalignment")
 # Per-sample status and the reasons recorded with it (a sample is never dropped silently).
 OK, REJECTED, FAILED = 0, 1, 2
 STATUS_NAMES = ("ok", "rejected", "failed")
+# The reason codes of the ``reason`` column (stored in every Parquet chunk: the numbers are part of
+# the store's format). 1 to 5 reject a sample before it runs (``screen``), 6 to 8 mark a run failed.
+REASON_OK = 0
+REASON_SMALL_ANGLE = 1
+REASON_NEGATIVE_MAGNITUDE = 2
+REASON_BAD_FACTOR = 3
+REASON_ROLL_INERTIA = 4
+REASON_INERTIA_TENSOR = 5
+REASON_NON_FINITE = 6
+REASON_RAISED = 7
+REASON_TOO_MANY_STEPS = 8
 REASONS = {
-    0: "ok",
-    1: "a misalignment at or beyond the small-angle limit of 10 deg",
-    2: "a negative disturbance magnitude",
-    3: "a spin-rate or vehicle scale factor that is not positive (or not finite)",
-    4: "roll inertia above twice the transverse inertia somewhere in the burn (I_x > 2 I)",
-    5: "an impossible inertia tensor with the sample's principal-axis misalignment",
-    6: "the burn produced non-finite values",
-    7: "the model raised an error (the message is in the warnings)",
-    8: "the burn needs more steps than a 6-DOF run may take (models.sixdof.MAX_STEPS)",
+    REASON_OK: "ok",
+    REASON_SMALL_ANGLE: "a misalignment at or beyond the small-angle limit of 10 deg",
+    REASON_NEGATIVE_MAGNITUDE: "a negative disturbance magnitude",
+    REASON_BAD_FACTOR: "a spin-rate or vehicle scale factor that is not positive (or not finite)",
+    REASON_ROLL_INERTIA: "roll inertia above twice the transverse inertia somewhere in the burn (I_x > 2 I)",
+    REASON_INERTIA_TENSOR: "an impossible inertia tensor with the sample's principal-axis misalignment",
+    REASON_NON_FINITE: "the burn produced non-finite values",
+    REASON_RAISED: "the model raised an error (the message is in the warnings)",
+    REASON_TOO_MANY_STEPS: "the burn needs more steps than a 6-DOF run may take (models.sixdof.MAX_STEPS)",
 }
-FAILED_REASONS = (6, 7, 8)
+REJECTED_REASONS = (REASON_SMALL_ANGLE, REASON_NEGATIVE_MAGNITUDE, REASON_BAD_FACTOR,
+                    REASON_ROLL_INERTIA, REASON_INERTIA_TENSOR)
+FAILED_REASONS = (REASON_NON_FINITE, REASON_RAISED, REASON_TOO_MANY_STEPS)
 
 
 def philox_key(seed: int) -> np.ndarray:
@@ -197,7 +210,7 @@ def _inertia_segments(vehicle: Vehicle):
 
 
 def screen(vehicle: Vehicle, inputs: Inputs) -> np.ndarray:
-    """The rejection reason of each sample (``REASONS``; 0 = may be run) [int8, (n,)].
+    """The rejection reason of each sample (``REASONS``; ``REASON_OK`` = may be run) [int8, (n,)].
 
     The inertia rules are those of the problem file, applied to each sample's scaled vehicle
     exactly: ``I_x <= 2 I`` at the breakpoints (it is linear between them), and the tensor with
@@ -228,7 +241,9 @@ def screen(vehicle: Vehicle, inputs: Inputs) -> np.ndarray:
         grid, ix, it = _inertia_segments(vehicle)
         j = 0.5 * (ix[0] - r * it[0]) * np.tan(2.0 * eps)
         tensor = ~(4.0 * j * j <= margin)
-    for code, bad in ((5, tensor), (4, triangle), (1, too_large), (2, negative), (3, bad_factor)):
+    for code, bad in ((REASON_INERTIA_TENSOR, tensor), (REASON_ROLL_INERTIA, triangle),
+                      (REASON_SMALL_ANGLE, too_large), (REASON_NEGATIVE_MAGNITUDE, negative),
+                      (REASON_BAD_FACTOR, bad_factor)):
         reason[bad] = code  # the last assignment wins: the most basic reason is reported
     return reason
 

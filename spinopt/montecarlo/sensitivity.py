@@ -22,10 +22,9 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
-from scipy.stats import qmc
 
 from ..errors import SpinoptError
+from ..text import format_percent
 from .statistics import check_confidence, check_count, frozen_array
 
 # --- variance-based sensitivity with grouped inputs --------------------------------------------
@@ -166,6 +165,8 @@ def saltelli_design(n, groups: Mapping[str, Sequence[int]], *,
     _check_power_of_two(n, "n")
     names, columns, d = _check_groups(groups)
     if sampler is None:
+        from scipy.stats import qmc  # imported where used: scipy.stats is slow to load
+
         u = qmc.Sobol(2 * d, rng=seed, bits=64).random(n)
     elif seed is not None:
         raise SpinoptError("give sampler or seed, not both: seed only seeds the default sampler")
@@ -241,7 +242,7 @@ class SobolIndices:
                     f"total {self.total_order[g]:7.4f}")
             if self.confidence is not None:
                 lo, hi = self.total_order_interval[g]
-                line += f"  total {100 * self.confidence:g} % [{lo:.4f}, {hi:.4f}]"
+                line += f"  total {format_percent(100 * self.confidence)} % [{lo:.4f}, {hi:.4f}]"
             lines.append(line)
         lines += [f"  warning: {w}" for w in self.warnings]
         return "\n".join(lines) + ")"
@@ -249,6 +250,8 @@ class SobolIndices:
 
 def _scipy_indices(f_A: np.ndarray, f_B: np.ndarray,
                    f_AB: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    from scipy import stats  # imported where used: scipy.stats is slow to load (statistics module)
+
     g, n = f_AB.shape
     # The "d" axis of f_AB is the groups: the estimators only ever see f(AB_G).
     res = stats.sobol_indices(func={"f_A": f_A[None], "f_B": f_B[None], "f_AB": f_AB[:, None, :]},
@@ -338,6 +341,8 @@ def sobol_group_indices(f_A, f_B, f_AB, *, names: Sequence[str] | None = None,
 
         # A seeded percentile bootstrap over the rows: scipy's own SobolResult.bootstrap takes no
         # seed, and a BCa jackknife would need row counts (n - 1) that scipy refuses.
+        from scipy import stats
+
         boot = stats.bootstrap((np.arange(n),), statistic, vectorized=False, method="percentile",
                                n_resamples=resamples, confidence_level=c, rng=seed)
         interval = np.column_stack([boot.confidence_interval.low, boot.confidence_interval.high])

@@ -37,14 +37,22 @@ References
 from __future__ import annotations
 
 import math
-import operator
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
+from ..checks import check_choice, check_fraction, check_percentile, check_real, check_whole_number
 from ..errors import SpinoptError
+from ..text import format_percent
+
+def _scipy_stats():
+    """``scipy.stats``, imported on first use, by the functions that use it: it takes about a
+    second to load (more on a busy machine), which importing this module (every result type and
+    the command line do) should not cost."""
+    from scipy import stats
+
+    return stats
+
 
 #: How a NaN (failed or rejected) sample enters a tail statistic: left out, or counted as worse
 #: than every value. "exclude" is right for samples rejected as outside the dispersion model;
@@ -54,54 +62,16 @@ FAILED_POLICIES = ("exclude", "worst")
 SIDES = ("upper", "lower")
 
 
-# --- argument checks ---------------------------------------------------------------------------
-
-def _check_percentile(percentile) -> float:
-    p = _real(percentile, "percentile")
-    if not 0.0 < p < 100.0:
-        raise SpinoptError(
-            f"percentile {percentile!r} is outside (0, 100): give it in percent, "
-            f"e.g. 99.73 for the 3-sigma level")
-    return p
-
+# --- argument checks: the project's one set (``spinopt.checks``) --------------------------------
 
 def check_confidence(confidence, name: str = "confidence") -> float:
-    c = _real(confidence, name)
-    if not 0.0 < c < 1.0:
-        example = f"{c / 100:g} for {c:g} %" if 1.0 < c < 100.0 else "0.9 for 90 %"
-        raise SpinoptError(
-            f"{name} {confidence!r} is outside (0, 1): give a fraction, e.g. {example}")
-    return c
-
-
-def _real(value, name: str) -> float:
-    if isinstance(value, bool):
-        raise SpinoptError(f"{name} must be a number, not {value!r}")
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise SpinoptError(f"{name} must be a number, not {value!r}") from None
-    if not math.isfinite(x):
-        raise SpinoptError(f"{name} must be finite, not {value!r}")
-    return x
+    """A confidence as a fraction in (0, 1) (``checks.check_fraction``)."""
+    return check_fraction(confidence, name)
 
 
 def check_count(value, name: str, minimum: int = 1) -> int:
-    if isinstance(value, bool):
-        raise SpinoptError(f"{name} must be an integer, not {value!r}")
-    try:
-        k = operator.index(value)
-    except TypeError:
-        raise SpinoptError(f"{name} must be an integer, not {value!r}") from None
-    if k < minimum:
-        raise SpinoptError(f"{name} = {k} must be at least {minimum}")
-    return k
-
-
-def _choice(value, name: str, choices: Sequence[str]) -> str:
-    if value not in choices:
-        raise SpinoptError(f"{name} {value!r} is not one of {', '.join(map(repr, choices))}")
-    return value
+    """A count: a whole number >= ``minimum`` (``checks.check_whole_number``)."""
+    return check_whole_number(value, name, minimum)
 
 
 def _sample(values, name: str = "values") -> tuple[np.ndarray, int]:
@@ -127,7 +97,7 @@ def _sample(values, name: str = "values") -> tuple[np.ndarray, int]:
 
 def _tail_sample(values, failed: str) -> tuple[np.ndarray, int, list[str]]:
     """The sorted sample for a tail statistic under a failure policy, with its warnings."""
-    _choice(failed, "failed", FAILED_POLICIES)
+    check_choice(failed, FAILED_POLICIES, "failed")
     x, n_failed = _sample(values)
     warnings = []
     if n_failed and failed == "exclude":
@@ -221,6 +191,7 @@ def summarize(values) -> Summary:
 
 def _upper_rank(n: int, q: float, c: float) -> int | None:
     """Smallest k in 1..n with P(Binomial(n, q) < k) >= c, or None."""
+    stats = _scipy_stats()
     # binom.ppf gives the smallest m with cdf(m) >= c up to its own rounding; the loops make the
     # answer exact against cdf, the quantity the coverage is stated in.
     m = int(stats.binom.ppf(c, n, q))
@@ -233,6 +204,7 @@ def _upper_rank(n: int, q: float, c: float) -> int | None:
 
 def _lower_rank(n: int, q: float, c: float) -> int | None:
     """Largest k in 1..n with P(Binomial(n, q) >= k) >= c, or None."""
+    stats = _scipy_stats()
     k = min(max(int(stats.binom.ppf(1.0 - c, n, q)), 1), n)
     while k < n and stats.binom.sf(k, n, q) >= c:
         k += 1
@@ -244,6 +216,7 @@ def _lower_rank(n: int, q: float, c: float) -> int | None:
 def _sample_size(p: float, c: float, r: int) -> int:
     """Smallest n with P(Binomial(n, p) >= r) >= c: at least r of n samples fall in a tail of
     probability p, with probability c."""
+    stats = _scipy_stats()
     def holds(n):
         return stats.binom.sf(r - 1, n, p) >= c
 
@@ -352,10 +325,11 @@ def bound_order_statistic(n, percentile, confidence, side: str = "upper") -> Ord
         bound needs at all; ``k`` is None, with a message giving that sample size, when ``n`` is
         too small.
     """
+    stats = _scipy_stats()
     n = check_count(n, "n")
-    p = _check_percentile(percentile)
+    p = check_percentile(percentile)
     c = check_confidence(confidence)
-    _choice(side, "side", SIDES)
+    check_choice(side, SIDES, "side")
     q = p / 100.0
     if side == "upper":
         k = _upper_rank(n, q, c)
@@ -368,12 +342,12 @@ def bound_order_statistic(n, percentile, confidence, side: str = "upper") -> Ord
         needed = _sample_size(q, c, 1)
         extreme, relation = "smallest", "from below"
     if k is None:
-        message = (f"no order statistic of {n} samples bounds the {p:g}th percentile {relation} at "
-                   f"{100 * c:g} % confidence: the {extreme} sample does from {needed} samples")
+        message = (f"no order statistic of {n} samples bounds the {format_percent(p)}th percentile {relation} at "
+                   f"{format_percent(100 * c)} % confidence: the {extreme} sample does from {needed} samples")
     else:
         rank = (f"{_ordinal(n - k + 1)}largest" if 2 * k > n else f"{_ordinal(k)}smallest")
-        message = (f"x_({k}) of {n} (the {rank}) bounds the {p:g}th percentile {relation} with "
-                   f"confidence {100 * coverage:.4g} % (asked {100 * c:g} %)")
+        message = (f"x_({k}) of {n} (the {rank}) bounds the {format_percent(p)}th percentile {relation} with "
+                   f"confidence {format_percent(100 * coverage, 4)} % (asked {format_percent(100 * c)} %)")
     return OrderStatistic(side=side, n=n, percentile=p, confidence=c, k=k, coverage=coverage,
                           samples_needed=needed, message=message)
 
@@ -414,8 +388,8 @@ class WilksPlan:
 
     def __repr__(self) -> str:
         return (f"WilksPlan({self.n} samples: the {_ordinal(self.rank)}largest bounds the "
-                f"{self.percentile:g}th percentile with confidence {100 * self.coverage:.4g} % "
-                f"(asked {100 * self.confidence:g} %))")
+                f"{format_percent(self.percentile)}th percentile with confidence {format_percent(100 * self.coverage, 4)} % "
+                f"(asked {format_percent(100 * self.confidence)} %))")
 
 
 def wilks_sample_size(percentile, confidence, rank=1) -> WilksPlan:
@@ -443,7 +417,8 @@ def wilks_sample_size(percentile, confidence, rank=1) -> WilksPlan:
         The sample size ``n``, the bounding sample's rank ``k`` from the smallest, and the coverage
         achieved.
     """
-    p = _check_percentile(percentile)
+    stats = _scipy_stats()
+    p = check_percentile(percentile)
     c = check_confidence(confidence)
     r = check_count(rank, "rank")
     q = p / 100.0
@@ -508,7 +483,7 @@ class PercentileBound:
         def fmt(v):
             return "none" if v is None else f"{v:.6g}"
 
-        lines = [f"PercentileBound({self.percentile:g}th percentile of {self.n} samples "
+        lines = [f"PercentileBound({format_percent(self.percentile)}th percentile of {self.n} samples "
                  f"({self.n_failed} failed, {self.failed}): estimate {self.estimate:.6g}",
                  f"  upper {fmt(self.upper)}: {self.upper_order.message}",
                  f"  lower {fmt(self.lower)}: {self.lower_order.message}"]
@@ -545,7 +520,7 @@ def percentile_bound(values, percentile, confidence, *, failed: str = "exclude")
         The estimate, ``upper`` and ``lower`` (None when too few samples, with the samples needed)
         and the order statistics used.
     """
-    p = _check_percentile(percentile)
+    p = check_percentile(percentile)
     c = check_confidence(confidence)
     x, n_failed, warnings = _tail_sample(values, failed)
     n = x.size
@@ -614,7 +589,7 @@ class ExceedanceProbability:
     def __repr__(self) -> str:
         lines = [f"ExceedanceProbability({self.exceedances} of {self.n} samples above "
                  f"{self.tolerance:.6g} ({self.n_failed} failed, {self.failed}): "
-                 f"{self.estimate:.4g}, {100 * self.confidence:g} % interval "
+                 f"{self.estimate:.4g}, {format_percent(100 * self.confidence)} % interval "
                  f"[{self.interval[0]:.4g}, {self.interval[1]:.4g}], upper bound {self.upper:.4g}"]
         lines += [f"  warning: {w}" for w in self.warnings]
         return "\n".join(lines) + ")"
@@ -647,7 +622,8 @@ def exceedance_probability(values, tolerance, confidence, *,
     ExceedanceProbability
         The count, the estimate, the two-sided interval and the one-sided upper bound.
     """
-    tol = _real(tolerance, "tolerance")
+    stats = _scipy_stats()
+    tol = check_real(tolerance, "tolerance")
     c = check_confidence(confidence)
     x, n_failed, warnings = _tail_sample(values, failed)
     n = int(x.size)

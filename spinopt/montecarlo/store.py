@@ -1,9 +1,12 @@
 """A Monte Carlo run on disk: one Parquet file per chunk and a manifest, so a run can be resumed.
 
-``DIR/manifest.json`` records what the samples depend on (the problem's content hash, the seed,
+``DIR/_manifest.json`` records what the samples depend on (the problem's content hash, the seed,
 the model, the nominal spin, the chunking, the sampling scheme) and the versions that made them;
 ``DIR/chunk_<start>_<stop>.parquet`` holds the samples ``[start, stop)``, one row each, with the
-columns of ``engine.Chunk`` (SI; units in the manifest). A chunk file appears atomically (written
+columns of ``engine.Chunk`` (SI; units in the manifest). Every file that is not a chunk starts
+with ``_`` or ``.``, which Parquet readers skip, so ``pandas.read_parquet(DIR)`` reads the
+samples of the whole run. A run written before (its manifest named ``manifest.json``) resumes:
+the manifest is moved to the new name when the run is opened. A chunk file appears atomically (written
 under a temporary name unique to the process, flushed to the disk, then renamed), so a run killed
 mid-write leaves only whole chunks (and a temporary that the next ``open`` removes once its process
 is gone), and a resumed run recomputes exactly the missing ones: sample ``i`` is the same in any
@@ -34,9 +37,10 @@ from ..vehicle import DISTURBANCE_NAMES, DISTURBANCE_SI_UNITS, SCALE_NAMES
 from .engine import Chunk
 
 FORMAT = "spinopt-montecarlo-1"  # chunk checksums were added within it: a chunk without one is read unchecked
-MANIFEST = "manifest.json"
+MANIFEST = "_manifest.json"  # the leading underscore: Parquet dataset readers skip it
+OLD_MANIFEST = "manifest.json"  # its name before, among the chunks (pandas.read_parquet(DIR) failed on it)
 _CHUNK_FILE = re.compile(r"chunk_(\d+)_(\d+)\.parquet")
-_TEMPORARY = re.compile(r"\.(?:chunk_\d+_\d+\.parquet|manifest\.json)\.(\d+)\.tmp")
+_TEMPORARY = re.compile(r"\.(?:chunk_\d+_\d+\.parquet|_?manifest\.json)\.(\d+)\.tmp")
 # The columns a chunk holds that are not float64 (``engine.input_columns``, ``OUTPUT_COLUMNS``).
 _INTEGER_COLUMNS = {"sample": np.int64, "status": np.int8, "reason": np.int8, "steps": np.int64,
                     "validity_tier": np.int8}
@@ -149,14 +153,23 @@ class RunStore:
         _pyarrow()
         directory = output_directory(out_dir)
         path = directory / MANIFEST
+        if not path.exists() and (directory / OLD_MANIFEST).is_file():
+            path = directory / OLD_MANIFEST  # a run written before the rename: moved when opened
         if path.exists():
             try:
                 old = json.loads(path.read_text())
             except (OSError, ValueError) as exc:
-                raise SpinoptError(f"{MANIFEST} cannot be read ({exc}); remove the directory or "
+                raise SpinoptError(f"{path.name} cannot be read ({exc}); remove the directory or "
                                    "choose another", path=directory, argument="out_dir") from None
+            if not isinstance(old, dict):
+                raise SpinoptError(f"{path.name} is not a JSON object; remove the directory or "
+                                   "choose another", path=directory, argument="out_dir")
+            if path.name == OLD_MANIFEST and old.get("format") != FORMAT:  # another tool's file
+                raise SpinoptError(f"holds a {OLD_MANIFEST} that is not a Monte Carlo run's (format "
+                                   f"{old.get('format')!r}, not {FORMAT!r}); choose another "
+                                   "directory", path=directory, argument="out_dir")
             if not resume:
-                raise SpinoptError("already holds a Monte Carlo run (manifest.json); pass resume "
+                raise SpinoptError(f"already holds a Monte Carlo run ({path.name}); pass resume "
                                    "to continue it, or choose an empty directory", path=directory,
                                    argument="out_dir")
             diff = [k for k in IDENTITY if old.get(k) != manifest.get(k)]
@@ -166,11 +179,13 @@ class RunStore:
                                    "continued; choose another directory or remove this one",
                                    path=directory, argument="out_dir")
         elif any(directory.glob("chunk_*.parquet")):
-            raise SpinoptError("holds chunk files but no manifest.json; choose an empty directory",
+            raise SpinoptError(f"holds chunk files but no {MANIFEST}; choose an empty directory",
                                path=directory, argument="out_dir")
         store = cls(directory, manifest)
         store.remove_stale_temporaries()
         store.write_manifest()
+        if path.name == OLD_MANIFEST:  # the new one is whole on disk: the old name goes
+            path.unlink(missing_ok=True)
         return store
 
     def remove_stale_temporaries(self) -> None:

@@ -9,16 +9,13 @@ import numpy as np
 from ..models.validity import outside_validity
 from ..problem import Problem
 from ..simulation import Sweep
-from ..units import RPM
+from ..units import DISPLAY_UNITS, RPM
+from ..vehicle import DISTURBANCE_LABELS, DISTURBANCE_NAMES
 
 # Jet damping "reduces sigma" when the damped envelope is at least this much lower on average.
 DAMPING_EFFECT = 0.01
-LABELS = {
-    "initial_pitch_rate": ("initial pitch rate", "deg/s"),
-    "thrust_misalignment": ("thrust misalignment", "deg"),
-    "principal_axis_misalignment": ("principal-axis misalignment", "deg"),
-    "thrust_offset": ("thrust offset", "mm"),
-}
+# Each disturbance's words and the unit its study magnitude is shown in (deg/s, deg, deg, mm).
+LABELS = {name: (DISTURBANCE_LABELS[name], DISPLAY_UNITS[name]) for name in DISTURBANCE_NAMES}
 # R-110's figure numbers: 7-9 initial pitch rate, 10-12 thrust misalignment, 13-15 principal axis
 # (undamped sweep, damped sweep, linearity); 16 the spherical motor.
 FIGURES = {"initial_pitch_rate": 7, "thrust_misalignment": 10, "principal_axis_misalignment": 13}

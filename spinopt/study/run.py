@@ -15,6 +15,7 @@ from ..options import STUDY_POINTS
 from ..problem import Problem
 from ..progress import adapt, estimate
 from ..simulation import SWEEP_SECONDS_PER_POINT, Sweep, Trajectory, simulate, sweep
+from ..status import Outcome, Status
 from ..text import format_count, format_duration
 from ..units import DEG, RPM
 from ..vehicle import Disturbance, Disturbances
@@ -78,12 +79,17 @@ def study_spin_rates(problem: Problem, spin_range_rpm=DEFAULT_SPIN_RANGE_RPM,
 
 
 @dataclass(eq=False)
-class Study:
+class Study(Outcome):
     """The R-110 study's numbers [SI, angles in rad] and what it wrote.
 
     ``sweeps`` maps (problem name, disturbance, damped) to a three-model ``Sweep``; ``linearity``
     maps a disturbance to {spin [rpm]: largest departure of the 6-DOF sigma from a straight line
     through zero, relative}; ``attitude`` the three models' trajectories at 80 rpm.
+
+    ``status`` is ``ok``, or ``failed`` when a sweep or a run of it gave non-finite numbers
+    (``message`` names them); R-110's conclusions are findings, not failures: one that does not
+    hold is reported in ``conclusions`` with the study still ``ok``. ``warnings`` are those of its
+    runs and sweeps, each text once, prefixed by the first run or sweep that gave it.
     """
 
     names: tuple[str, str | None]  # the Scout-like stage and the spherical motor (or None)
@@ -96,6 +102,9 @@ class Study:
     seconds: float = 0.0
     report: str = ""
     out_dir: str = ""
+    status: Status = Status.OK
+    message: str = "ok"
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def figures(self) -> list[str]:
@@ -106,7 +115,9 @@ class Study:
         return conclusions(self)
 
     def to_dict(self) -> dict:
-        return {"out": self.out_dir, "figures": self.figures, "seconds": self.seconds,
+        return {"status": str(self.status), "success": self.success, "message": self.message,
+                "warnings": list(self.warnings), "out": self.out_dir, "figures": self.figures,
+                "seconds": self.seconds,
                 "spin_rate_rpm": [float(x) for x in self.spin_rates / RPM],
                 "conclusions": [{"claim": c, "holds": ok, "evidence": e} for c, ok, e in self.conclusions()]}
 
@@ -145,9 +156,33 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
                           "is written at the end); the study does not resume: run it again to "
                           "finish") from None
     study.seconds = time.perf_counter() - start
+    _verdict(study)
     study.report = render_report(study, scout, spherical)
     (out / "report.md").write_text(study.report)
     return study
+
+
+def _verdict(study: Study) -> None:
+    """The study's status, message and warnings from those of its runs and sweeps."""
+    parts = [(f"attitude run ({model})", t) for model, t in study.attitude.items()]
+    parts += [(f"{name}, {what}, {'damped' if damped else 'undamped'}", res)
+              for (name, what, damped), res in study.sweeps.items()]
+    failed = [f"{label}: {r.message}" for label, r in parts if not r.success]
+    seen = set()
+    for label, r in parts:  # each text once, with the first run or sweep that gave it
+        for w in r.warnings:
+            if w not in seen:
+                seen.add(w)
+                study.warnings.append(f"{label}: {w}")
+    if failed:
+        study.status = Status.FAILED
+        study.message = (f"{len(failed)} of the study's {len(parts)} runs and sweeps gave non-finite "
+                         "numbers, so the figures and conclusions that use them are not to be "
+                         "trusted: " + "; ".join(failed[:3]) + ("; ..." if len(failed) > 3 else ""))
+    else:
+        held = sum(ok for _, ok, _ in study.conclusions())
+        study.message = (f"{len(study.figures)} figures and report.md in {study.out_dir}; {held} of "
+                         f"{len(study.conclusions())} of R-110's conclusions hold on these stages")
 
 
 def _save(figs: list, fig, out, name: str) -> None:
