@@ -24,19 +24,18 @@ nav:
   - Provenance: provenance.md
   - API reference:
       - api/index.md
+      - Results and statuses: api/results.md
       - Problem files and units: api/problem.md
       - Vehicle: api/vehicle.md
-      - 6-DOF model: api/sixdof.md
-      - Linear model: api/linear.md
-      - R-110 closed form: api/r110.md
-      - Validity checks: api/validity.md
       - Simulation: api/simulation.md
       - Design: api/design.md
       - Monte Carlo: api/montecarlo.md
-      - Orbit and trajectory: api/orbit.md
       - Study and plots: api/study.md
       - Code generation: api/codegen.md
+      - Runtime: api/runtime.md
       - Command line: api/cli.md
+      - Models: api/models.md
+      - Orbit and trajectory: api/orbit.md
 
 markdown_extensions:
   - admonition

@@ -21,13 +21,13 @@ a Backend through ``from_compile_keyword`` with a DeprecationWarning.
 
 from __future__ import annotations
 
-import numbers
 import os
 import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .cache import default_cache_dir
+from .checks import check_whole_number
 from .errors import SpinoptError
 
 COMPILE_MODES = ("vm", "compile")
@@ -84,10 +84,7 @@ class Backend:
             raise SpinoptError(f"must be one of {', '.join(COMPILE_MODES)}; got {mode!r}", argument="compile")
         else:
             reason = reason or f"compile={mode!r} given"
-        threads = usable_cpus() if self.threads is None else self.threads
-        if isinstance(threads, bool) or not isinstance(threads, numbers.Integral) or threads < 1:
-            raise SpinoptError(f"must be a whole number of at least 1; got {threads!r}", argument="threads")
-        threads = int(threads)
+        threads = usable_cpus() if self.threads is None else check_whole_number(self.threads, "threads", 1)
         if not isinstance(self.background, bool):
             raise SpinoptError(f"must be True or False; got {self.background!r}", argument="background")
         cache = default_cache_dir() if self.cache_dir is None else Path(self.cache_dir).expanduser()

@@ -22,10 +22,10 @@ import textwrap
 
 from . import __version__, options, status
 from .console import (check_output_paths, error_object, finite, montecarlo_rows, print_json, print_rows,
-                      print_warnings, say, simulate_rows, solve_rows, write_csv, write_plot)
+                      print_warnings, say, solve_rows, write_csv, write_plot)
 from .errors import Interrupted, ProblemError, SpinoptError
 from .progress import Progress
-from .text import format_percent, printable
+from .text import format_duration, format_percent, printable
 
 # Python argument names (SpinoptError.argument) -> the flag a command-line user typed.
 FLAGS = {
@@ -96,15 +96,16 @@ def _load(args):
     return load_problem(args.problem, allow_implausible=args.allow_implausible)
 
 
-def _finish(result, args, rows, data=None) -> int:
+def _finish(result, args, rows, data=None, warnings=None) -> int:
     """Write the plot (after the result is computed), print the result (``rows(plot)`` as text,
     or with --json the one object ``data()``, by default ``result.to_dict()``) and the warnings,
     and exit by the result's status: the one place a result becomes an exit code. A plot that
     fails after all still leaves the result printed, and exits 2 with the reason (with --json,
     in the same object: ``status`` bad_input and ``error``, the result's own status in
-    ``result_status``)."""
+    ``result_status``). ``warnings(lines)``, when given, says the warnings instead of one line
+    each on stderr."""
     error = write_plot(result, getattr(args, "plot", None))
-    if args.json:
+    if getattr(args, "json", False):
         out = data() if data is not None else result.to_dict()
         if error is not None:
             out = {**out, "result_status": out.get("status"), "result_message": out.get("message"),
@@ -112,12 +113,17 @@ def _finish(result, args, rows, data=None) -> int:
         _print_json(out)
     else:
         rows(None if error else getattr(args, "plot", None))
-    _print_warnings(result.warnings)
+    if warnings is None:
+        _print_warnings(result.warnings)
+    else:
+        warnings(result.warnings)
     if error is not None:
         say(f"spinopt: error: {_message(error)}", file=sys.stderr)
         return status.EXIT_BAD_INPUT
     if not result.success:  # on stderr too, for a script that reads only the exit code and stderr
-        say(f"spinopt: {args.command}: {result.status}: {result.message}", file=sys.stderr)
+        said = str(result.status).replace("_", " ")
+        text = result.message if result.message.startswith(said) else f"{result.status}: {result.message}"
+        say(f"spinopt: {args.command}: {text}", file=sys.stderr)
     return status.exit_code(result.status)
 
 
@@ -138,8 +144,47 @@ def cmd_simulate(args) -> int:
 
     # with --json, inputs: how each vehicle key was given (thrust: "file motors/x.eng", ...)
     return _finish(traj, args, lambda plot: _print_rows(
-        simulate_rows(problem, traj) + ([("csv", args.csv)] if args.csv else []), plot),
+        _simulate_rows(problem, traj) + ([("csv", args.csv)] if args.csv else []), plot),
         lambda: {**traj.to_dict(), "inputs": problem.inputs})
+
+
+def _simulate_rows(problem, traj) -> list[tuple[str, str]]:
+    d = traj.to_dict()
+
+    def deg(key):
+        return "not finite" if d[key] is None else f"{d[key]:.6g} deg"
+
+    info = traj.info
+    how = info.method if info.integrator == "rk" else info.integrator
+    model = traj.model if traj.model != "sixdof" else f"sixdof ({how}, {info.steps} steps)"
+    rows = [
+        ("problem", problem.name),
+        ("model", model),
+        ("spin rate", f"{traj.spin_rate_rpm:.6g} rpm"),
+        ("sigma at burnout", deg("sigma_deg")),
+        ("gamma, lambda at burnout", f"{deg('gamma_deg')}, {deg('lambda_deg')}"),
+    ]
+    if problem.gravity is not None and any(problem.gravity):
+        rows.append(("gravity turn (undisturbed)", deg("gravity_turn_deg") + ", not counted in sigma"))
+    rows += [
+        ("peak body tilt", deg("peak_body_tilt_deg")),
+        ("peak angle of attack", deg("peak_angle_of_attack_deg")),
+        ("speed at burnout", f"{traj.final()['speed']:.6g} m/s"),
+        ("run time", format_duration(info.seconds)),
+        ("physics", ", ".join(f"{k} {v}" for k, v in problem.vehicle.options().items())),
+    ]
+    if traj.model == "r110":  # R-110's tables listed exactly these fitted constants
+        i = info.fit.as_dict()
+        rows += [("R-110 fit", f"{i['fit']}, I_x/I at {i['inertia_ratio_option']} = {i['inertia_ratio']:.4g}"),
+                 ("  T/(mV) = k1 e^(k2 t)", f"k1 = {i['k1']:.5g} 1/s, k2 = {i['k2']:.5g} 1/s"),
+                 ("  eq. 24", f"C1bar = {i['C1bar']:.5g}, C2bar = {i['C2bar']:.5g} 1/s"),
+                 ("  n, c", f"{i['n']:.5g} rad/s, {i['damping']:.5g} 1/s")]
+        rows += [(f"  M/I, {name}", f"M0 = {i['M0_' + name]:.5g}, k = {i['k_' + name]:.5g} 1/s")
+                 for name in ("thrust_misalignment", "thrust_offset", "principal_axis_misalignment")
+                 if "M0_" + name in i]
+    if not traj.success:
+        rows.append(("result", traj.message))
+    return rows
 
 
 def cmd_sweep(args) -> int:
@@ -244,7 +289,13 @@ def cmd_study(args) -> int:
     def rows(_plot):
         say(study.report.split("## Figures")[0].rstrip())
         say(f"\nreport and {len(study.figures)} figures in {args.out}")
-    return _finish(study, args, rows)
+
+    def warnings(lines):  # the surrogates outside their validity are what the study shows: count them
+        if lines:
+            say(f"spinopt: study: {len(lines)} warnings from its runs and sweeps (the surrogates "
+                "outside their validity, R-110's fits; report.md discusses them): --json lists "
+                "them", file=sys.stderr)
+    return _finish(study, args, rows, warnings=warnings)
 
 
 def _percent(text: str, option: str) -> float:

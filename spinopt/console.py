@@ -128,45 +128,6 @@ def error_object(exc: BaseException, status: str, message: str, flags: dict | No
 # The tables of the commands (two columns: what, value)
 
 
-def simulate_rows(problem, traj) -> list[tuple[str, str]]:
-    d = traj.to_dict()
-
-    def deg(key):
-        return "not finite" if d[key] is None else f"{d[key]:.6g} deg"
-
-    info = traj.info
-    how = info.method if info.integrator == "rk" else info.integrator
-    model = traj.model if traj.model != "sixdof" else f"sixdof ({how}, {info.steps} steps)"
-    rows = [
-        ("problem", problem.name),
-        ("model", model),
-        ("spin rate", f"{traj.spin_rate_rpm:.6g} rpm"),
-        ("sigma at burnout", deg("sigma_deg")),
-        ("gamma, lambda at burnout", f"{deg('gamma_deg')}, {deg('lambda_deg')}"),
-    ]
-    if problem.gravity is not None and any(problem.gravity):
-        rows.append(("gravity turn (undisturbed)", deg("gravity_turn_deg") + ", not counted in sigma"))
-    rows += [
-        ("peak body tilt", deg("peak_body_tilt_deg")),
-        ("peak angle of attack", deg("peak_angle_of_attack_deg")),
-        ("speed at burnout", f"{traj.final()['speed']:.6g} m/s"),
-        ("run time", format_duration(info.seconds)),
-        ("physics", ", ".join(f"{k} {v}" for k, v in problem.vehicle.options().items())),
-    ]
-    if traj.model == "r110":  # R-110's tables listed exactly these fitted constants
-        i = info.fit.as_dict()
-        rows += [("R-110 fit", f"{i['fit']}, I_x/I at {i['inertia_ratio_option']} = {i['inertia_ratio']:.4g}"),
-                 ("  T/(mV) = k1 e^(k2 t)", f"k1 = {i['k1']:.5g} 1/s, k2 = {i['k2']:.5g} 1/s"),
-                 ("  eq. 24", f"C1bar = {i['C1bar']:.5g}, C2bar = {i['C2bar']:.5g} 1/s"),
-                 ("  n, c", f"{i['n']:.5g} rad/s, {i['damping']:.5g} 1/s")]
-        rows += [(f"  M/I, {name}", f"M0 = {i['M0_' + name]:.5g}, k = {i['k_' + name]:.5g} 1/s")
-                 for name in ("thrust_misalignment", "thrust_offset", "principal_axis_misalignment")
-                 if "M0_" + name in i]
-    if not traj.success:
-        rows.append(("result", traj.message))
-    return rows
-
-
 def solve_rows(problem, result) -> list[tuple[str, str]]:
     sig = result.sigma_deg
     rows = [("problem", problem.name),

@@ -351,21 +351,36 @@ def tensor_ok_dense(vehicle: Vehicle, eps: float, n: int = 3001) -> bool:
 
 
 def test_scout_inertia_limits_by_hand():
-    """Oracle: the closed-form 2x2 eigenvalues at burnout (I_x = 2.8, I = 25 kg m^2, J_xe from
-    I_x(0) - I(0) = -70.2 kg m^2): lambda_- = (I_x + I)/2 - sqrt(((I_x - I)/2)^2 + J^2)."""
+    """Oracle: numpy.linalg.eigvalsh of the inertia tensor the vehicle's own tables give at
+    burnout, where the Scout stage is worst (I_x and I at 30 s, J_xe from their ignition values,
+    R-110 eq. 31): its smallest principal moment at 9.9 deg is the one the message quotes (the
+    brief's -2.9 kg m^2), and bisection on those eigenvalues finds where the tensor stops being
+    positive definite (the brief's "about 6.7 deg") and where it breaks the triangle inequality,
+    the limit max_principal_axis_misalignment and the message state."""
     v = scout_vehicle()
-    j = 0.5 * (8.8 - 79.0) * math.tan(2 * 9.9 * DEG)
-    lam_minus = 13.9 - math.sqrt(11.1 ** 2 + j ** 2)
-    assert lam_minus == pytest.approx(-2.92, abs=0.005)  # the brief's -2.9 kg m^2 at 9.9 deg
-    # positive definite up to J^2 = I_x I; triangle inequality up to 4 J^2 = I_x (2 I - I_x)
-    pd_limit = 0.5 * math.atan(2 * math.sqrt(2.8 * 25.0) / 70.2) / DEG
-    triangle_limit = 0.5 * math.atan(math.sqrt(2.8 * (50.0 - 2.8)) / 70.2) / DEG
-    assert pd_limit == pytest.approx(6.71, abs=0.01)  # the brief's "about 6.7 deg"
-    assert max_principal_axis_misalignment(v) / DEG == pytest.approx(triangle_limit, rel=1e-12)
+    ix, i = (float(p.sample(np.array([30.0]))[0]) for p in (v.roll_inertia, v.transverse_inertia))
+
+    def moments(eps):
+        j = float(v.product_of_inertia(eps))
+        return np.linalg.eigvalsh(np.array([[ix, j, 0.0], [j, i, 0.0], [0.0, 0.0, i]]))
+
+    def limit(broken):  # the smallest misalignment in (0, 45 deg) where ``broken(moments)``
+        lo, hi = 0.0, 45.0 * DEG
+        while hi - lo > 1e-13:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if broken(moments(mid)) else (mid, hi)
+        return hi
+
+    lam = moments(9.9 * DEG)
+    assert lam[0] == pytest.approx(-2.92, abs=0.005)
+    pd_limit = limit(lambda m: m[0] <= 0.0)
+    triangle_limit = limit(lambda m: m[2] > m[0] + m[1])
+    assert pd_limit / DEG == pytest.approx(6.71, abs=0.01)
+    assert max_principal_axis_misalignment(v) == pytest.approx(triangle_limit, rel=1e-9)
     t, message = inertia_violation(v, 9.9 * DEG)
     assert t == 30.0
-    for part in ("9.9 deg", "t = 30 s", "-2.92 kg*m^2", "not positive definite", "J_xe",
-                 f"allows at most {triangle_limit:.4g} deg", "reduce the misalignment"):
+    for part in ("9.9 deg", "t = 30 s", f"{lam[0]:.3g} kg*m^2", "not positive definite", "J_xe",
+                 f"allows at most {triangle_limit / DEG:.4g} deg", "reduce the misalignment"):
         assert part in message, part
     t, message = inertia_violation(v, 6.0 * DEG)
     assert "exceeds the sum of the other two" in message and "triangle inequality" in message
@@ -424,10 +439,16 @@ def test_inertia_check_on_load(tmp_path):
 
 
 def test_examples_are_plausible():
-    """Oracle: the X-248's published vacuum Isp is about 255 s; the Scout-like file burns its
-    206.8 kg of propellant at 17.3 kN for 30 s: Isp = 17300 * 30 / (9.80665 * 206.8) = 255.9 s,
-    inside 100-400 s. No example warns."""
-    assert 17300 * 30 / (9.80665 * (304.3 - 97.5)) == pytest.approx(255.9, abs=0.05)
+    """Oracle: the X-248's published vacuum specific impulse, about 255 s (Altair: 251 to 256 s).
+    The Scout-like stage as loaded, its thrust integrated over the burn by SciPy's quadrature and
+    divided by g0 times the propellant its mass table burns, lies within 1 % of it, inside the
+    100-400 s of solid motors; no example warns."""
+    from scipy.integrate import quad
+
+    v = load_problem(PROBLEMS / "scout_like.yaml").vehicle
+    impulse = quad(lambda t: float(v.thrust.sample(np.array([t]))[0]), 0.0, v.burn_time, limit=200)[0]
+    burned = float(v.mass.sample(np.array([0.0]))[0] - v.mass.sample(np.array([v.burn_time]))[0])
+    assert impulse / (9.80665 * burned) == pytest.approx(255.0, rel=0.01)
     for f in sorted(PROBLEMS.glob("*.yaml")):
         assert load_problem(f).warnings == (), f.name
 

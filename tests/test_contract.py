@@ -435,3 +435,21 @@ def test_no_deprecation_warning_from_spinopt_itself(problems_dir):
         warnings.simplefilter("error", DeprecationWarning)
         spinopt.solve(spinopt.load_problem(problems_dir / "scout_probabilistic.yaml"), verify=False)
         main(["montecarlo", str(problems_dir / "scout_monte_carlo.yaml"), "--plan"])
+
+
+def test_a_study_with_a_failed_sweep_is_failed_and_names_it(scout):
+    """Invariant of the contract for the study: its status is failed when one of its sweeps is
+    (the figures and conclusions would rest on non-finite numbers), the message names that sweep,
+    and the warnings of its sweeps are there once each."""
+    from spinopt.study.run import Study, _verdict
+
+    ok = spinopt.sweep(scout, [60 * RPM, 120 * RPM], models=["linear"])
+    bad = replace(ok, status=Status.FAILED, message="non-finite sigma at 1 of 2 spin rates (linear)",
+                  warnings=["w"])
+    study = Study(("s", None), ok.spin_rates,
+                  sweeps={("s", "thrust_misalignment", False): replace(ok, warnings=["w"]),
+                          ("s", "thrust_offset", True): bad})
+    _verdict(study)
+    assert study.status is Status.FAILED and not study.success
+    assert "s, thrust_offset, damped: non-finite sigma" in study.message
+    assert study.warnings == ["s, thrust_misalignment, undamped: w"]

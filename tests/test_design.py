@@ -23,7 +23,8 @@ from spinopt.design.solver import ACTIVE_RTOL
 from spinopt.models.linear import combine
 from spinopt.errors import SpinoptError
 from spinopt.problem import BudgetItem
-from spinopt.simulation import simulate
+from spinopt.status import Status
+from spinopt.simulation import simulate, sweep
 from spinopt.vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances
 
 RPM = 2 * math.pi / 60
@@ -93,18 +94,20 @@ def test_min_spin_meets_tolerance_on_sixdof_and_two_percent_lower_breaks_it(min_
     assert d.sigma["sixdof_azimuth_search"] == pytest.approx(d.sigma["sixdof"], rel=2e-3)
 
 
-def test_min_spin_is_the_top_crossing_of_the_surrogate_curve(min_spin, min_spin_design):
-    """Independent method: a dense scan of the corrected surrogate over [p*, top] stays within the
-    target, and just below p* it is above (the constraint is active at the top crossing)."""
+def test_min_spin_holds_on_the_sixdof_at_every_spin_above_it(min_spin, min_spin_design):
+    """Independent method: the 6-DOF itself (spinopt.sweep, not the surrogate the design solved
+    on), each disturbance alone at its design magnitude and summed (the worst case over azimuths
+    in the linear regime): at every spin of a dense grid from the answer p* to the top of the
+    range sigma stays within the tolerance, to the 0.5 % band (ACTIVE_RTOL) by which the corrected
+    surrogate may miss the 6-DOF away from p*: the answer is the top crossing, robust to the
+    ripple, on the truth model (0.98 p* breaking it is the test above)."""
     d = min_spin_design
-    model = gain_model(min_spin)
-    corr = np.array([d.corrections[n] for n in DISTURBANCE_NAMES])
-    x = np.array([d.budget[n] for n in DISTURBANCE_NAMES])
-    dense = np.linspace(d.spin_rate, min_spin.design.spin_rate_range[1], 1200)
-    sig = combine(model(dense) * corr * x, "worst_case")
-    assert np.all(sig <= min_spin.design.pointing_tolerance * (1 + 1e-8))
-    assert combine(model([d.spin_rate * 0.999])[0] * corr * x, "worst_case") > \
-        min_spin.design.pointing_tolerance * (1 - 1e-3)
+    tol = min_spin.design.pointing_tolerance
+    spins = np.linspace(d.spin_rate, min_spin.design.spin_rate_range[1], 300)
+    total = sum(sweep(min_spin.with_disturbances(Disturbances().only(n, x, 0.0)), spins).sigma["sixdof"]
+                for n, x in d.budget.items() if x > 0)
+    assert np.all(total <= tol * (1 + ACTIVE_RTOL)), float(np.max(total / tol))
+    assert total[0] >= tol * (1 - ACTIVE_RTOL)  # active at p*
 
 
 def rippled_gains(spin_rates):
@@ -308,7 +311,7 @@ def test_infeasible_principal_axis_misalignment_is_diagnosed(problems_dir):
     message says so and gives the balance that would do (0.2 / 0.29 x 0.1 deg ~ 0.07 deg)."""
     prob = load_problem(problems_dir / "scout_infeasible.yaml")
     d = solve(prob)
-    assert not d.success
+    assert d.status is Status.INFEASIBLE and not d.success
     m = d.message
     assert "principal-axis misalignment of 0.1 deg alone" in m
     about = re.search(r"about ([0-9.]+) deg at every spin in 20 to 400 rpm", m)
@@ -324,7 +327,7 @@ def test_infeasible_budget_names_the_fixed_item(budget_problem):
     budget = dict(budget_problem.design.budget, principal_axis_misalignment=BudgetItem(fixed=0.3 * DEG))
     prob = replace(budget_problem, design=replace(budget_problem.design, budget=budget))
     d = solve(prob, verify=False)
-    assert not d.success
+    assert d.status is Status.INFEASIBLE
     assert "principal-axis misalignment" in d.message and "fixed value below about" in d.message
 
 
@@ -334,13 +337,16 @@ def test_cli_solve_json_and_infeasible_exit_code(problems_dir, capsys, tmp_path)
     png = tmp_path / "design.png"
     assert main(["solve", str(problems_dir / "scout_min_spin.yaml"), "--json", "--plot", str(png)]) == 0
     out = json.loads(capsys.readouterr().out)
-    for key in ("success", "message", "spin_rate_rpm", "budget", "sigma_deg", "iterations"):
+    for key in ("status", "success", "message", "spin_rate_rpm", "budget", "sigma_deg", "iterations"):
         assert key in out
+    assert out["status"] == "ok"
     assert set(out["sigma_deg"]) >= {"surrogate", "sixdof"}
     assert out["budget"]["thrust_misalignment"] == "0.1 deg"
     assert png.stat().st_size > 10_000
     assert main(["solve", str(problems_dir / "scout_infeasible.yaml")]) == 1
-    assert "spin cannot reduce it" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "spin cannot reduce it" in captured.out and "no (infeasible)" in captured.out
+    assert "spinopt: solve: infeasible: " in captured.err
     assert main(["solve", str(problems_dir / "scout_like.yaml")]) == 2
     assert "design" in capsys.readouterr().err
 

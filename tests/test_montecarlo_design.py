@@ -23,6 +23,7 @@ from spinopt.design.probabilistic import ACTIVE_RTOL, ProbabilisticDesign
 from spinopt.models import linear
 from spinopt.montecarlo import monte_carlo
 from spinopt.problem import problem_from_dict
+from spinopt.status import Status
 
 DEG = math.pi / 180
 RPM = 2 * math.pi / 60
@@ -94,7 +95,7 @@ def test_infeasible_tolerance_is_reported():
     p = problem(FIXED, {"find": "min_spin_rate", "pointing_tolerance": "0.01 deg", "combine": "probability",
                         "probability": "99 %"}, monte_carlo={"samples": 300})
     d = solve(p, verify=False)
-    assert not d.success and d.message.startswith("infeasible: no spin up to 400 rpm")
+    assert d.status is Status.INFEASIBLE and "no spin up to 400 rpm" in d.message
 
 
 def test_solve_command_reports_the_probabilistic_design(capsys, problems_dir):

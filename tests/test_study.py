@@ -68,11 +68,18 @@ def test_linear_surrogate_within_one_percent_where_it_does_not_warn(study):
 
 
 def test_cli_study_json(scout, spherical, tmp_path, capsys, problems_dir):
-    """Invariant: the CLI runs the same study and reports its conclusions as JSON."""
+    """Invariant: the CLI runs the same study and reports its conclusions as JSON, with status,
+    message and warnings like every command (the warnings are its runs' and sweeps', each once:
+    the surrogates outside their validity at low spin, which the study shows on purpose)."""
     code = main(["study", str(problems_dir / "scout_like.yaml"), str(problems_dir / "spherical_motor.yaml"),
                  "--out", str(tmp_path), "--points", "7", "--json"])
     assert code == 0
-    out = json.loads(capsys.readouterr().out)
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out["status"] == "ok" and out["success"] and "14 figures and report.md" in out["message"]
+    assert out["warnings"] and len(set(out["warnings"])) == len(out["warnings"])
+    assert any(w.startswith("attitude run (linear): linear: at 80 rpm") for w in out["warnings"])
+    assert f"{len(out['warnings'])} warnings from its runs and sweeps" in captured.err
     assert len(out["figures"]) == 14
     assert {c["claim"] for c in out["conclusions"]} >= {"sigma is linear in each disturbance"}
     assert (tmp_path / "report.md").exists()
