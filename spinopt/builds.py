@@ -163,7 +163,9 @@ def build_shared_library(source: Path, library: Path, compiler: str | None = Non
             "'apt-get install gcc' on Debian or Ubuntu, or set CC to its path"
         )
     library.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix=f".{library.name}.", suffix=".tmp", dir=library.parent))
+    # absolute: the compiler runs in ``work`` (cwd), so a relative -o (an --out given relative to
+    # the current directory) would name a path inside it that does not exist
+    work = Path(tempfile.mkdtemp(prefix=f".{library.name}.", suffix=".tmp", dir=library.parent)).absolute()
     try:
         tmp = work / library.name
         cmd = [compiler, *flags, str(Path(source).absolute()), "-o", str(tmp), "-lm"]

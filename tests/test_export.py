@@ -88,6 +88,18 @@ def test_dynamics_compile_and_match_in_memory(exported):
 
 
 @needs_compiler
+def test_compile_into_a_relative_directory(scout, tmp_path, monkeypatch):
+    """Reproducer: the README's `spinopt export ... --out exported/ --compile` failed ("cannot open
+    output file exported/.lib...tmp/lib...so"): the compiler ran inside its work directory with
+    an -o relative to the current one. Oracle: the compile check itself, against the in-memory
+    function, from a relative --out."""
+    monkeypatch.chdir(tmp_path)
+    result = export(scout, "exported", functions="rhs", compile=True)
+    _assert_checked(result, {"rhs"})
+    assert (tmp_path / "exported" / "libspinopt_rhs.so").is_file()
+
+
+@needs_compiler
 def test_surrogate_compiles_and_matches_in_memory(exported_surrogate):
     """Independent build: the compiled sigma library equals the in-memory CasADi function to
     rounding; the IPOPT design function cannot be generated and its check says skipped."""

@@ -105,7 +105,7 @@ def test_options_on_the_scout_like_stage(scout):
     2.8 kg m^2) a free roll spins the body up as it burns (dI_x/dt outweighs mdot r_n^2/2), as
     Vehicle.spin_history predicts to 1e-4, to about twice its ignition spin; the late burn, which
     weighs most in the velocity, then tilts less and sigma falls by a few per cent (5 % measured);
-    the jet Coriolis force moves sigma by about 1e-4 of itself."""
+    the jet Coriolis force moves sigma by 4.2e-5 of itself (measured; docs/validation.md)."""
     free = replace(scout, vehicle=replace(scout.vehicle, roll="free"))
     t_free = simulate(free)
     predicted = free.vehicle.spin_history(scout.spin_rate, t_free.time)

@@ -167,6 +167,7 @@ def option_warnings(vehicle: Vehicle, spin_rates, model: str) -> list[str]:
                        f"burn (at {at / RPM:.4g} rpm; limit {100 * SPIN_CHANGE_LIMIT:g} %), but the "
                        "small-angle surrogates hold it at its ignition value; use model sixdof")
     if vehicle.jet_coriolis:
-        out.append(f"{model}: jet_coriolis is not in the small-angle surrogates (about 1e-4 of sigma "
-                   "on the example stages); model sixdof carries it")
+        out.append(f"{model}: jet_coriolis is not in the small-angle surrogates (it moves sigma by "
+                   "4e-5 of itself on the Scout-like stage and 3e-4 on the spherical motor, measured "
+                   "on the 6-DOF); model sixdof carries it")
     return out
