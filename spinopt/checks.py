@@ -92,6 +92,17 @@ def check_spin_rates(values, argument: str = "spin_rates") -> np.ndarray:
     return p
 
 
+def check_spin_range(values, argument: str = "spin_range") -> tuple[float, float]:
+    """A spin-rate range (low, high) [rad/s], ``0 <= low < high``: two values in rad/s, pint
+    quantities or texts such as ``("40 rpm", "400 rpm")``."""
+    p = check_spin_rates(values, argument)
+    if p.size != 2 or not p[0] < p[1]:
+        shown = ", ".join(f"{x / (2 * math.pi / 60):.6g} rpm" for x in p[:4])
+        raise SpinoptError(f"must be two spin rates, low then high (0 <= low < high); got {shown}: "
+                           "give the lower spin first", argument=argument)
+    return float(p[0]), float(p[1])
+
+
 def output_file(path, argument: str, formats: Sequence[str] | None = None) -> Path:
     """``path`` as a file that can be written: its directory exists and is writable, it is not a
     directory, an existing file is writable, and its extension is one of ``formats`` (when given);

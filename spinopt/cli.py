@@ -35,7 +35,7 @@ FLAGS = {
     "points": "--points", "model": "--model", "models": "--model", "surrogate": "--surrogate",
     "samples": "--samples", "seed": "--seed", "scheduler": "--scheduler", "workers": "--workers",
     "chunk_size": "--chunk-size", "threads": "--threads", "percentile": "--percentile",
-    "probability": "--percentile",
+    "probability": "--percentile", "spin_range": "--spin-range",
     "confidence": "--confidence", "resume": "--resume", "max_chunks": "--max-chunks",
     "method": "--method", "steps": "--steps",
 }
@@ -194,11 +194,9 @@ def cmd_sweep(args) -> int:
 
     check_output_paths(args)
     problem = _load(args)
-    lo = _quantity(args.spin_range[0], "angular_rate", "--spin-range")
-    hi = _quantity(args.spin_range[1], "angular_rate", "--spin-range")
-    if not 0 <= lo < hi:
-        raise SpinoptError(f"command line: --spin-range: need 0 <= low < high; got "
-                           f"{lo / RPM:g} rpm to {hi / RPM:g} rpm: give the lower spin first")
+    from .checks import check_spin_range
+
+    lo, hi = check_spin_range([_quantity(v, "angular_rate", "--spin-range") for v in args.spin_range])
     if args.points < 2:
         raise SpinoptError(f"command line: --points: need at least 2 points; got {args.points}")
     models = _models(args.model)

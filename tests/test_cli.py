@@ -79,7 +79,7 @@ def test_sweep_json_aligned_lists(tmp_path, capsys):
 @pytest.mark.parametrize("args, message", [
     (["simulate", SCOUT_FILE, "--spin-rate", "120 m"], r"--spin-rate.*angular rate"),
     (["simulate", SCOUT_FILE, "--model", "euler"], r"--model: must be one of sixdof, linear, r110"),
-    (["sweep", SCOUT_FILE, "--spin-range", "400 rpm", "40 rpm"], r"--spin-range: need 0 <= low < high"),
+    (["sweep", SCOUT_FILE, "--spin-range", "400 rpm", "40 rpm"], r"command line: --spin-range: must be two spin rates, low then high \(0 <= low < high\); got 400 rpm, 40 rpm"),
     (["sweep", SCOUT_FILE, "--spin-range", "40 rpm", "400 rpm", "--points", "1"], r"--points: need at least 2"),
     (["simulate", "no/such/file.yaml"], r"no/such/file.yaml"),
 ])

@@ -453,3 +453,15 @@ def test_a_study_with_a_failed_sweep_is_failed_and_names_it(scout):
     assert study.status is Status.FAILED and not study.success
     assert "s, thrust_offset, damped: non-finite sigma" in study.message
     assert study.warnings == ["s, thrust_misalignment, undamped: w"]
+
+
+def test_the_study_takes_its_spin_range_with_units(scout, tmp_path):
+    """Oracle: the rule 0 <= low < high, checked before any work (no directory is made), naming
+    the argument; two spellings at once are refused."""
+    for bad in (["400 rpm", "40 rpm"], ["40 rpm"], "40 rpm"):
+        with pytest.raises(SpinoptError, match="low then high") as exc:
+            spinopt.run_study(scout, None, tmp_path / "s", spin_range=bad)
+        assert exc.value.argument == "spin_range" and not (tmp_path / "s").exists()
+    with pytest.raises(SpinoptError, match="not both"):
+        spinopt.run_study(scout, None, tmp_path / "s", spin_range=("60 rpm", "400 rpm"),
+                          spin_range_rpm=(60.0, 400.0))

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..backend import Backend, resolve
-from ..checks import check_whole_number, output_directory
+from ..checks import check_spin_range, check_whole_number, output_directory
 from ..design.gains import scan_grid
 from ..errors import DeferredInterrupt, Interrupted, SpinoptError
 from ..options import STUDY_POINTS
@@ -130,11 +130,13 @@ class Study(Outcome):
 
 def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int = DEFAULT_POINTS,
               spin_range_rpm=DEFAULT_SPIN_RANGE_RPM, log=None, progress=None,
-              backend: Backend | None = None) -> Study:
+              backend: Backend | None = None, spin_range=None) -> Study:
     """Write R-110 figs. 3-16 counterparts and ``report.md`` into ``out_dir``; return the numbers.
 
     ``scout`` carries figs. 3 to 15; ``spherical`` (a stage whose I_x/I varies, optional) fig. 16.
-    ``points`` spin rates (5 to ``MAX_STUDY_POINTS``) over ``spin_range_rpm``, more where the
+    ``points`` spin rates (5 to ``MAX_STUDY_POINTS``) over ``spin_range`` (two spin rates: rad/s,
+    pint quantities or texts such as ``("60 rpm", "400 rpm")``; ``spin_range_rpm``, two numbers
+    in rpm, is the older spelling, kept), more where the
     ripple needs them. ``log`` gets a line as each group of figures is done, ``progress(done,
     total)`` counts the study's stages (the attitude runs, each disturbance's sweeps and
     linearity, the thrust offset, fig. 16); nothing is printed. ``backend`` (``spinopt.Backend``)
@@ -144,6 +146,12 @@ def run_study(scout: Problem, spherical: Problem | None, out_dir, *, points: int
     """
     backend = resolve(backend, where="run_study").with_(background=False)
     check_study_points(points)
+    if spin_range is not None:
+        if spin_range_rpm is not DEFAULT_SPIN_RANGE_RPM:
+            raise SpinoptError("give spin_range or spin_range_rpm, not both", argument="spin_range")
+        spin_range_rpm = tuple(x / RPM for x in check_spin_range(spin_range))
+    else:  # checked, and kept as given (the figures' spins are computed from rpm)
+        check_spin_range([r * RPM for r in spin_range_rpm], "spin_range_rpm")
     log = log or (lambda _msg: None)
     start = time.perf_counter()
     out = output_directory(out_dir)
