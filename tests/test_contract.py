@@ -465,3 +465,28 @@ def test_the_study_takes_its_spin_range_with_units(scout, tmp_path):
     with pytest.raises(SpinoptError, match="not both"):
         spinopt.run_study(scout, None, tmp_path / "s", spin_range=("60 rpm", "400 rpm"),
                           spin_range_rpm=(60.0, 400.0))
+
+
+def test_the_study_command_exits_by_the_study_s_status(problems_dir, tmp_path, capsys, monkeypatch):
+    """Oracle: the contract, on a study whose result is failed (a study run is 20 s; its numbers
+    are tested in test_study.py): exit 1, the message on stderr, and with --json the study's
+    to_dict with status, message and warnings."""
+    import spinopt.study
+    from spinopt.study.run import Study
+
+    def failed_study(scout, spherical, out_dir, **kwargs):
+        study = Study((scout.name, None), np.array([1.0, 2.0]), out_dir=str(out_dir), report="# R-110\n",
+                      status=Status.FAILED, message="1 of the study's 9 runs and sweeps gave non-finite numbers",
+                      warnings=["attitude run (linear): w"])
+        study.conclusions = lambda: []  # no sweeps to judge: this study is only its status
+        return study
+
+    monkeypatch.setattr(spinopt.study, "run_study", failed_study)
+    argv = ["study", str(problems_dir / "scout_like.yaml"), "--out", str(tmp_path)]
+    assert main(argv + ["--json"]) == 1
+    captured = capsys.readouterr()
+    out = _one_json(captured.out)
+    assert out["status"] == "failed" and out["warnings"] == ["attitude run (linear): w"]
+    assert "spinopt: study: failed: 1 of the study's 9 runs" in captured.err
+    assert main(argv) == 1
+    assert "1 warnings from its runs and sweeps" in capsys.readouterr().err

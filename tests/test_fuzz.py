@@ -604,6 +604,7 @@ QUANTITY_TEXT = st.one_of(QUANTITIES, st.text(max_size=120),
 SEPARATORS = st.sampled_from([",", ";", "_", " ", "'", "\u00a0", "\u2009", ":", "/", "*", "^", "(", "|"])
 
 
+@pytest.mark.slow  # 13 s; the floors stage keeps the boundary's hand-written cases (test_boundary.py)
 @QUICK
 @given(problem_files())
 def test_problem_files(case):

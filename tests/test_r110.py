@@ -69,7 +69,8 @@ def fitted_equations_y(f, p0, column):
     return (y[4] + 1j * y[5]) * math.exp(-kbar_term)
 
 
-@pytest.mark.parametrize("vehicle", [scout_vehicle(), scout_vehicle("mass_flow"), spherical_vehicle()],
+@pytest.mark.parametrize("vehicle", [scout_vehicle(), scout_vehicle("mass_flow"),
+                                     pytest.param(spherical_vehicle(), marks=pytest.mark.slow)],  # 10 s
                          ids=["scout", "scout-damped", "spherical"])
 @pytest.mark.parametrize("options", [dict(fit="least_squares", inertia_ratio="ignition"),
                                      dict(fit="ignition", inertia_ratio="mean")])

@@ -21,6 +21,7 @@ def study(scout, spherical, tmp_path_factory):
                           progress=lambda done, total: PROGRESS.append((done, total)))
 
 
+@pytest.mark.slow  # the study of both stages: 25 s (the figures, the sweeps on the ripple grid)
 def test_study_reports_its_stages_as_progress(study):
     """Oracle: the progress convention (spinopt.progress): from 0 to the total without going back,
     one step a stage: the attitude runs, the three disturbances of figs. 7-15, the thrust offset,
@@ -29,6 +30,7 @@ def test_study_reports_its_stages_as_progress(study):
     assert [d for d, _ in PROGRESS] == list(range(7))
 
 
+@pytest.mark.slow  # the study of both stages: 25 s (the figures, the sweeps on the ripple grid)
 def test_study_writes_every_figure_and_the_report(study):
     """Invariant: one PNG per R-110 figure 3 to 16, each referenced in report.md."""
     out, numbers = study
@@ -41,6 +43,7 @@ def test_study_writes_every_figure_and_the_report(study):
     assert "## Surrogates against the 6-DOF" in report and "## R-110's conclusions, checked" in report
 
 
+@pytest.mark.slow  # the study of both stages: 25 s (the figures, the sweeps on the ripple grid)
 def test_reproduces_r110_conclusions(study, scout, spherical):
     """Published (R-110, Summary of results): spin averages out thrust misalignment and pitch rate,
     not principal-axis misalignment; sigma is linear in each disturbance; the closed form is good
@@ -55,6 +58,7 @@ def test_reproduces_r110_conclusions(study, scout, spherical):
         assert held[claim], claim
 
 
+@pytest.mark.slow  # the study of both stages: 25 s (the figures, the sweeps on the ripple grid)
 def test_linear_surrogate_within_one_percent_where_it_does_not_warn(study):
     """Independent method: in every sweep of the study, the linear model is within 1 % of the 6-DOF
     wherever it does not flag itself (tilt above 5 deg, or nutation phase lost above 0.1 rad)."""
@@ -67,20 +71,21 @@ def test_linear_surrogate_within_one_percent_where_it_does_not_warn(study):
         assert np.all(err[quiet] < 0.01), key
 
 
-def test_cli_study_json(scout, spherical, tmp_path, capsys, problems_dir):
-    """Invariant: the CLI runs the same study and reports its conclusions as JSON, with status,
+@pytest.mark.slow  # 17 s, the Scout-like stage alone (figs. 3 to 15)
+def test_cli_study_json(scout, tmp_path, capsys, problems_dir):
+    """Invariant: the CLI runs the study and reports its conclusions as JSON, with status,
     message and warnings like every command (the warnings are its runs' and sweeps', each once:
     the surrogates outside their validity at low spin, which the study shows on purpose)."""
-    code = main(["study", str(problems_dir / "scout_like.yaml"), str(problems_dir / "spherical_motor.yaml"),
-                 "--out", str(tmp_path), "--points", "7", "--json"])
+    code = main(["study", str(problems_dir / "scout_like.yaml"), "--out", str(tmp_path), "--points", "7",
+                 "--json"])
     assert code == 0
     captured = capsys.readouterr()
     out = json.loads(captured.out)
-    assert out["status"] == "ok" and out["success"] and "14 figures and report.md" in out["message"]
+    assert out["status"] == "ok" and out["success"] and "13 figures and report.md" in out["message"]
     assert out["warnings"] and len(set(out["warnings"])) == len(out["warnings"])
     assert any(w.startswith("attitude run (linear): linear: at 80 rpm") for w in out["warnings"])
     assert f"{len(out['warnings'])} warnings from its runs and sweeps" in captured.err
-    assert len(out["figures"]) == 14
+    assert len(out["figures"]) == 13
     assert {c["claim"] for c in out["conclusions"]} >= {"sigma is linear in each disturbance"}
     assert (tmp_path / "report.md").exists()
 
