@@ -5,12 +5,16 @@ After NASA TR R-110 (Buglia, Young, Timmons, Brinkworth, 1961), on CasADi. SI un
 The public API, imported on first use (so ``import spinopt`` and the command line start fast)::
 
     problem = spinopt.load_problem("problems/scout_like.yaml")
-    traj = spinopt.simulate(problem)            # Trajectory
+    traj = spinopt.simulate(problem, "150 rpm") # Trajectory (SI, a pint Quantity or text with units)
     result = spinopt.sweep(problem, spins)      # Sweep
     design = spinopt.solve(problem)             # Design
     spinopt.export(problem, "out/")             # ExportResult
-    mc = spinopt.monte_carlo(problem)           # MonteCarloResult (needs a dispersions section)
+    mc = spinopt.monte_carlo(problem, probability=0.9973)  # MonteCarloResult (a dispersions section)
     spinopt.simulate(problem, backend=spinopt.Backend(compile="vm"))  # how native code runs
+
+Every result has a ``status`` (``spinopt.status.Status``: ok, infeasible, not_verified, partial,
+failed) and ``success``; ``to_dict()`` for JSON, ``to_pandas()`` for the numbers, ``plot(path,
+ax=...)`` for a figure. Probabilities are fractions here, percentages in files.
 """
 
 from __future__ import annotations
@@ -36,7 +40,8 @@ _API = {
     "DesignIteration": "design",
     "R110Fit": "models.r110",
     "run_study": "study", "Study": "study",
-    "monte_carlo": "montecarlo", "MonteCarloResult": "montecarlo",
+    "monte_carlo": "montecarlo", "MonteCarloResult": "montecarlo", "plan": "montecarlo",
+    "Status": "status",
     "export": "codegen", "load_exported": "codegen", "ExportResult": "codegen", "Exported": "codegen",
 }
 
