@@ -290,7 +290,8 @@ def cmd_study(args) -> int:
 
     def warnings(lines):  # the surrogates outside their validity are what the study shows: count them
         if lines:
-            say(f"spinopt: study: {len(lines)} warnings from its runs and sweeps (the surrogates "
+            say(f"spinopt: study: {len(lines)} warning{'s' if len(lines) != 1 else ''} from its runs "
+                "and sweeps (the surrogates "
                 "outside their validity, R-110's fits; report.md discusses them): --json lists "
                 "them", file=sys.stderr)
     return _finish(study, args, rows, warnings=warnings)
@@ -665,6 +666,8 @@ def main(argv=None) -> int:
         return 1
     except OSError as exc:  # the environment: a disk that filled, a directory removed mid-run
         where = f"{exc.filename}: " if exc.filename else ""
+        if debug:
+            print(_traceback(), file=sys.stderr, end="")
         return _outcome(json_mode, status.BAD_INPUT, exc,
                         f"{where}{exc.strerror or exc}; free the space or fix the path and "
                         "run again" + ("" if debug else " (--debug shows where it happened)"),

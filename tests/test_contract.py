@@ -489,4 +489,21 @@ def test_the_study_command_exits_by_the_study_s_status(problems_dir, tmp_path, c
     assert out["status"] == "failed" and out["warnings"] == ["attitude run (linear): w"]
     assert "spinopt: study: failed: 1 of the study's 9 runs" in captured.err
     assert main(argv) == 1
-    assert "1 warnings from its runs and sweeps" in capsys.readouterr().err
+    assert "1 warning from its runs and sweeps" in capsys.readouterr().err
+
+
+def test_an_os_error_is_bad_input_not_a_defect(problems_dir, capsys, monkeypatch):
+    """Oracle: the contract's line between the environment and spinopt: a disk that fills mid-run
+    (an OSError with its file) is exit 2 with the file and the reason, no traceback; --json is the
+    one object with status bad_input and the path."""
+    import spinopt.simulation
+
+    def full(*args, **kwargs):
+        raise OSError(28, "No space left on device", "/data/run/x.png")
+
+    monkeypatch.setattr(spinopt.simulation, "simulate", full)
+    assert main(["simulate", str(problems_dir / "scout_like.yaml"), "--json"]) == 2
+    captured = capsys.readouterr()
+    out = _one_json(captured.out)
+    assert out["status"] == "bad_input" and out["error"]["path"] == "/data/run/x.png"
+    assert "/data/run/x.png: No space left on device" in captured.err and "Traceback" not in captured.err
