@@ -23,6 +23,7 @@ from spinopt.design.probabilistic import ACTIVE_RTOL, ProbabilisticDesign
 from spinopt.models import linear
 from spinopt.montecarlo import monte_carlo
 from spinopt.problem import problem_from_dict
+from spinopt.status import Status
 
 DEG = math.pi / 180
 RPM = 2 * math.pi / 60
@@ -79,7 +80,7 @@ def test_verified_minimum_spin_meets_the_tolerance_on_the_6dof():
     tol = 0.5 * DEG
     assert d.success, d.message
     assert tol * (1 - ACTIVE_RTOL) <= d.sigma["sixdof"] <= tol
-    fresh = monte_carlo(p, samples=500, seed=3, percentile=99.0, confidence=0.9, spin_rate=d.spin_rate,
+    fresh = monte_carlo(p, samples=500, seed=3, probability=0.99, confidence=0.9, spin_rate=d.spin_rate,
                         sensitivity=False, control_variate=False)
     assert fresh.statistics.percentile_upper_bound == d.sigma["sixdof"]
     above = d.statistic_scan.values > d.spin_rate
@@ -94,7 +95,7 @@ def test_infeasible_tolerance_is_reported():
     p = problem(FIXED, {"find": "min_spin_rate", "pointing_tolerance": "0.01 deg", "combine": "probability",
                         "probability": "99 %"}, monte_carlo={"samples": 300})
     d = solve(p, verify=False)
-    assert not d.success and d.message.startswith("infeasible: no spin up to 400 rpm")
+    assert d.status is Status.INFEASIBLE and "no spin up to 400 rpm" in d.message
 
 
 def test_solve_command_reports_the_probabilistic_design(capsys, problems_dir):
