@@ -25,7 +25,8 @@ from spinopt.errors import SpinoptError
 from spinopt.models import linear
 from spinopt.models.reference import angle_between
 from spinopt.montecarlo import analysis, monte_carlo
-from spinopt.montecarlo.engine import ChunkEvaluator, LinearSurrogate, SixDofEngine, evaluate_sixdof
+from spinopt.models.surrogate import GainTable
+from spinopt.montecarlo.engine import ChunkEvaluator, SixDofEngine, evaluate_sixdof
 from spinopt.montecarlo.sampling import COLUMNS, Sampler, philox_key, screen, uniforms
 from spinopt.problem import problem_from_dict
 from spinopt.vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances, inertia_is_physical, scaled_vehicle
@@ -262,7 +263,7 @@ def test_interpolated_gains_match_direct_gains(dispersed):
     """Independent method: the spline gains of a dispersed spin against ``linear.gains`` at each
     spin (1e-5 of the largest gain, the accuracy GAIN_POINTS_PER_PERIOD is chosen for)."""
     lo, hi = 100 * RPM, 140 * RPM
-    lin = LinearSurrogate.build(dispersed.vehicle, dispersed.gravity, lo, hi)
+    lin = GainTable.build(dispersed.vehicle, dispersed.gravity, lo, hi)
     spins = np.random.default_rng(0).uniform(lo, hi, 12)
     direct = np.array([linear.gains(dispersed.vehicle, [p])[0] for p in spins])
     err = np.abs(lin.gains(spins) - direct) / np.abs(direct).max(axis=0)

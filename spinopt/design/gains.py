@@ -1,39 +1,32 @@
-"""Gain models: the per-disturbance gain magnitudes |G_i|(p) a design is solved on, and the spin
-grid that resolves their ripple.
+"""The gain models a design is solved on, and the spin grid that resolves their ripple.
 
 By linearity (docs/models.md, the linear model) ``Y(t_b) = sum_i G_i(p) x_i e^{i phi_i}``; only the
 magnitudes ``|G_i|(p)`` enter the worst-case and RSS combinations, so any surrogate that gives them
 (the linear model's complex gains, R-110's sigma of one disturbance at a time, a table measured on
-the 6-DOF) can drive the design.
+the 6-DOF) can drive the design. The gain models themselves are the surrogate interface's
+(``spinopt.models.surrogate``: ``GainModel`` and its builders, re-exported here); this module adds
+what a design needs around them: the spins they must cover, the scan grid and its work bounds.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from functools import lru_cache
-from typing import Callable
 
-import casadi as ca
 import numpy as np
 
 from ..backend import Backend, resolve
 from ..checks import check_choice
 from ..errors import ProblemError, SpinoptError
+from ..models import surrogate as _surrogate
 from ..models.reference import gain_scale
-from ..native import load_or_compile
+from ..models.surrogate import (GAIN_GUARD, GAIN_REFERENCE, GainModel, linear_gain_model,
+                                r110_gain_model, tabulated_gain_model)
 from ..options import SURROGATE_CHOICES
 from ..problem import Problem
 from ..units import RPM
-from ..vehicle import DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, Vehicle
+from ..vehicle import DISTURBANCE_NAMES, Vehicle
 
 N_DIST = len(DISTURBANCE_NAMES)
-# |G| = sqrt(re^2 + im^2 + GAIN_GUARD^2): smooth where G = 0; negligible against real gains, which
-# are O(1e-2 .. 1e3) in SI units.
-GAIN_GUARD = 1e-12
-# Reference magnitudes for gains from a sigma-only surrogate (R-110): small, so sin(x) ~ x holds
-# to 1e-7, and exact for the linear closed form.
-GAIN_REFERENCE = 1e-3  # [rad, m or rad/s]
 # The scan resolves the ripple of sigma(p), whose period in spin is that of the nutation phase at
 # burnout, (I_x/I) p t_b (measured on the 6-DOF of the scout stage: 18 rpm; no ripple at the
 # spin-phase period 2 pi / t_b was found at 0.1 rpm resolution): this many points a period.
@@ -47,145 +40,6 @@ SCAN_MAX_WORK = 2e7
 # the examples need 200 to 550, the spherical motor 2700 at 10000 rpm; 20000 is about 0.1 s an
 # evaluation compiled
 GAIN_FUNCTION_MAX_SEGMENTS = 20_000
-LINEAR_GAIN_FUNCTION = "spinopt_linear_gain_magnitudes"
-# -O0 for the gain function and its Jacobian (two straight-line functions of 8,000 and 20,000
-# statements): gcc builds it in about 2 s where -O1 takes 7 s and -O2 11-14 s (measured on
-# scout_min_spin.yaml, docs/cache.md), and it runs 2.6 times slower than at -O2, still 4 times
-# faster than the virtual machine. Without -mfma every optimisation level (and the virtual
-# machine) rounds alike, so the answers do not depend on it (tests/test_cache.py).
-GAIN_FLAGS = ("-O0", "-fPIC", "-shared")
-
-
-@dataclass(frozen=True)
-class GainModel:
-    """Per-disturbance gain magnitudes ``|G_i|(p)`` of a surrogate.
-
-    ``|G_i|`` is sigma at burnout [rad] per SI unit of disturbance ``i`` (rad, m, rad/s), in
-    ``DISTURBANCE_NAMES`` order. ``magnitudes`` is the vectorised NumPy form for scans;
-    ``function`` the CasADi form for NLPs (``spin_rate`` [rad/s] -> ``gain_magnitudes`` (4)).
-    """
-
-    name: str
-    function: ca.Function
-    magnitudes: Callable[[np.ndarray], np.ndarray] | None = None
-    warning: str | None = None  # e.g. no C compiler: the function runs in CasADi's VM
-    native: str | None = None  # "compiled" or "virtual machine (why)"; None: nothing to compile
-
-    def __call__(self, spin_rates) -> np.ndarray:
-        """``(n, 4)`` gain magnitudes at ``spin_rates`` [rad/s]."""
-        p = np.atleast_1d(np.asarray(spin_rates, dtype=float))
-        if self.magnitudes is not None:
-            return np.asarray(self.magnitudes(p), dtype=float).reshape(len(p), N_DIST)
-        return np.array(self.function.map(len(p))(p[None, :])).T
-
-    def scaled(self, factor: float) -> "GainModel":
-        """The same gains times ``factor`` (gravity's ``V / |v_u|`` at burnout, for example)."""
-        if factor == 1.0:
-            return self
-        p = ca.MX.sym("spin_rate")
-        func = ca.Function(self.function.name() + "_scaled", [p], [factor * self.function(p)],
-                           ["spin_rate"], ["gain_magnitudes"])
-        mags = None if self.magnitudes is None else (lambda q: factor * np.asarray(self.magnitudes(q)))
-        return GainModel(self.name, func, mags, self.warning, self.native)
-
-    def __repr__(self) -> str:
-        return (f"GainModel({self.name}: |G_i|(spin_rate) [rad per SI unit] for "
-                f"{', '.join(DISTURBANCE_NAMES)}; CasADi function {self.function.name()!r}"
-                + (f"; warning: {self.warning}" if self.warning else "") + ")")
-
-    def to_dict(self) -> dict:
-        return {"name": self.name, "function": self.function.name(),
-                "vectorised": self.magnitudes is not None, "warning": self.warning, "native": self.native,
-                "units": "rad of sigma per SI unit of each disturbance (rad, m, rad/s)",
-                "order": list(DISTURBANCE_NAMES)}
-
-
-def _magnitude_function(name: str, components: Callable) -> ca.Function:
-    p = ca.MX.sym("spin_rate")
-    re, im = components(p)
-    mags = ca.sqrt(re * re + im * im + GAIN_GUARD**2)
-    return ca.Function(name, [p], [mags], ["spin_rate"], ["gain_magnitudes"])
-
-
-def linear_gain_model(vehicle: Vehicle, max_spin_rate: float | None = None, *,
-                      backend: Backend | None = None, compile=None) -> GainModel:
-    """Gains of the linear small-angle model (``spinopt.models.linear``).
-
-    ``linear.gains_function`` gives the 8 real components in ``linear.GAIN_NAMES`` order, (re, im)
-    per disturbance; ``max_spin_rate`` [rad/s] is the top of the spins it must cover.
-    ``backend`` (``spinopt.Backend``): the magnitude function and its exact Jacobian as native
-    code (cached on disk by ``spinopt.native``, which then skips building the graph), built now
-    or in the background (this run in CasADi's virtual machine meanwhile), or the virtual machine.
-    Compiled, an IPOPT solve in log(spin) takes about 0.05 s on the Scout-like stage; in the
-    virtual machine about 0.4 s. ``compile`` is the deprecated form of ``backend``.
-    """
-    from ..models import linear
-
-    backend = resolve(backend, compile, where="linear_gain_model")
-    opts = {} if max_spin_rate is None else {"max_spin_rate": float(max_spin_rate)}
-
-    def build():
-        f = linear.gains_function(vehicle, **opts)
-        index = {name: k for k, name in enumerate(linear.GAIN_NAMES)}
-        re_idx = [index[f"{n}_re"] for n in DISTURBANCE_NAMES]
-        im_idx = [index[f"{n}_im"] for n in DISTURBANCE_NAMES]
-
-        def components(p):
-            g = f(p)
-            return g[re_idx], g[im_idx]
-
-        func = _magnitude_function(LINEAR_GAIN_FUNCTION, components)
-        return [func, func.jacobian()]
-
-    names = [LINEAR_GAIN_FUNCTION, "jac_" + LINEAR_GAIN_FUNCTION]
-    funcs, got = load_or_compile("spinopt_linear_gains", f"{vehicle!r} {opts}", names, build, backend,
-                                 flags=GAIN_FLAGS)
-    return GainModel("linear", funcs[LINEAR_GAIN_FUNCTION],
-                     lambda p: np.abs(np.asarray(linear.gains(vehicle, p))), got.warning, got.how)
-
-
-def r110_gain_model(vehicle: Vehicle, **options) -> GainModel:
-    """|G_i| from R-110's closed form (``spinopt.models.r110``): sigma of each disturbance alone at
-    a small reference magnitude, divided by it (the closed form is linear in the disturbances)."""
-    from ..models import r110
-
-    f = r110.sigma_function(vehicle, **options)
-    p = ca.MX.sym("spin_rate")
-    out = []
-    for name in DISTURBANCE_NAMES:
-        params = [ca.MX(0.0)] * len(PARAM_NAMES)
-        params[PARAM_INDEX["spin_rate"]] = p
-        params[PARAM_INDEX[name]] = ca.MX(GAIN_REFERENCE)
-        sig = f(ca.vertcat(*params))
-        sig = sig[0] if isinstance(sig, (list, tuple)) else sig
-        out.append(sig / GAIN_REFERENCE)
-    func = ca.Function("spinopt_r110_gain_magnitudes", [p], [ca.vertcat(*out)],
-                       ["spin_rate"], ["gain_magnitudes"])
-    return GainModel("r110", func)
-
-
-def tabulated_gain_model(spin_rates, gains, name: str = "table") -> GainModel:
-    """Gain magnitudes interpolated (cubic B-spline, smooth for the NLP) from a table.
-
-    ``spin_rates`` [rad/s] increasing; ``gains`` ``(n, 4)`` complex or magnitudes. Used to drive
-    the design from gains measured on the 6-DOF, or from an analytic test model.
-    """
-    p = np.asarray(spin_rates, dtype=float)
-    mags = np.abs(np.asarray(gains)).reshape(len(p), N_DIST)
-    interp = ca.interpolant(f"spinopt_{name}_gain_table", "bspline", [p.tolist()], mags.ravel().tolist())
-    s = ca.MX.sym("spin_rate")
-    func = ca.Function(f"spinopt_{name}_gain_magnitudes", [s], [interp(s)], ["spin_rate"],
-                       ["gain_magnitudes"])
-    return GainModel(name, func)
-
-
-# Keyed by content (vehicles and backends are frozen and hashable) and bounded; a GainModel is
-# frozen and its functions are pure, so sharing one between callers is safe.
-@lru_cache(maxsize=8)
-def _cached_gain_model(vehicle: Vehicle, surrogate: str, top: float | None, backend: Backend) -> GainModel:
-    if surrogate == "linear":
-        return linear_gain_model(vehicle, top, backend=backend)
-    return r110_gain_model(vehicle)
 
 
 def gain_top(problem: Problem) -> float:
@@ -244,7 +98,7 @@ def gain_model(problem: Problem, surrogate: str = "linear", *, backend: Backend 
     backend = resolve(backend, compile, where="gain_model")
     check_choice(surrogate, SURROGATE_CHOICES, "surrogate")
     top = gain_top(problem)
-    model = _cached_gain_model(problem.vehicle, surrogate, top if top > 0 else None, backend)
+    model = _surrogate.gain_model(problem.vehicle, surrogate, top if top > 0 else None, backend)
     return model.scaled(gain_scale(problem.vehicle, problem.gravity))
 
 
@@ -261,3 +115,7 @@ def scan_grid(vehicle: Vehicle, low: float, high: float, points: int | None = No
         points = max(SCAN_MIN_POINTS, math.ceil(SCAN_POINTS_PER_RIPPLE * (high - low) / ripple) + 1)
         points = min(points, SCAN_MAX_POINTS)
     return np.linspace(low, high, int(points))
+
+
+__all__ = ["GAIN_FUNCTION_MAX_SEGMENTS", "GAIN_GUARD", "GAIN_REFERENCE", "GainModel", "check_scan_work",
+           "gain_model", "gain_top", "linear_gain_model", "r110_gain_model", "scan_grid", "tabulated_gain_model"]

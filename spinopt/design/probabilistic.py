@@ -37,15 +37,8 @@ import numpy as np
 
 from ..backend import Backend, resolve
 from ..errors import SpinoptError
-from ..models import linear, validity
-from ..models.reference import has_gravity, surrogate_sigma
-from ..montecarlo.cost import check_run_size
-from ..montecarlo.engine import LinearSurrogate
-from ..montecarlo.result import MonteCarloResult
-from ..montecarlo.run import monte_carlo
-from ..montecarlo.sampling import Sampler, screen
+from ..montecarlo import MonteCarloResult, SampleSet, monte_carlo
 from ..montecarlo.statistics import bound_order_statistic
-from ..options import DEFAULT_CHUNK_SIZE
 from ..problem import Problem
 from ..progress import phased
 from ..units import RPM
@@ -118,46 +111,20 @@ class ProbabilisticDesign(Design):
 
 
 class _CommonSamples:
-    """The fixed samples of the design and the surrogate statistic on them."""
+    """The fixed samples of the design (``montecarlo.SampleSet``) and the statistic on them."""
 
     def __init__(self, problem: Problem, n: int, seed: int, spin_range: tuple[float, float]):
-        self.problem = problem
-        self.sampler = Sampler(problem, seed)
-        self.inputs = self.sampler.draw(0, n)
-        self.spin_dispersed = problem.dispersions.spin_rate is not None
-        self.surrogate = None
-        if self.spin_dispersed:
-            lo_f, hi_f = problem.dispersions.spin_rate.extremes()
-            self.surrogate = LinearSurrogate.build(problem.vehicle, problem.gravity,
-                                                   max(0.0, spin_range[0] * lo_f), spin_range[1] * hi_f,
-                                                   tilt=False, path=problem.path,
-                                                   key="design.spin_rate_range")
-        self._direct: dict[float, np.ndarray] = {}
+        self.samples = SampleSet(problem, n, seed, spin_range)
         self.spec = problem.design
-
-    def gains(self, spin: float, spins: np.ndarray) -> np.ndarray:
-        if self.spin_dispersed:
-            return self.surrogate.gains(spins)
-        if spin not in self._direct:
-            self._direct[spin] = np.asarray(linear.gains(self.problem.vehicle, [spin]))[0]
-        return np.broadcast_to(self._direct[spin], (len(spins), len(DISTURBANCE_NAMES)))
 
     def rows(self, factors: np.ndarray | None) -> tuple[np.ndarray, object]:
         """The samples that pass the physical screen with magnitudes times ``factors``."""
-        inputs = self.inputs if factors is None else self.inputs.with_magnitude_factors(factors)
-        return np.flatnonzero(screen(self.problem.vehicle, inputs) == 0), inputs
+        return self.samples.physical(factors)
 
     def sigma(self, spin: float, factors: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The screened samples (their indices) and their linear-surrogate sigma [rad] at nominal
         spin ``spin`` [rad/s], magnitudes times ``factors``."""
-        rows, inputs = self.rows(factors)
-        sub = inputs.take(rows)
-        spins = sub.spin_rates(spin)
-        Y = np.sum(self.gains(spin, spins) * sub.amplitudes(), axis=1)
-        if has_gravity(self.problem.gravity):
-            return rows, surrogate_sigma(self.problem.vehicle, self.problem.gravity,
-                                         self.problem.vehicle.burn_time, Y)
-        return rows, np.abs(Y)
+        return self.samples.linear_sigma(spin, factors)
 
     def bound(self, sigma: np.ndarray) -> float:
         """The order statistic that bounds the quantile at the confidence [rad] (inf when every
@@ -168,7 +135,6 @@ class _CommonSamples:
         if order.k is None:  # too many samples rejected here for a bound: count it as broken
             return math.inf
         return float(np.partition(sigma, order.k - 1)[order.k - 1])
-
 
 
 def _bisect(broken, bad: float, good: float) -> float:
@@ -198,10 +164,8 @@ class _ProbabilisticRun:
         self.problem, self.spec = problem, problem.design
         mc = problem.monte_carlo
         self.n = int(samples if samples is not None else (mc.samples if mc is not None else DEFAULT_DESIGN_SAMPLES))
-        check_run_size(model="sixdof", samples=self.n, chunk_size=DEFAULT_CHUNK_SIZE["sixdof"], threads=1,
-                       workers=None, local_cluster=False, sensitivity_runs=0, linear_samples=0,
-                       names={"samples": (None, "samples") if samples is not None else
-                              (problem.path or "problem", "monte_carlo.samples")})
+        SampleSet.check_size(self.n, (None, "samples") if samples is not None else
+                             (problem.path or "problem", "monte_carlo.samples"))
         self.progress = None
         self.seed = int(seed if seed is not None else (mc.seed if mc is not None else 0))
         self.backend = backend
@@ -310,19 +274,8 @@ class _ProbabilisticRun:
     def validity_share(self, x: float) -> float:
         """Share of the screened samples outside the linear model's validity at the answer."""
         if self.spec.find == "min_spin_rate":
-            spin, factors = x, None
-        else:
-            spin, factors = self.problem.spin_rate, self.factors(x)
-        rows, inputs = self.crn.rows(factors)
-        sub = inputs.take(rows)
-        dist = self.problem.dispersions.spin_rate
-        lo_f, hi_f = (1.0, 1.0) if dist is None else dist.extremes()
-        lin = LinearSurrogate.build(self.problem.vehicle, self.problem.gravity, spin * lo_f, spin * hi_f,
-                                    path=self.problem.path, key="design.spin_rate_range")
-        spins = sub.spin_rates(spin)
-        tilt = lin.peak_tilt(spins, sub.magnitudes)
-        tiers = validity.tier(tilt, validity.nutation_phase_drift(self.problem.vehicle, spins, tilt))
-        return float(np.count_nonzero(tiers > 0)) / max(1, len(tiers))
+            return self.crn.samples.validity_share(x)
+        return self.crn.samples.validity_share(self.problem.spin_rate, self.factors(x))
 
     # -- the loop ---------------------------------------------------------------------------
 

@@ -21,6 +21,13 @@ attitude does not feel it), and sigma is the part of ``dv`` normal to ``v_u`` ov
 with ``e_g`` the unit transverse direction of gravity and ``V = V0 + dV``. Over free azimuths the
 worst case is the direction normal to ``e_g``, so gravity scales every surrogate gain by
 ``V / |v_u|`` for the worst case (``gain_scale``).
+
+A dispersed vehicle (``vehicle.SCALE_NAMES``: thrust, mass, burn time and initial speed times
+their factors ``s_T``, ``s_m``, ``s_t``, ``s_V``) keeps the same undisturbed path in stretched
+time: the speed gained scales as thrust times time over mass, ``dV(t_b) -> s_t (s_T / s_m)
+dV(t_b)`` (``speed_gain_factor``), and gravity acts over the stretched burn ``s_t t_b``.
+``burnout_velocity`` writes that once, for NumPy arrays of samples and for CasADi symbols alike:
+the 6-DOF's sigma, the surrogates and the Monte Carlo all measure sigma from it.
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ import math
 
 import numpy as np
 
-from ..vehicle import Vehicle
+from ..vehicle import SCALE_INDEX, Vehicle
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
 _GL_X = 0.5 * (_GL_X + 1.0)
@@ -59,6 +66,42 @@ def undisturbed_velocity(vehicle: Vehicle, gravity, t) -> np.ndarray:
     v = g * t[None, :]
     v[0] += vehicle.initial_speed + speed_gain(vehicle, t)
     return v
+
+
+def _scale(scales, name: str):
+    """The factor ``name`` of ``scales``: a CasADi vector's element, or a NumPy array's last-axis
+    column (one factor per sample)."""
+    if isinstance(scales, np.ndarray):
+        return scales[..., SCALE_INDEX[name]]
+    return scales[SCALE_INDEX[name]]
+
+
+def speed_gain_factor(scales):
+    """``dV`` at the scaled burnout over the nominal one: ``int_0^{s_t t_b} s_T T(t/s_t) /
+    (s_m m(t/s_t)) dt = s_t (s_T / s_m) dV(t_b)`` (``scales`` in ``SCALE_NAMES`` order: a CasADi
+    vector, or NumPy rows)."""
+    return _scale(scales, "burn_time") * _scale(scales, "thrust") / _scale(scales, "mass")
+
+
+def burnout_velocity(vehicle: Vehicle, gravity, scales=None) -> tuple:
+    """The undisturbed velocity at burnout [m/s, reference axes], as its three components.
+
+    ``(s_V V0 + s_t (s_T / s_m) dV(t_b)) x + g s_t t_b`` (module notes): ``scales`` None for the
+    vehicle as given, a CasADi vector (symbols of one sample), or NumPy rows (n, N_SCALES), one
+    sample each; the components are then floats, CasADi expressions or (n,) arrays. One formula
+    for the 6-DOF's sigma (``sixdof.reference_velocity``), the surrogates and the Monte Carlo.
+    """
+    dv = float(speed_gain(vehicle, vehicle.burn_time)[0])
+    v0, tb = vehicle.initial_speed, vehicle.burn_time
+    g = [float(x) for x in gravity]
+    if scales is None:
+        vx, t = v0 + dv, tb
+    else:
+        if not isinstance(scales, np.ndarray) and isinstance(scales, (list, tuple)):
+            scales = np.asarray(scales, dtype=float)
+        vx = _scale(scales, "initial_speed") * v0 + speed_gain_factor(scales) * dv
+        t = _scale(scales, "burn_time") * tb
+    return vx + g[0] * t, g[1] * t, g[2] * t
 
 
 def angle_between(v, w) -> np.ndarray:

@@ -60,7 +60,7 @@ from ..options import (  # noqa: F401  (re-exported: the 6-DOF's option sets)
 )
 from . import runge_kutta as rk
 from .lanes import deinterleave, interleave, lanes_source
-from .reference import speed_gain
+from .reference import burnout_velocity
 from .sixdof_schedule import (  # noqa: F401  (re-exported: the step rule is part of this module's interface)
     BLOCK_STEPS, DEFAULT_METHOD, METHODS, MIN_STEPS, Schedule, _as_rows, _bucket, _floor, _round_steps,
     boundary_times, check_method, spin_bound, step_schedule, steps_for, steps_for_burn, transverse_rate_bound,
@@ -285,16 +285,11 @@ def sigma_of_velocity(v, reference=None):
 
 
 def reference_velocity(vehicle: Vehicle, gravity, scales=None):
-    """The undisturbed burnout velocity [m/s, reference axes] for the sample's ``scales``
-    (``models.reference``): ``x (s_V V0 + s_T s_t / s_m dV) + g s_t t_b``, since the speed gained
-    scales as thrust times time over mass and gravity acts over the stretched burn."""
-    dv = float(speed_gain(vehicle, vehicle.burn_time)[0])
-    v0, tb, g = vehicle.initial_speed, vehicle.burn_time, ca.DM(gravity)
-    if scales is None:
-        return ca.vertcat(v0 + dv, 0, 0) + g * tb
-    s = {name: scales[SCALE_INDEX[name]] for name in SCALE_NAMES}
-    return (ca.vertcat(s["initial_speed"] * v0 + s["thrust"] * s["burn_time"] / s["mass"] * dv, 0, 0)
-            + g * (s["burn_time"] * tb))
+    """The undisturbed burnout velocity [m/s, reference axes] for the sample's ``scales``, a
+    CasADi column (``models.reference.burnout_velocity``: ``x (s_V V0 + s_T s_t / s_m dV) + g s_t
+    t_b``, since the speed gained scales as thrust times time over mass and gravity acts over the
+    stretched burn)."""
+    return ca.vertcat(*burnout_velocity(vehicle, gravity, scales))
 
 
 def rk4_block_function(rhs: ca.Function, steps: int, name: str) -> ca.Function:

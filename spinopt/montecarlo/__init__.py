@@ -6,11 +6,14 @@ distribution-free upper confidence bound, the exceedance probability of the poin
 and which input drives sigma. The parts: ``sampling`` (reproducible counter-based draws),
 ``engine`` (the batched 6-DOF and the linear surrogate over a chunk), ``store`` (Parquet chunks and
 a manifest, resumable), ``distributed`` (Dask), ``analysis`` (statistics, sensitivity, the
-surrogate check), ``statistics`` and ``sensitivity`` (the pure methods), ``result``.
+surrogate check), ``statistics`` and ``sensitivity`` (the pure methods), ``result``, and
+``SampleSet`` (fixed samples and the linear surrogate on them, for callers that evaluate them many
+times: the probabilistic design).
 """
 
 from .result import MonteCarloInfo, MonteCarloResult, Sensitivity, SigmaStatistics, SurrogateCheck
 from .run import monte_carlo, plan
+from .sample_set import SampleSet
 
-__all__ = ["MonteCarloInfo", "MonteCarloResult", "Sensitivity", "SigmaStatistics", "SurrogateCheck",
-           "monte_carlo", "plan"]
+__all__ = ["MonteCarloInfo", "MonteCarloResult", "SampleSet", "Sensitivity", "SigmaStatistics",
+           "SurrogateCheck", "monte_carlo", "plan"]

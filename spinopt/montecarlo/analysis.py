@@ -11,7 +11,8 @@ import numpy as np
 from ..models.reference import has_gravity
 from ..problem import Problem
 from ..vehicle import DISTURBANCE_NAMES
-from .engine import ChunkEvaluator, LinearSurrogate
+from ..models.surrogate import GainTable
+from .engine import ChunkEvaluator
 from .result import Sensitivity, SigmaStatistics, SurrogateCheck
 from .sampling import COLUMNS, FAILED, N_COLUMNS, OK, SMALLEST_UNIFORM, Sampler
 from .sensitivity import linear_sigma_shares, saltelli_design, sobol_group_indices
@@ -67,7 +68,7 @@ def exact_shares_apply(problem: Problem) -> tuple[bool, str]:
     return True, ""
 
 
-def linear_shares(problem: Problem, surrogate: LinearSurrogate, nominal_spin: float) -> Sensitivity:
+def linear_shares(problem: Problem, surrogate: GainTable, nominal_spin: float) -> Sensitivity:
     """Each disturbance's exact share of ``E[sigma^2] = sum_i E_p[|G_i(p)|^2] E[x_i^2]`` (linear
     model, azimuths uniform; ``sensitivity.linear_sigma_shares``). ``E[x_i^2]`` in closed form
     (``Distribution.moments``), ``E_p`` by quadrature over the spin factor's quantiles."""

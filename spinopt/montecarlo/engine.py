@@ -5,10 +5,10 @@
   vehicle and its options, and each process builds it once (compiled code comes from spinopt's
   content-hash cache, ``spinopt.native.load_or_compile``). ``evaluate_sixdof`` is the one
   function that runs burns: everything else in the Monte Carlo goes through it.
-- ``LinearSurrogate`` gives every sample's linear-model velocity direction
-  ``Y = sum_i G_i(p) x_i e^{i phi_i}`` from the complex gains on a spin grid fine enough for their
-  phase (cubic spline per sample where the spin is dispersed), and a bound on its peak body
-  tilt from the per-disturbance peaks, for the validity screen (``models.validity.tier``).
+- ``linear_surrogate_for`` builds the surrogate (``models.surrogate.GainTable``) over every spin
+  the samples can take: every sample's linear-model velocity direction ``Y = sum_i G_i(p) x_i
+  e^{i phi_i}`` from the complex gains on a spin grid fine enough for their phase, and a bound on
+  its peak body tilt for the validity tier (``models.validity.tier``).
 - ``ChunkEvaluator`` draws a chunk (``sampling``), screens it, runs the model and returns its
   columns: it is what an in-process run and a Dask worker both call, so they agree bit for bit.
 
@@ -18,37 +18,19 @@ The linear surrogate takes the nominal vehicle: vehicle dispersions are carried 
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..backend import Backend
-from ..errors import SpinoptError
-from ..models import linear, validity
-from ..models.reference import angle_between, has_gravity, speed_gain, surrogate_sigma
+from ..models.reference import angle_between, burnout_velocity
+from ..models.surrogate import GainTable
 from ..models.sixdof import MAX_STEPS, N_STATES, SixDof, sixdof_model, steps_for_burn
 from ..options import SIXDOF_METHOD
 from ..problem import Problem
-from ..units import RPM
 from ..vehicle import DISTURBANCE_NAMES, SCALE_NAMES, Vehicle
-from .sampling import FAILED, OK, REJECTED, Inputs, Sampler, screen, speed_gain_factor
-
-N_DIST = len(DISTURBANCE_NAMES)
-# The linear gains' fastest phase in spin is that of the spin or the nutation at burnout,
-# max(1, I_x/I) p t_b: this many cubic-spline points a period keep the interpolated gains within
-# 5e-7 (Scout-like stage) and 1.3e-5 (spherical motor) of the largest direct gain, measured at
-# 10-14 rad/s (8 points: 3e-6 and 7e-5; tests/test_montecarlo.py checks 1e-5 on the Scout-like).
-GAIN_POINTS_PER_PERIOD = 12
-# The peak-tilt estimate only feeds the validity screen: the nutation ripple at this resolution.
-TILT_POINTS_PER_PERIOD = 8
-MIN_GRID_POINTS = 8
-# Segment evaluations (grid spins times linear-model segments) the surrogate may take to build:
-# about 40 s here (8 us each with the tilt bound); the examples need 3e4 (Monte Carlo) and 5.4e5
-# (probabilistic design over 20 to 400 rpm), the spherical motor over the same range about 2e6
-SURROGATE_MAX_WORK = 5e6
-
+from .sampling import FAILED, OK, REJECTED, Inputs, Sampler, screen
 
 # ----------------------------------------------------------------------------------------------
 # The 6-DOF
@@ -131,14 +113,8 @@ def evaluate_sixdof(engine: SixDofEngine, params: np.ndarray, scales: np.ndarray
 def undisturbed_velocity(vehicle: Vehicle, gravity, scales: np.ndarray) -> np.ndarray:
     """Each sample's undisturbed burnout velocity (n, 3) [m/s, reference axes]: with every
     disturbance zero the body keeps its attitude, so ``v_u = (s_V V0 + s_t (s_T/s_m) dV(t_b)) x +
-    g s_t t_b`` (``models.reference``, on the scaled vehicle)."""
-    dv = float(speed_gain(vehicle, vehicle.burn_time)[0])
-    s = np.asarray(scales, dtype=float)
-    out = np.zeros((len(s), 3))
-    out[:, 0] = vehicle.initial_speed * s[:, SCALE_NAMES.index("initial_speed")] + speed_gain_factor(s) * dv
-    tb = vehicle.burn_time * s[:, SCALE_NAMES.index("burn_time")]
-    out += np.asarray(gravity, dtype=float)[None, :] * tb[:, None]
-    return out
+    g s_t t_b`` (``models.reference.burnout_velocity``, on the scaled vehicle)."""
+    return np.column_stack(burnout_velocity(vehicle, gravity, np.asarray(scales, dtype=float)))
 
 
 def burnout_angles(velocity: np.ndarray, reference: np.ndarray) -> dict[str, np.ndarray]:
@@ -152,153 +128,16 @@ def burnout_angles(velocity: np.ndarray, reference: np.ndarray) -> dict[str, np.
 
 
 # ----------------------------------------------------------------------------------------------
-# The linear surrogate
+# The linear surrogate (``models.surrogate.GainTable``) over a run's spins
 
 
-def _grid_points(low: float, high: float, period: float, per_period: int) -> int:
-    if not high > low:
-        return 1
-    return max(MIN_GRID_POINTS, math.ceil(per_period * (high - low) / period) + 1)
-
-
-def _grid(low: float, high: float, period: float, per_period: int) -> np.ndarray:
-    if not high > low:
-        return np.array([low])
-    return np.linspace(low, high, _grid_points(low, high, period, per_period))
-
-
-@dataclass
-class LinearSurrogate:
-    """The linear model's complex gains over a spin range, for per-sample evaluation [SI].
-
-    Built by ``LinearSurrogate.build``; holds arrays only, so it pickles to Dask workers.
-    ``spin_grid`` (m,) [rad/s] and ``gain_grid`` (m, 4) complex [rad per SI unit]: the gains;
-    ``tilt_grid`` (k,) and ``tilt_peaks`` (k, 4) [rad per SI unit]: each disturbance's peak body
-    tilt over the burn at unit magnitude.
-    """
-
-    vehicle: Vehicle
-    gravity: tuple[float, float, float]
-    spin_grid: np.ndarray
-    gain_grid: np.ndarray
-    tilt_grid: np.ndarray
-    tilt_peaks: np.ndarray
-    _spline: object = field(default=None, repr=False)
-
-    @classmethod
-    def build(cls, vehicle: Vehicle, gravity, spin_low: float, spin_high: float, *,
-              tilt: bool = True, path=None, key: str = "spin_rate") -> "LinearSurrogate":
-        """Gains on ``[spin_low, spin_high]`` [rad/s] (one spin when they are equal); ``tilt``:
-        also the per-disturbance peak tilts (``peak_tilt``, the validity screen). A build past
-        ``SURROGATE_MAX_WORK`` raises a SpinoptError naming ``path`` and ``key``."""
-        lo, hi = float(spin_low), float(spin_high)
-        ratio = max(vehicle.inertia_ratio_range()[1], 1e-3)
-        phase_period = 2.0 * math.pi / (max(1.0, ratio) * vehicle.burn_time)
-        ripple_period = 2.0 * math.pi / (ratio * vehicle.burn_time)
-        # counted before anything is allocated: a burn time or spin range off by powers of ten
-        # (a fuzzed 300000 s burn asked for 2.3e7 spins) is refused at once, not run for hours
-        n_gain = _grid_points(lo, hi, phase_period, GAIN_POINTS_PER_PERIOD)
-        n_tilt = _grid_points(lo, hi, ripple_period, TILT_POINTS_PER_PERIOD) if tilt else 0
-        segments = len(linear.segment_nodes(vehicle, hi)) - 1
-        work = (n_gain + n_tilt) * segments
-        if work > SURROGATE_MAX_WORK:
-            raise SpinoptError(
-                f"the linear surrogate over spins of {lo / RPM:.4g} to {hi / RPM:.4g} rpm on a "
-                f"{vehicle.burn_time:.4g} s burn needs {n_gain + n_tilt} spins of {segments} segments "
-                f"each ({work:.3g} segment evaluations, more than the {SURROGATE_MAX_WORK:.3g} a run "
-                "may take): check burn_time and the spin's units and dispersion, or narrow the "
-                "spin range", path=path, argument=key)
-        spins = _grid(lo, hi, phase_period, GAIN_POINTS_PER_PERIOD)
-        tilt_spins = _grid(lo, hi, ripple_period, TILT_POINTS_PER_PERIOD) if tilt else np.array([lo])
-        gains = np.asarray(linear.gains(vehicle, spins))
-        peaks = (np.column_stack([linear.peak_tilt_bound(vehicle, tilt_spins, np.eye(N_DIST)[i])
-                                  for i in range(N_DIST)]) if tilt else np.full((1, N_DIST), np.nan))
-        return cls(vehicle, tuple(float(g) for g in gravity), spins, gains, tilt_spins, peaks)
-
-    def __getstate__(self):
-        state = dict(self.__dict__)
-        state["_spline"] = None
-        return state
-
-    def gains(self, spins) -> np.ndarray:
-        """Complex gains (n, 4) at ``spins`` [rad/s]: the spline inside the grid, direct (one
-        spin a call, so a sample's gains never depend on the others) outside it."""
-        p = np.asarray(spins, dtype=float)
-        out = np.empty((len(p), N_DIST), dtype=complex)
-        if len(self.spin_grid) == 1:
-            same = p == self.spin_grid[0]
-        else:
-            if self._spline is None:
-                from scipy.interpolate import CubicSpline
-
-                self._spline = CubicSpline(self.spin_grid, self.gain_grid, axis=0)
-            same = (p >= self.spin_grid[0]) & (p <= self.spin_grid[-1])
-            out[same] = self._spline(p[same])
-        if len(self.spin_grid) == 1:
-            out[same] = self.gain_grid[0]
-        for i in np.flatnonzero(~same):
-            out[i] = np.asarray(linear.gains(self.vehicle, [float(p[i])]))[0]
-        return out
-
-    def peak_tilt(self, spins, magnitudes) -> np.ndarray:
-        """A bound on the peak body tilt [rad]: ``sum_i x_i max_t |X_i(t)|``, the tilt if every
-        response peaked at once and lined up (on the Scout-like stage, within 0.2 % of the
-        time-resolved ``linear.peak_tilt_bound``: the misalignments' tilts peak at burnout),
-        interpolated in spin. It feeds the validity screen, so the screen errs on the safe side."""
-        p = np.asarray(spins, dtype=float)
-        x = np.abs(magnitudes)
-        out = np.zeros(len(p))
-        q = np.clip(p, self.tilt_grid[0], self.tilt_grid[-1]) if len(self.tilt_grid) > 1 else None
-        for i in range(N_DIST):
-            if not np.any(x[:, i]):
-                continue
-            peak = (self.tilt_peaks[0, i] if q is None else np.interp(q, self.tilt_grid, self.tilt_peaks[:, i]))
-            out += peak * x[:, i]
-        return out
-
-    def evaluate(self, inputs: Inputs, nominal_spin: float) -> dict[str, np.ndarray]:
-        """Per-sample linear-model outputs: ``sigma`` (from the undisturbed velocity, gravity
-        included), ``gamma``, ``lambda`` and ``speed`` of the burnout velocity, ``Y`` (complex),
-        ``peak_body_tilt_bound`` [rad] (``peak_tilt``), and the validity ``tier``
-        (``models.validity.TIERS``) that bound and its nutation phase drift give."""
-        spins = inputs.spin_rates(nominal_spin)
-        G = self.gains(spins)
-        # Y = sum_i G_i x_i e^{i phi_i} in real arithmetic, over the disturbances present
-        yr, yi = np.zeros(len(spins)), np.zeros(len(spins))
-        for i in range(N_DIST):
-            x = inputs.magnitudes[:, i]
-            if not np.any(x):
-                continue
-            c, s_ = x * np.cos(inputs.azimuths[:, i]), x * np.sin(inputs.azimuths[:, i])
-            g = G[:, i]
-            yr += g.real * c - g.imag * s_
-            yi += g.real * s_ + g.imag * c
-        Y = yr + 1j * yi
-        tb = self.vehicle.burn_time
-        V = self.vehicle.initial_speed + float(speed_gain(self.vehicle, tb)[0])
-        # burnout velocity v_u + V (0, Re Y, Im Y) in reference axes (``models.reference``)
-        vu = undisturbed_velocity(self.vehicle, self.gravity, np.ones((1, len(SCALE_NAMES))))[0]
-        vx, vy, vz = vu[0], vu[1] + V * yr, vu[2] + V * yi
-        horizontal = np.hypot(vx, vy)
-        out = {"gamma": np.arctan2(vz, horizontal), "lambda": np.arctan2(vy, vx),
-               "speed": np.hypot(horizontal, vz)}
-        if has_gravity(self.gravity):
-            out["sigma"] = surrogate_sigma(self.vehicle, self.gravity, tb, Y)
-        else:
-            out["sigma"] = np.hypot(yr, yi)
-        tilt = self.peak_tilt(spins, inputs.magnitudes)
-        drift = validity.nutation_phase_drift(self.vehicle, spins, tilt)
-        out.update(Y=Y, peak_body_tilt_bound=tilt, tier=validity.tier(tilt, drift).astype(np.int8))
-        return out
-
-
-def linear_surrogate_for(problem: Problem, sampler: Sampler, nominal_spins) -> LinearSurrogate:
+def linear_surrogate_for(problem: Problem, sampler: Sampler, nominal_spins) -> GainTable:
     """The surrogate over every spin the samples can take at the nominal spins [rad/s] (the spin
     factor's extremes at 5 standard deviations, ``Distribution.extremes``)."""
     nominal = np.atleast_1d(np.asarray(nominal_spins, dtype=float))
     dist = problem.dispersions.spin_rate
     lo_f, hi_f = (1.0, 1.0) if dist is None else dist.extremes()
-    return LinearSurrogate.build(problem.vehicle, problem.gravity, max(0.0, nominal.min() * lo_f),
+    return GainTable.build(problem.vehicle, problem.gravity, max(0.0, nominal.min() * lo_f),
                                  nominal.max() * hi_f, path=problem.path,
                                  # one spin without a spin dispersion: then only the burn is long
                                  key="vehicle.burn_time" if dist is None else "dispersions.spin_rate")
@@ -347,7 +186,7 @@ class ChunkEvaluator:
 
     def __init__(self, problem: Problem, seed: int, model: str, nominal_spin: float, *,
                  threads: int | None = None, backend: Backend | None = None,
-                 surrogate: LinearSurrogate | None = None):
+                 surrogate: GainTable | None = None):
         self.problem = problem
         self.sampler = Sampler(problem, seed)
         self.model = model
@@ -376,7 +215,7 @@ class ChunkEvaluator:
         ok = np.flatnonzero(status == OK)
         if len(ok):
             sub = inputs if len(ok) == n else inputs.take(ok)
-            lin = self.surrogate.evaluate(sub, self.nominal_spin)
+            lin = self.surrogate.evaluate(sub.magnitudes, sub.azimuths, sub.spin_rates(self.nominal_spin))
             out["linear_sigma"][ok] = lin["sigma"]
             out["peak_body_tilt_bound"][ok] = lin["peak_body_tilt_bound"]
             out["validity_tier"][ok] = lin["tier"]
@@ -446,6 +285,6 @@ def evaluate_or_fail(evaluator: ChunkEvaluator, start: int, stop: int) -> Chunk:
         return failed_chunk(evaluator, start, stop, f"{type(exc).__name__}: {exc}")
 
 
-__all__ = ["Chunk", "ChunkEvaluator", "LinearSurrogate", "OUTPUT_COLUMNS", "SixDofEngine",
+__all__ = ["Chunk", "ChunkEvaluator", "OUTPUT_COLUMNS", "SixDofEngine",
            "burnout_angles", "evaluate_or_fail", "evaluate_sixdof", "failed_chunk", "input_columns",
            "linear_surrogate_for", "undisturbed_velocity"]

@@ -248,11 +248,3 @@ def _tensor_margin(vehicle: Vehicle, r: np.ndarray) -> tuple[np.ndarray, np.ndar
     inside = (a1 * b1 > 0) & (tau > 0) & (tau < h)
     vertex = np.where(inside, (a0 + a1 * tau) * (b0 + b1 * tau), np.inf)
     return np.minimum(np.min(ix[None, :] * b, axis=1), np.min(vertex, axis=1)), triangle
-
-
-def speed_gain_factor(scales: np.ndarray) -> np.ndarray:
-    """``dV`` at the scaled burnout over the nominal one: ``int_0^{s_t t_b} s_T T(t/s_t) /
-    (s_m m(t/s_t)) dt = s_t (s_T / s_m) dV(t_b)``."""
-    s = np.asarray(scales, dtype=float)
-    return (s[:, SCALE_NAMES.index("burn_time")] * s[:, SCALE_NAMES.index("thrust")]
-            / s[:, SCALE_NAMES.index("mass")])

@@ -1,0 +1,361 @@
+"""One surrogate interface: the linear small-angle model (and R-110's closed form where it applies)
+as the design, the Monte Carlo and the probabilistic design use it.
+
+Both surrogates are linear in the disturbances (docs/models.md): ``Y(t_b) = sum_i G_i(p) x_i
+e^{i phi_i}`` with per-disturbance gains ``G_i`` against the spin ``p``, so sigma at burnout is
+``|Y|`` measured from the undisturbed velocity (``models.reference``). Two forms serve:
+
+- ``GainModel``: the gain *magnitudes* ``|G_i|(p)`` as a differentiable CasADi function (the
+  design NLPs, worst case and RSS) and a vectorised NumPy form (the scans). ``linear_gain_model``
+  (native code through the compile cache), ``r110_gain_model`` (R-110's closed form gives no
+  phase, so only magnitudes), ``tabulated_gain_model`` (a table, measured on the 6-DOF or made up
+  in a test); ``gain_model`` builds one once per vehicle and backend.
+- ``GainTable``: the linear model's *complex* gains on a spin grid fine enough for their phase
+  (cubic spline in spin), with each disturbance's peak body tilt for the validity tier: sigma of
+  many samples with random azimuths at once (``sigma``, ``evaluate``), the Monte Carlo's and the
+  probabilistic design's surrogate. Its build is bounded (``SURROGATE_MAX_WORK``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+
+from ..backend import Backend, resolve
+from ..errors import SpinoptError
+from ..native import load_or_compile
+from ..units import RPM
+from ..vehicle import DISTURBANCE_NAMES, N_SCALES, PARAM_INDEX, PARAM_NAMES, Vehicle
+from . import linear, validity
+from .reference import burnout_velocity, has_gravity, speed_gain, surrogate_sigma
+
+N_DIST = len(DISTURBANCE_NAMES)
+
+# ------------------------------------------------------------------------------------------------
+# Gain magnitudes for the design NLPs
+
+# |G| = sqrt(re^2 + im^2 + GAIN_GUARD^2): smooth where G = 0; negligible against real gains, which
+# are O(1e-2 .. 1e3) in SI units.
+GAIN_GUARD = 1e-12
+# Reference magnitudes for gains from a sigma-only surrogate (R-110): small, so sin(x) ~ x holds
+# to 1e-7, and exact for the linear closed form.
+GAIN_REFERENCE = 1e-3  # [rad, m or rad/s]
+LINEAR_GAIN_FUNCTION = "spinopt_linear_gain_magnitudes"
+# -O0 for the gain function and its Jacobian (two straight-line functions of 8,000 and 20,000
+# statements): gcc builds it in about 2 s where -O1 takes 7 s and -O2 11-14 s (measured on
+# scout_min_spin.yaml, docs/cache.md), and it runs 2.6 times slower than at -O2, still 4 times
+# faster than the virtual machine. Without -mfma every optimisation level (and the virtual
+# machine) rounds alike, so the answers do not depend on it (tests/test_cache.py).
+GAIN_FLAGS = ("-O0", "-fPIC", "-shared")
+
+
+@dataclass(frozen=True)
+class GainModel:
+    """Per-disturbance gain magnitudes ``|G_i|(p)`` of a surrogate.
+
+    ``|G_i|`` is sigma at burnout [rad] per SI unit of disturbance ``i`` (rad, m, rad/s), in
+    ``DISTURBANCE_NAMES`` order. ``magnitudes`` is the vectorised NumPy form for scans;
+    ``function`` the CasADi form for NLPs (``spin_rate`` [rad/s] -> ``gain_magnitudes`` (4)).
+    """
+
+    name: str
+    function: ca.Function
+    magnitudes: Callable[[np.ndarray], np.ndarray] | None = None
+    warning: str | None = None  # e.g. no C compiler: the function runs in CasADi's VM
+    native: str | None = None  # "compiled" or "virtual machine (why)"; None: nothing to compile
+
+    def __call__(self, spin_rates) -> np.ndarray:
+        """``(n, 4)`` gain magnitudes at ``spin_rates`` [rad/s]."""
+        p = np.atleast_1d(np.asarray(spin_rates, dtype=float))
+        if self.magnitudes is not None:
+            return np.asarray(self.magnitudes(p), dtype=float).reshape(len(p), N_DIST)
+        return np.array(self.function.map(len(p))(p[None, :])).T
+
+    def scaled(self, factor: float) -> "GainModel":
+        """The same gains times ``factor`` (gravity's ``V / |v_u|`` at burnout, for example)."""
+        if factor == 1.0:
+            return self
+        p = ca.MX.sym("spin_rate")
+        func = ca.Function(self.function.name() + "_scaled", [p], [factor * self.function(p)],
+                           ["spin_rate"], ["gain_magnitudes"])
+        mags = None if self.magnitudes is None else (lambda q: factor * np.asarray(self.magnitudes(q)))
+        return GainModel(self.name, func, mags, self.warning, self.native)
+
+    def __repr__(self) -> str:
+        return (f"GainModel({self.name}: |G_i|(spin_rate) [rad per SI unit] for "
+                f"{', '.join(DISTURBANCE_NAMES)}; CasADi function {self.function.name()!r}"
+                + (f"; warning: {self.warning}" if self.warning else "") + ")")
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "function": self.function.name(),
+                "vectorised": self.magnitudes is not None, "warning": self.warning, "native": self.native,
+                "units": "rad of sigma per SI unit of each disturbance (rad, m, rad/s)",
+                "order": list(DISTURBANCE_NAMES)}
+
+
+def _magnitude_function(name: str, components: Callable) -> ca.Function:
+    p = ca.MX.sym("spin_rate")
+    re, im = components(p)
+    mags = ca.sqrt(re * re + im * im + GAIN_GUARD**2)
+    return ca.Function(name, [p], [mags], ["spin_rate"], ["gain_magnitudes"])
+
+
+def linear_gain_model(vehicle: Vehicle, max_spin_rate: float | None = None, *,
+                      backend: Backend | None = None, compile=None) -> GainModel:
+    """Gains of the linear small-angle model (``spinopt.models.linear``).
+
+    ``linear.gains_function`` gives the 8 real components in ``linear.GAIN_NAMES`` order, (re, im)
+    per disturbance; ``max_spin_rate`` [rad/s] is the top of the spins it must cover.
+    ``backend`` (``spinopt.Backend``): the magnitude function and its exact Jacobian as native
+    code (cached on disk by ``spinopt.native``, which then skips building the graph), built now
+    or in the background (this run in CasADi's virtual machine meanwhile), or the virtual machine.
+    Compiled, an IPOPT solve in log(spin) takes about 0.05 s on the Scout-like stage; in the
+    virtual machine about 0.4 s. ``compile`` is the deprecated form of ``backend``.
+    """
+    backend = resolve(backend, compile, where="linear_gain_model")
+    opts = {} if max_spin_rate is None else {"max_spin_rate": float(max_spin_rate)}
+
+    def build():
+        f = linear.gains_function(vehicle, **opts)
+        index = {name: k for k, name in enumerate(linear.GAIN_NAMES)}
+        re_idx = [index[f"{n}_re"] for n in DISTURBANCE_NAMES]
+        im_idx = [index[f"{n}_im"] for n in DISTURBANCE_NAMES]
+
+        def components(p):
+            g = f(p)
+            return g[re_idx], g[im_idx]
+
+        func = _magnitude_function(LINEAR_GAIN_FUNCTION, components)
+        return [func, func.jacobian()]
+
+    names = [LINEAR_GAIN_FUNCTION, "jac_" + LINEAR_GAIN_FUNCTION]
+    funcs, got = load_or_compile("spinopt_linear_gains", f"{vehicle!r} {opts}", names, build, backend,
+                                 flags=GAIN_FLAGS)
+    return GainModel("linear", funcs[LINEAR_GAIN_FUNCTION],
+                     lambda p: np.abs(np.asarray(linear.gains(vehicle, p))), got.warning, got.how)
+
+
+def r110_gain_model(vehicle: Vehicle, **options) -> GainModel:
+    """|G_i| from R-110's closed form (``spinopt.models.r110``): sigma of each disturbance alone at
+    a small reference magnitude, divided by it (the closed form is linear in the disturbances)."""
+    from . import r110
+
+    f = r110.sigma_function(vehicle, **options)
+    p = ca.MX.sym("spin_rate")
+    out = []
+    for name in DISTURBANCE_NAMES:
+        params = [ca.MX(0.0)] * len(PARAM_NAMES)
+        params[PARAM_INDEX["spin_rate"]] = p
+        params[PARAM_INDEX[name]] = ca.MX(GAIN_REFERENCE)
+        sig = f(ca.vertcat(*params))
+        sig = sig[0] if isinstance(sig, (list, tuple)) else sig
+        out.append(sig / GAIN_REFERENCE)
+    func = ca.Function("spinopt_r110_gain_magnitudes", [p], [ca.vertcat(*out)],
+                       ["spin_rate"], ["gain_magnitudes"])
+    return GainModel("r110", func)
+
+
+def tabulated_gain_model(spin_rates, gains, name: str = "table") -> GainModel:
+    """Gain magnitudes interpolated (cubic B-spline, smooth for the NLP) from a table.
+
+    ``spin_rates`` [rad/s] increasing; ``gains`` ``(n, 4)`` complex or magnitudes. Used to drive
+    the design from gains measured on the 6-DOF, or from an analytic test model.
+    """
+    p = np.asarray(spin_rates, dtype=float)
+    mags = np.abs(np.asarray(gains)).reshape(len(p), N_DIST)
+    interp = ca.interpolant(f"spinopt_{name}_gain_table", "bspline", [p.tolist()], mags.ravel().tolist())
+    s = ca.MX.sym("spin_rate")
+    func = ca.Function(f"spinopt_{name}_gain_magnitudes", [s], [interp(s)], ["spin_rate"],
+                       ["gain_magnitudes"])
+    return GainModel(name, func)
+
+
+# Keyed by content (vehicles and backends are frozen and hashable) and bounded; a GainModel is
+# frozen and its functions are pure, so sharing one between callers is safe.
+@lru_cache(maxsize=8)
+def gain_model(vehicle: Vehicle, surrogate: str, top: float | None, backend: Backend) -> GainModel:
+    """The gain magnitudes of surrogate ``linear`` or ``r110`` for ``vehicle``, covering spins up
+    to ``top`` [rad/s] (None: the linear model's default), built once per process and backend."""
+    if surrogate == "linear":
+        return linear_gain_model(vehicle, top, backend=backend)
+    return r110_gain_model(vehicle)
+
+
+# ------------------------------------------------------------------------------------------------
+# Complex gains on a spin grid, for many samples at once
+
+# The linear gains' fastest phase in spin is that of the spin or the nutation at burnout,
+# max(1, I_x/I) p t_b: this many cubic-spline points a period keep the interpolated gains within
+# 5e-7 (Scout-like stage) and 1.3e-5 (spherical motor) of the largest direct gain, measured at
+# 10-14 rad/s (8 points: 3e-6 and 7e-5; tests/test_montecarlo.py checks 1e-5 on the Scout-like).
+GAIN_POINTS_PER_PERIOD = 12
+# The peak-tilt estimate only feeds the validity screen: the nutation ripple at this resolution.
+TILT_POINTS_PER_PERIOD = 8
+MIN_GRID_POINTS = 8
+# Segment evaluations (grid spins times linear-model segments) a table may take to build: about
+# 40 s here (8 us each with the tilt bound); the examples need 3e4 (Monte Carlo) and 5.4e5
+# (probabilistic design over 20 to 400 rpm), the spherical motor over the same range about 2e6
+SURROGATE_MAX_WORK = 5e6
+
+
+def _grid_points(low: float, high: float, period: float, per_period: int) -> int:
+    if not high > low:
+        return 1
+    return max(MIN_GRID_POINTS, math.ceil(per_period * (high - low) / period) + 1)
+
+
+def _grid(low: float, high: float, period: float, per_period: int) -> np.ndarray:
+    if not high > low:
+        return np.array([low])
+    return np.linspace(low, high, _grid_points(low, high, period, per_period))
+
+
+@dataclass
+class GainTable:
+    """The linear model's complex gains over a spin range, for per-sample evaluation [SI].
+
+    Built by ``GainTable.build``; holds arrays only, so it pickles to Dask workers.
+    ``spin_grid`` (m,) [rad/s] and ``gain_grid`` (m, 4) complex [rad per SI unit]: the gains;
+    ``tilt_grid`` (k,) and ``tilt_peaks`` (k, 4) [rad per SI unit]: each disturbance's peak body
+    tilt over the burn at unit magnitude (NaN when built without them).
+    """
+
+    vehicle: Vehicle
+    gravity: tuple[float, float, float]
+    spin_grid: np.ndarray
+    gain_grid: np.ndarray
+    tilt_grid: np.ndarray
+    tilt_peaks: np.ndarray
+    _spline: object = field(default=None, repr=False)
+
+    @classmethod
+    def build(cls, vehicle: Vehicle, gravity, spin_low: float, spin_high: float, *,
+              tilt: bool = True, path=None, key: str = "spin_rate") -> "GainTable":
+        """Gains on ``[spin_low, spin_high]`` [rad/s] (one spin when they are equal); ``tilt``:
+        also the per-disturbance peak tilts (``peak_tilt``, the validity tier). A build past
+        ``SURROGATE_MAX_WORK`` raises a SpinoptError naming ``path`` and ``key``."""
+        lo, hi = float(spin_low), float(spin_high)
+        ratio = max(vehicle.inertia_ratio_range()[1], 1e-3)
+        phase_period = 2.0 * math.pi / (max(1.0, ratio) * vehicle.burn_time)
+        ripple_period = 2.0 * math.pi / (ratio * vehicle.burn_time)
+        # counted before anything is allocated: a burn time or spin range off by powers of ten
+        # (a fuzzed 300000 s burn asked for 2.3e7 spins) is refused at once, not run for hours
+        n_gain = _grid_points(lo, hi, phase_period, GAIN_POINTS_PER_PERIOD)
+        n_tilt = _grid_points(lo, hi, ripple_period, TILT_POINTS_PER_PERIOD) if tilt else 0
+        segments = len(linear.segment_nodes(vehicle, hi)) - 1
+        work = (n_gain + n_tilt) * segments
+        if work > SURROGATE_MAX_WORK:
+            raise SpinoptError(
+                f"the linear surrogate over spins of {lo / RPM:.4g} to {hi / RPM:.4g} rpm on a "
+                f"{vehicle.burn_time:.4g} s burn needs {n_gain + n_tilt} spins of {segments} segments "
+                f"each ({work:.3g} segment evaluations, more than the {SURROGATE_MAX_WORK:.3g} a run "
+                "may take): check burn_time and the spin's units and dispersion, or narrow the "
+                "spin range", path=path, argument=key)
+        spins = _grid(lo, hi, phase_period, GAIN_POINTS_PER_PERIOD)
+        tilt_spins = _grid(lo, hi, ripple_period, TILT_POINTS_PER_PERIOD) if tilt else np.array([lo])
+        gains = np.asarray(linear.gains(vehicle, spins))
+        peaks = (np.column_stack([linear.peak_tilt_bound(vehicle, tilt_spins, np.eye(N_DIST)[i])
+                                  for i in range(N_DIST)]) if tilt else np.full((1, N_DIST), np.nan))
+        return cls(vehicle, tuple(float(g) for g in gravity), spins, gains, tilt_spins, peaks)
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_spline"] = None
+        return state
+
+    def gains(self, spins) -> np.ndarray:
+        """Complex gains (n, 4) at ``spins`` [rad/s]: the spline inside the grid, direct (one
+        spin a call, so a sample's gains never depend on the others) outside it."""
+        p = np.asarray(spins, dtype=float)
+        out = np.empty((len(p), N_DIST), dtype=complex)
+        if len(self.spin_grid) == 1:
+            same = p == self.spin_grid[0]
+        else:
+            if self._spline is None:
+                from scipy.interpolate import CubicSpline
+
+                self._spline = CubicSpline(self.spin_grid, self.gain_grid, axis=0)
+            same = (p >= self.spin_grid[0]) & (p <= self.spin_grid[-1])
+            out[same] = self._spline(p[same])
+        if len(self.spin_grid) == 1:
+            out[same] = self.gain_grid[0]
+        for i in np.flatnonzero(~same):
+            out[i] = np.asarray(linear.gains(self.vehicle, [float(p[i])]))[0]
+        return out
+
+    def peak_tilt(self, spins, magnitudes) -> np.ndarray:
+        """A bound on the peak body tilt [rad]: ``sum_i x_i max_t |X_i(t)|``, the tilt if every
+        response peaked at once and lined up (on the Scout-like stage, within 0.2 % of the
+        time-resolved ``linear.peak_tilt_bound``: the misalignments' tilts peak at burnout),
+        interpolated in spin. It feeds the validity tier, so the tier errs on the safe side."""
+        p = np.asarray(spins, dtype=float)
+        x = np.abs(magnitudes)
+        out = np.zeros(len(p))
+        q = np.clip(p, self.tilt_grid[0], self.tilt_grid[-1]) if len(self.tilt_grid) > 1 else None
+        for i in range(N_DIST):
+            if not np.any(x[:, i]):
+                continue
+            peak = (self.tilt_peaks[0, i] if q is None else np.interp(q, self.tilt_grid, self.tilt_peaks[:, i]))
+            out += peak * x[:, i]
+        return out
+
+    def validity(self, spins, magnitudes) -> tuple[np.ndarray, np.ndarray]:
+        """The peak-tilt bound [rad] (``peak_tilt``) and the validity tier (``models.validity``,
+        int8: 0 none .. 3 invalid) it and its nutation phase drift give, per sample."""
+        p = np.asarray(spins, dtype=float)
+        tilt = self.peak_tilt(p, magnitudes)
+        drift = validity.nutation_phase_drift(self.vehicle, p, tilt)
+        return tilt, validity.tier(tilt, drift).astype(np.int8)
+
+    def direction(self, magnitudes, azimuths, spins) -> tuple[np.ndarray, np.ndarray]:
+        """``Y = sum_i G_i x_i e^{i phi_i}`` as (Re, Im) per sample [rad], in real arithmetic over
+        the disturbances present; ``magnitudes`` and ``azimuths`` (n, 4) [SI], ``spins`` (n,)."""
+        G = self.gains(spins)
+        n = len(G)
+        yr, yi = np.zeros(n), np.zeros(n)
+        for i in range(N_DIST):
+            x = magnitudes[:, i]
+            if not np.any(x):
+                continue
+            c, s_ = x * np.cos(azimuths[:, i]), x * np.sin(azimuths[:, i])
+            g = G[:, i]
+            yr += g.real * c - g.imag * s_
+            yi += g.real * s_ + g.imag * c
+        return yr, yi
+
+    def sigma(self, magnitudes, azimuths, spins) -> np.ndarray:
+        """sigma at burnout per sample [rad], from the undisturbed velocity (gravity included)."""
+        yr, yi = self.direction(magnitudes, azimuths, spins)
+        return self._sigma(yr, yi)
+
+    def _sigma(self, yr, yi):
+        if has_gravity(self.gravity):
+            return surrogate_sigma(self.vehicle, self.gravity, self.vehicle.burn_time, yr + 1j * yi)
+        return np.hypot(yr, yi)
+
+    def evaluate(self, magnitudes, azimuths, spins) -> dict[str, np.ndarray]:
+        """Per-sample outputs: ``sigma`` (``sigma``), ``gamma``, ``lambda`` and ``speed`` of the
+        burnout velocity, ``Y`` (complex), ``peak_body_tilt_bound`` [rad] and the validity
+        ``tier`` (``validity``)."""
+        spins = np.asarray(spins, dtype=float)
+        yr, yi = self.direction(magnitudes, azimuths, spins)
+        tb = self.vehicle.burn_time
+        V = self.vehicle.initial_speed + float(speed_gain(self.vehicle, tb)[0])
+        # burnout velocity v_u + V (0, Re Y, Im Y) in reference axes (``models.reference``)
+        vu = burnout_velocity(self.vehicle, self.gravity, np.ones((1, N_SCALES)))
+        vx, vy, vz = vu[0][0], vu[1][0] + V * yr, vu[2][0] + V * yi
+        horizontal = np.hypot(vx, vy)
+        out = {"gamma": np.arctan2(vz, horizontal), "lambda": np.arctan2(vy, vx),
+               "speed": np.hypot(horizontal, vz), "sigma": self._sigma(yr, yi)}
+        tilt, tier = self.validity(spins, magnitudes)
+        out.update(Y=yr + 1j * yi, peak_body_tilt_bound=tilt, tier=tier)
+        return out
+
+
+__all__ = ["GAIN_GUARD", "GAIN_REFERENCE", "GainModel", "GainTable", "SURROGATE_MAX_WORK", "gain_model",
+           "linear_gain_model", "r110_gain_model", "tabulated_gain_model"]
