@@ -335,7 +335,7 @@ def cmd_montecarlo(args) -> int:
                              percentile=pct, confidence=conf, chunk_size=args.chunk_size,
                              threads=args.threads, scheduler=args.scheduler, workers=args.workers,
                              out_dir=args.out, resume=args.resume, max_chunks=args.max_chunks,
-                             sensitivity=not args.no_sensitivity, progress=progress,
+                             sensitivity=not args.no_sensitivity, screen=args.screen, progress=progress,
                              backend=args.backend)
     return _finish(result, args, lambda plot: _print_json(result.to_dict()) if args.json else
                    _print_rows(_montecarlo_rows(problem, result, args.out), plot))
@@ -374,6 +374,14 @@ def _montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
     if model == "sixdof" and steps is not None and np.any(steps > 0):
         used = steps[steps > 0]
         model += f" ({used.min()} to {used.max()} RK4 steps a burn)"
+    if result.info.screen != "off":
+        i = result.info
+        margin = ", ".join(f"{100 * m:.3g} %" for m in i.screen_margin.values() if m is not None)
+        model += (f"; screened: the 6-DOF on {i.sixdof_samples} samples ({i.audit_samples} audit, "
+                  f"{i.screened_samples} near the tail statistics or the tolerance, {i.validity_samples} "
+                  f"outside the surrogate's validity), margins {margin or 'none'}, largest surrogate "
+                  f"error {100 * (i.surrogate_error_max or 0.0):.3g} %"
+                  + (f"; every sample ran: {i.screen_fallback}" if i.screen_fallback else ""))
     rows = [("problem", problem.name), ("model", model),
             ("samples", f"{result.samples} drawn (seed {result.seed}): {result.n_ok} ok, "
                         f"{result.n_rejected} rejected, {result.n_failed} failed"
@@ -381,8 +389,15 @@ def _montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
             ("spin rate", f"{result.spin_rate_rpm:.6g} rpm nominal")]
     if s is not None:
         deg = math.degrees
-        rows.append(("sigma at burnout", f"mean {deg(s.mean):.4g} deg, std {deg(s.std):.4g} deg, "
-                                         f"median {deg(s.median):.4g} deg, max {deg(s.max):.4g} deg"))
+        if s.mean_std_error is not None:  # a screened run: by control variate, with standard errors
+            rows.append(("sigma at burnout", f"mean {deg(s.mean):.4g} +- {deg(s.mean_std_error):.2g} deg, "
+                                             f"std {deg(s.std):.4g} +- {deg(s.std_std_error):.2g} deg "
+                                             "(control variate), median in "
+                                             f"[{deg(s.median_interval[0]):.4g}, {deg(s.median_interval[1]):.4g}] "
+                                             f"deg, max {deg(s.max):.4g} deg"))
+        else:
+            rows.append(("sigma at burnout", f"mean {deg(s.mean):.4g} deg, std {deg(s.std):.4g} deg, "
+                                             f"median {deg(s.median):.4g} deg, max {deg(s.max):.4g} deg"))
         bound = ("no bound: " + s.bound.upper_order.message if s.percentile_upper_bound is None else
                  f"at most {deg(s.percentile_upper_bound):.4g} deg with {100 * s.confidence:g} % confidence "
                  f"(sample {s.bound.upper_order.rank_from_top} from the top)")
@@ -573,7 +588,14 @@ def _add_montecarlo(sub) -> None:
     p.add_argument("--samples", type=int, default=None, metavar="N", help="samples (default: monte_carlo.samples)")
     p.add_argument("--seed", type=int, default=None, metavar="S", help="seed (default: monte_carlo.seed)")
     p.add_argument("--model", default=None, choices=options.MONTE_CARLO_MODELS,
-                   help="sixdof (truth) or linear (small-angle surrogate, vehicle dispersions not carried)")
+                   help="sixdof (truth) or linear (small-angle surrogate, the vehicle dispersions carried "
+                        "by its scale laws)")
+    p.add_argument("--screen", default=None, choices=options.SCREEN_CHOICES,
+                   help="sixdof: on (default, monte_carlo.screen) runs the linear surrogate on every sample "
+                        "and the 6-DOF only where the percentile, its bounds, the exceedance count, the "
+                        "minimum and the maximum can depend on it, plus a random audit (those statistics "
+                        "are then the 6-DOF's on every sample; the mean and std by control variate); off "
+                        "runs the 6-DOF on every sample")
     p.add_argument("--percentile", default=None, metavar="P", help='percentile of sigma, e.g. "99.73 %%"')
     p.add_argument("--confidence", default=None, metavar="C", help='confidence of its bound, e.g. "90 %%"')
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",

@@ -31,7 +31,7 @@ import numpy as np
 
 from .errors import ProblemError
 from .options import (DEFAULT_CONFIDENCE, DEFAULT_PERCENTILE, DEFAULT_SAMPLES,
-                      DEFAULT_SEED, DISTRIBUTIONS, MONTE_CARLO_MODELS)
+                      DEFAULT_SEED, DISTRIBUTIONS, MONTE_CARLO_MODELS, REJECTED_CHOICES, SCREEN_CHOICES)
 from .units import echo, format_number
 from .vehicle import DISTURBANCE_NAMES, SCALE_NAMES
 
@@ -315,6 +315,8 @@ class MonteCarloSpec:
     percentile: float = DEFAULT_PERCENTILE  # [%]
     confidence: float = DEFAULT_CONFIDENCE  # fraction
     chunk_size: int | None = None  # default per model: DEFAULT_CHUNK_SIZE
+    screen: str = "on"  # model sixdof: the screened tail (SCREEN_CHOICES), or off: the 6-DOF on every sample
+    rejected: str = "exclude"  # rejected samples in the tail statistics (REJECTED_CHOICES)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -565,7 +567,7 @@ def read_dispersions(raw, reader, *, disturbance_dimensions: dict, small_angle: 
 
 def read_monte_carlo(raw, reader) -> MonteCarloSpec:
     """The ``monte_carlo`` mapping as ``MonteCarloSpec``."""
-    keys = ("samples", "seed", "model", "percentile", "confidence", "chunk_size", "note")
+    keys = ("samples", "seed", "model", "percentile", "confidence", "chunk_size", "screen", "rejected", "note")
     m = reader.mapping(raw, "monte_carlo", keys)
     out = {}
     for k, minimum in (("samples", 1), ("seed", 0), ("chunk_size", 1)):
@@ -573,6 +575,12 @@ def read_monte_carlo(raw, reader) -> MonteCarloSpec:
             out[k] = whole_number(m[k], minimum, path=reader.path, key=f"monte_carlo.{k}")
     if "model" in m:
         out["model"] = reader.choice(m["model"], MONTE_CARLO_MODELS, "monte_carlo.model")
+    if "screen" in m:  # YAML reads a bare on / off as a boolean
+        raw = m["screen"]
+        out["screen"] = reader.choice({True: "on", False: "off"}.get(raw, raw) if isinstance(raw, bool) else raw,
+                                      SCREEN_CHOICES, "monte_carlo.screen")
+    if "rejected" in m:
+        out["rejected"] = reader.choice(m["rejected"], REJECTED_CHOICES, "monte_carlo.rejected")
     for k in ("percentile", "confidence"):
         if k in m:
             value = parse_percent(m[k], path=reader.path, key=f"monte_carlo.{k}")

@@ -47,6 +47,10 @@ DEFAULT_PREFIX = "spinopt_"
 # Monte Carlo (spinopt.montecarlo, problem files' dispersions and monte_carlo sections)
 DISTRIBUTIONS = ("normal", "uniform", "rayleigh", "lognormal", "fixed")
 MONTE_CARLO_MODELS = ("sixdof", "linear")
+# The screened 6-DOF tail (spinopt.montecarlo.screen): on (the default for model sixdof) or off
+# (the 6-DOF on every sample, the brute-force run)
+SCREEN_CHOICES = ("on", "off")
+REJECTED_CHOICES = ("exclude", "exceed")  # monte_carlo.rejected: how rejected samples enter the tail
 SCHEDULER_CHOICES = ("local",)  # or the address of a running Dask scheduler, tcp://HOST:PORT
 DEFAULT_SAMPLES = 10_000
 DEFAULT_SEED = 0

@@ -61,10 +61,14 @@ DISTURBANCE_DIMENSIONS = {
     "initial_pitch_rate": "angular_rate",
 }
 SMALL_ANGLE_DISTURBANCES = ("thrust_misalignment", "principal_axis_misalignment")
+# design.precision (combine: probability): the default, 1 % of the spin, and its range (at 0.1 %
+# the samples a 99.73 % bound needs pass ten million; past 20 % the bound's margin decides little)
+DEFAULT_PRECISION = 0.01
+MIN_PRECISION, MAX_PRECISION = 0.001, 0.2
 TOP_KEYS = ("name", "source", "description", "note", "vehicle", "disturbances", "spin_rate",
             "gravity", "design", "dispersions", "monte_carlo", "trajectory")
 DESIGN_KEYS = ("find", "pointing_tolerance", "combine", "spin_rate_range", "surrogate", "verify",
-               "budget", "spin_cost", "probability", "confidence", "note")
+               "budget", "spin_cost", "probability", "confidence", "precision", "note")
 BUDGET_KEYS = ("min", "max", "weight", "fixed", "note")
 SOURCE_NOT_GIVEN = "not given"  # Problem.source when the file has no source:
 # Longest time-varying table: checks and the compiled 6-DOF cost grow with the rows (the hinge sum
@@ -104,6 +108,9 @@ class DesignSpec:
     # by a one-sided upper confidence bound at this confidence [fraction]
     probability: float | None = None
     confidence: float | None = None
+    # combine "probability": samples are added until the confidence bound's margin costs less than
+    # this fraction of the spin (or of the budget's scale) [fraction]
+    precision: float | None = None
 
 
 @dataclass(frozen=True)
@@ -659,7 +666,7 @@ class _Reader(VehicleForms):
     def design_probability(self, d: dict, combine: str) -> dict:
         """``probability`` (required) and ``confidence`` (default 90 %) of combine: probability."""
         if combine != "probability":
-            for k in ("probability", "confidence"):
+            for k in ("probability", "confidence", "precision"):
                 if k in d:
                     self.fail(f"design.{k}", f"applies to combine: probability only (combine is "
                               f"{combine}); remove it or set combine: probability")
@@ -673,6 +680,14 @@ class _Reader(VehicleForms):
                 out[k] = check_probability(parse_percent(d[k], path=self.path, key=f"design.{k}"),
                                            path=self.path, key=f"design.{k}")
         out.setdefault("confidence", DEFAULT_CONFIDENCE)
+        if d.get("precision") is not None:
+            value = parse_percent(d["precision"], path=self.path, key="design.precision")
+            if not MIN_PRECISION <= value <= MAX_PRECISION:
+                self.fail("design.precision", f"must be from {100 * MIN_PRECISION:g} % to {100 * MAX_PRECISION:g} % "
+                          f"of the spin (or of the budget's scale); got {100 * value:g} %: below, the "
+                          "samples it needs run into the millions; above, it says little")
+            out["precision"] = value
+        out.setdefault("precision", DEFAULT_PRECISION)
         return out
 
     def budget(self, raw) -> dict[str, BudgetItem]:

@@ -60,7 +60,21 @@ SCALE_RANGE = (1e-3, 1e3)
 SCALE_POINTS = 121
 SCAN_SPAN = 10.0  # the reported scan of a budget covers scales from 1/10 to 10 times the answer
 VALIDITY_SHARE = 0.01
-BISECTION_RTOL = 1e-9
+BISECTION_RTOL = 1e-7  # far below any precision a design may ask (design.precision >= 0.1 %)
+# design.precision: after a verified answer, the confidence bound's margin is costed as the spin
+# (or scale) between the bound and the percentile's point estimate meeting the tolerance, from the
+# estimate's slope over MARGIN_STEP either side; while it costs more than the precision, the
+# samples grow (the margin shrinks as 1/sqrt(n)) by SAMPLES_SAFETY times the square of the excess
+# (between SAMPLES_GROWTH), up to MAX_DESIGN_SAMPLES
+MARGIN_STEP = 0.01
+SAMPLES_SAFETY = 1.5
+SAMPLES_GROWTH = (2.0, 16.0)
+MAX_DESIGN_SAMPLES = 1_000_000
+# Once the samples grow, each solve scans the surrogate's grid only this fraction either side of
+# the last answer (samples added near the answer): the first solve, on all the grid above it,
+# found the statistic inside the target there, by more than the sampling error that more samples
+# remove
+WINDOW = 0.1
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,6 +106,11 @@ class ProbabilisticDesign(Design):
     validity_share: float | None = None  # samples outside the linear model's validity at the answer
     statistic_scan: StatisticScan | None = None
     monte_carlo: MonteCarloResult | None = None  # the final 6-DOF verification
+    precision: float | None = None  # design.precision [fraction]
+    # what the confidence bound's margin costs at the answer: the fraction of the spin (or of the
+    # scale) between the bound and the percentile's point estimate meeting the tolerance
+    achieved_margin: float | None = None
+    sample_sizes: tuple[int, ...] = ()  # the common samples of each round, the last the answer's
 
     def to_dict(self) -> dict:
         out = super().to_dict()
@@ -99,6 +118,9 @@ class ProbabilisticDesign(Design):
         out.update(probability=100.0 * self.probability, confidence=100.0 * self.confidence,
                    samples=self.samples, seed=self.seed, dispersion_scale=self.dispersion_scale,
                    dispersion_factors=dict(self.dispersion_factors), validity_share=self.validity_share,
+                   precision=None if self.precision is None else 100.0 * self.precision,
+                   achieved_margin=None if self.achieved_margin is None else 100.0 * self.achieved_margin,
+                   sample_sizes=list(self.sample_sizes),
                    sixdof_monte_carlo=None if mc is None else mc.to_dict())
         return out
 
@@ -116,10 +138,29 @@ class _CommonSamples:
     def __init__(self, problem: Problem, n: int, seed: int, spin_range: tuple[float, float]):
         self.samples = SampleSet(problem, n, seed, spin_range)
         self.spec = problem.design
+        self.n = n
+        mc = problem.monte_carlo
+        self.exceed = mc is not None and mc.rejected == "exceed"
 
     def rows(self, factors: np.ndarray | None) -> tuple[np.ndarray, object]:
         """The samples that pass the physical screen with magnitudes times ``factors``."""
         return self.samples.physical(factors)
+
+    def _values(self, sigma: np.ndarray) -> np.ndarray:
+        """The kept values: with ``monte_carlo.rejected: exceed`` the rejected samples count as
+        exceeding every sample (+inf), else they are left out."""
+        if self.exceed and len(sigma) < self.n:
+            return np.concatenate([sigma, np.full(self.n - len(sigma), np.inf)])
+        return sigma
+
+    def estimate(self, sigma: np.ndarray) -> float:
+        """The percentile's point estimate (``numpy.percentile``) [rad] (inf when none is kept)."""
+        values = self._values(sigma)
+        if len(values) == 0:
+            return math.inf
+        with np.errstate(invalid="ignore"):
+            out = float(np.percentile(values, 100.0 * self.spec.probability))
+        return math.inf if math.isnan(out) else out
 
     def sigma(self, spin: float, factors: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The screened samples (their indices) and their linear-surrogate sigma [rad] at nominal
@@ -129,12 +170,13 @@ class _CommonSamples:
     def bound(self, sigma: np.ndarray) -> float:
         """The order statistic that bounds the quantile at the confidence [rad] (inf when every
         sample is rejected, e.g. magnitudes scaled past the small-angle limit)."""
-        if len(sigma) == 0:
+        values = self._values(sigma)
+        if len(values) == 0:
             return math.inf
-        order = bound_order_statistic(len(sigma), 100.0 * self.spec.probability, self.spec.confidence)
+        order = bound_order_statistic(len(values), 100.0 * self.spec.probability, self.spec.confidence)
         if order.k is None:  # too many samples rejected here for a bound: count it as broken
             return math.inf
-        return float(np.partition(sigma, order.k - 1)[order.k - 1])
+        return float(np.partition(values, order.k - 1)[order.k - 1])
 
 
 def _bisect(broken, bad: float, good: float) -> float:
@@ -177,7 +219,10 @@ class _ProbabilisticRun:
             raise SpinoptError(f"{order.message}; raise monte_carlo.samples to at least "
                                f"{order.samples_needed}", path=problem.path or "problem",
                                argument="monte_carlo.samples")
+        self.spin_range = spin_range
         self.crn = _CommonSamples(problem, self.n, self.seed, spin_range)
+        self.sizes = [self.n]
+        self.achieved = None
         self.setup_seconds = _time.perf_counter() - self.start
         self.grid = scan_grid(problem.vehicle, lo, hi)
         self.weights = np.array([self.spec.budget[n].weight if n in self.spec.budget else 0.0
@@ -217,9 +262,17 @@ class _ProbabilisticRun:
     def factors(self, k: float) -> np.ndarray:
         return np.where(self.weights > 0, k * self.weights, 1.0)
 
-    def solve_min_spin(self) -> tuple[float | None, bool]:
-        """(spin, active) or (None, False) when the top of the range breaks the target."""
+    def solve_min_spin(self, window: tuple[float, float] | None = None) -> tuple[float | None, bool]:
+        """(spin, active) or (None, False) when the top of the range breaks the target; with a
+        ``window`` (low, high) [rad/s], only the grid spins in it (``WINDOW``), from its top down,
+        and the whole grid again where that does not bracket the answer."""
         grid, target = self.grid, self.target
+        if window is not None:
+            inside = np.flatnonzero((grid >= window[0]) & (grid <= window[1]))
+            if len(inside) > 1 and not self.stat(float(grid[inside[-1]])) > target:
+                for j in inside[::-1][1:]:
+                    if self.stat(float(grid[j])) > target:
+                        return _bisect(lambda q: self.stat(q) > target, float(grid[j]), float(grid[j + 1])), True
         end = len(grid)
         broken = None
         while end > 0 and broken is None:
@@ -236,10 +289,17 @@ class _ProbabilisticRun:
         return _bisect(lambda q: self.stat(q) > target, float(grid[broken]),
                        float(grid[broken + 1])), True
 
-    def solve_budget(self) -> tuple[float | None, bool]:
-        """(k, active): the largest common scale whose statistic holds for every scale below."""
+    def solve_budget(self, window: tuple[float, float] | None = None) -> tuple[float | None, bool]:
+        """(k, active): the largest common scale whose statistic holds for every scale below
+        (within ``window`` when given, as ``solve_min_spin``)."""
         ks = np.geomspace(*SCALE_RANGE, SCALE_POINTS)
         target = self.target
+        if window is not None:
+            inside = np.flatnonzero((ks >= window[0]) & (ks <= window[1]))
+            if len(inside) > 1 and not self.stat(float(ks[inside[0]])) > target:
+                for j in inside[1:]:
+                    if self.stat(float(ks[j])) > target:
+                        return _bisect(lambda k: self.stat(k) > target, float(ks[j]), float(ks[j - 1])), True
         if self.stat(float(ks[0])) > target:
             return None, False
         for j in range(1, len(ks)):
@@ -247,6 +307,39 @@ class _ProbabilisticRun:
                 return _bisect(lambda k: self.stat(k) > target, float(ks[j]),
                                float(ks[j - 1])), True
         return float(ks[-1]), False
+
+    def estimate_stat(self, x: float) -> float:
+        """The corrected surrogate's point estimate of the percentile at ``x``."""
+        rows, sigma = self.raw(x)
+        return self.crn.estimate(sigma * self.ratio[rows])
+
+    def margin_cost(self, x: float) -> float:
+        """What the confidence bound's margin costs at ``x``, as a fraction of ``x``: the bound's
+        excess over the point estimate, over the estimate's change per unit relative change of
+        the spin (or scale), by central differences over ``MARGIN_STEP``; inf where it is flat."""
+        lo, hi = self.estimate_stat(x * (1 - MARGIN_STEP)), self.estimate_stat(x * (1 + MARGIN_STEP))
+        slope = (lo - hi if self.spec.find == "min_spin_rate" else hi - lo) / (2 * MARGIN_STEP)
+        excess = self.stat(x) - self.estimate_stat(x)
+        if not (slope > 0 and math.isfinite(excess)):
+            return math.inf
+        return max(excess, 0.0) / slope
+
+    def grow(self, cost: float) -> bool:
+        """More common samples for a margin that costs ``cost`` (``SAMPLES_SAFETY``,
+        ``SAMPLES_GROWTH``); False at ``MAX_DESIGN_SAMPLES``. The first samples stay (sample ``i``
+        is the same in any run of the seed), with their correction ratios."""
+        if self.n >= MAX_DESIGN_SAMPLES:
+            return False
+        lo, hi = SAMPLES_GROWTH
+        factor = min(hi, max(lo, SAMPLES_SAFETY * (cost / self.spec.precision) ** 2)) if math.isfinite(cost) else hi
+        n = min(MAX_DESIGN_SAMPLES, math.ceil(self.n * factor))
+        SampleSet.check_size(n, (None, "design.precision"))
+        self.crn = _CommonSamples(self.problem, n, self.seed, self.spin_range)
+        ratio = np.ones(n)
+        ratio[:self.n] = self.ratio
+        self.ratio, self.n, self.cache = ratio, n, {}
+        self.sizes.append(n)
+        return True
 
     # -- verification -----------------------------------------------------------------------
 
@@ -262,7 +355,7 @@ class _ProbabilisticRun:
                              control_variate=False, backend=self.backend,
                              progress=phased(self.progress, f"6-DOF Monte Carlo check {len(self.history) + 1}"))
         self.t_six += _time.perf_counter() - t0
-        self.burns += result.n_ok + result.n_failed
+        self.burns += result.info.sixdof_samples
         if result.info.native:
             self.native = {"sixdof": result.info.native}
         return result
@@ -280,17 +373,45 @@ class _ProbabilisticRun:
     # -- the loop ---------------------------------------------------------------------------
 
     def run(self, verify: bool, max_corrections: int) -> ProbabilisticDesign:
+        """Solve, verify and correct on the common samples, then, while the confidence bound's
+        margin costs more than ``design.precision``, add samples and solve again near the answer."""
+        window = None
+        while True:
+            out = self.solve_verified(verify, max_corrections, window)
+            if isinstance(out, ProbabilisticDesign):
+                return out
+            x, active, result, converged = out
+            if not (verify and converged and active and result is not None):
+                break
+            self.achieved = self.margin_cost(x)
+            if self.achieved <= self.spec.precision:
+                break
+            cost = self.achieved
+            if not self.grow(cost):
+                self.warnings.append(
+                    f"the confidence bound's margin costs {100 * cost:.3g} % of the answer, more than the "
+                    f"{100 * self.spec.precision:g} % of design.precision, at the {MAX_DESIGN_SAMPLES} "
+                    "samples a design may take: the answer is conservative by about that much")
+                break
+            window = (x / (1 + WINDOW), x * (1 + WINDOW))
+        return self.finish(x, active, result, converged)
+
+    def solve_verified(self, verify: bool, max_corrections: int, window):
+        """The surrogate solve, verified and corrected on the 6-DOF up to ``max_corrections``
+        times on the current samples: (x, active, 6-DOF result, converged), or the infeasible
+        design."""
         find = self.spec.find
         x = active = result = None
         converged = not verify
         for it in range(max_corrections + 1):
             t0 = _time.perf_counter()
-            x, active = self.solve_min_spin() if find == "min_spin_rate" else self.solve_budget()
+            x, active = self.solve_min_spin(window) if find == "min_spin_rate" else self.solve_budget(window)
             self.t_sur += _time.perf_counter() - t0
             if x is None:
                 return self.infeasible(it)
             sur = self.surrogate_stat(x)
-            row = DesignIteration(it + 1, (x if find == "min_spin_rate" else self.problem.spin_rate) / RPM,
+            row = DesignIteration(len(self.history) + 1,
+                                  (x if find == "min_spin_rate" else self.problem.spin_rate) / RPM,
                                   self.budget_at(x), math.degrees(sur), math.degrees(self.target), 0,
                                   {n: self.corr for n in DISTURBANCE_NAMES})
             if not verify:
@@ -309,7 +430,7 @@ class _ProbabilisticRun:
             self.correct(result)
             self.corr = six / sur if sur > 0 else 1.0
             self.target = self.tol * (1 - VERIFY_MARGIN)
-        return self.finish(x, active, result, converged)
+        return x, active, result, converged
 
     def correct(self, result: MonteCarloResult) -> None:
         """Per-sample ratios sigma_6dof / sigma_surrogate from the verification's own columns
@@ -347,7 +468,8 @@ class _ProbabilisticRun:
             surrogate="linear", pointing_tolerance=self.tol, warnings=self.warnings,
             problem=self.problem, history=self.history,
             corrections={n: self.corr for n in DISTURBANCE_NAMES}, probability=self.spec.probability,
-            confidence=self.spec.confidence, samples=self.n, seed=self.seed, **fields)
+            confidence=self.spec.confidence, samples=self.n, seed=self.seed, precision=self.spec.precision,
+            achieved_margin=self.achieved, sample_sizes=tuple(self.sizes), **fields)
 
     def stats(self) -> SolverStats:
         return SolverStats(0, len(self.history), 0, "", self.burns, len(self.grid), dict(self.native))
@@ -391,10 +513,11 @@ class _ProbabilisticRun:
             self.warnings.append(f"the linear surrogate's small-angle limits may not hold on {100 * share:.3g} % "
                                  "of the samples at the answer (validity tier by the peak-tilt bound): the "
                                  "answer rests on the 6-DOF Monte Carlo and its correction")
-        if self.problem.dispersions.vehicle_names:
-            self.warnings.append("the linear surrogate takes the nominal vehicle: the vehicle dispersions "
-                                 f"({', '.join(self.problem.dispersions.vehicle_names)}) enter through the "
-                                 "6-DOF verification and its correction")
+        if self.problem.dispersions.vehicle_names and self.problem.vehicle.jet_damping != "none":
+            self.warnings.append("the linear surrogate carries the vehicle dispersions "
+                                 f"({', '.join(self.problem.dispersions.vehicle_names)}) by its scale laws, "
+                                 "all but their change of the jet damping, which enters through the 6-DOF "
+                                 "verification and its correction")
         scan = self.scan(x)
         robust = Robustness()
         spin = x if find == "min_spin_rate" else self.problem.spin_rate
@@ -430,6 +553,10 @@ class _ProbabilisticRun:
         msg = (f"{head}: {p_text.format(math.degrees(value))} on the {where} ({self.n} samples; "
                f"surrogate {math.degrees(sigma['surrogate']):.4g} deg), within the "
                f"{math.degrees(self.tol):.4g} deg tolerance {tail}")
+        if self.achieved is not None:
+            msg += (f"; the confidence bound's margin costs {100 * self.achieved:.2g} % of the "
+                    + ("spin" if self.spec.find == "min_spin_rate" else "scale")
+                    + f" (design.precision {100 * self.spec.precision:g} %)")
         if not converged:
             msg = (f"not verified: after {len(self.history)} surrogate solves the 6-DOF bound is "
                    f"{math.degrees(value):.4g} deg against the tolerance {math.degrees(self.tol):.4g} deg. " + msg)

@@ -434,6 +434,35 @@ def gains(vehicle: Vehicle, spin_rates, *, segments: int = DEFAULT_SEGMENTS) -> 
     return Y
 
 
+# The columns of ``component_gains``: the thrust misalignment's moment and side force apart, and
+# the principal-axis misalignment per unit product of inertia, so that a scaled vehicle's gains
+# are these times factors (``models.surrogate``, the scale laws).
+COMPONENT_NAMES = ("thrust_misalignment_moment", "thrust_misalignment_side_force", "thrust_offset",
+                   "product_of_inertia", "initial_pitch_rate")
+
+
+def component_gains(vehicle: Vehicle, spin_rates, *, segments: int = DEFAULT_SEGMENTS) -> np.ndarray:
+    """``Y(t_b)`` of each forcing component alone at azimuth 0, (n, 5) complex, ``COMPONENT_NAMES``
+    order: the thrust misalignment's moment ``M/I = -i l T / I`` and its side force ``u_b = 1``
+    [per rad], the offset's moment [per m], the moment ``-i p0^2 J_xe / I`` of a product of
+    inertia [per kg m^2], and a unit initial rate [per rad/s]. ``gains`` is their sum per
+    disturbance (the misalignment's two parts, and ``J_xe = (I_x(0) - I(0)) epsilon``)."""
+    p = check_spin_rates(spin_rates)
+    grid = segment_grid(vehicle, float(p.max()), segments=segments)
+    chunk = max(1, GAINS_CHUNK // grid.n_segments)
+    u = np.array([0.0, 1.0, 0.0, 0.0, 0.0], dtype=complex)
+    w0 = np.array([0.0, 0.0, 0.0, 0.0, 1.0], dtype=complex)
+    parts = []
+    for k in range(0, len(p), chunk):
+        q = p[k:k + chunk]
+        coef = np.zeros((len(q), 5, 3), dtype=complex)
+        coef[:, 0, 0] = -1j
+        coef[:, 2, 1] = -1j
+        coef[:, 3, 2] = -1j * q**2
+        parts.append(_propagate_numpy(grid, q, coef, u, w0, keep_history=False)[0])
+    return np.concatenate(parts, axis=0)
+
+
 def peak_tilt_bound(vehicle: Vehicle, spin_rates, magnitudes, *, segments: int = DEFAULT_SEGMENTS,
                     chunk: int = 128) -> np.ndarray:
     """Largest peak body tilt over every choice of azimuths [rad], (n,) over ``spin_rates``.

@@ -19,7 +19,7 @@ e^{i phi_i}`` with per-disturbance gains ``G_i`` against the spin ``p``, so sigm
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Callable
 
@@ -30,9 +30,9 @@ from ..backend import Backend, resolve
 from ..errors import SpinoptError
 from ..native import load_or_compile
 from ..units import RPM
-from ..vehicle import DISTURBANCE_NAMES, N_SCALES, PARAM_INDEX, PARAM_NAMES, Vehicle
+from ..vehicle import DISTURBANCE_NAMES, N_SCALES, PARAM_INDEX, PARAM_NAMES, SCALE_NAMES, Profile, Vehicle
 from . import linear, validity
-from .reference import burnout_velocity, has_gravity, speed_gain, surrogate_sigma
+from .reference import burnout_velocity, has_gravity, speed_gain, speed_gain_factor, surrogate_sigma
 
 N_DIST = len(DISTURBANCE_NAMES)
 
@@ -231,14 +231,24 @@ class GainTable:
     gain_grid: np.ndarray
     tilt_grid: np.ndarray
     tilt_peaks: np.ndarray
+    # The scale laws (``scaled``): component gains (``linear.component_gains``) on ``spin_grid``,
+    # one table per inertia-ratio scale in ``ratio_grid`` (one entry, 1, when it is not dispersed)
+    ratio_grid: np.ndarray | None = None
+    component_grid: np.ndarray | None = None  # (len(ratio_grid), len(spin_grid), 5) complex
     _spline: object = field(default=None, repr=False)
+    _component_splines: object = field(default=None, repr=False)
 
     @classmethod
     def build(cls, vehicle: Vehicle, gravity, spin_low: float, spin_high: float, *,
-              tilt: bool = True, path=None, key: str = "spin_rate") -> "GainTable":
+              tilt: bool = True, path=None, key: str = "spin_rate",
+              ratio_range: tuple[float, float] | None = None, threads: int = 1) -> "GainTable":
         """Gains on ``[spin_low, spin_high]`` [rad/s] (one spin when they are equal); ``tilt``:
-        also the per-disturbance peak tilts (``peak_tilt``, the validity tier). A build past
-        ``SURROGATE_MAX_WORK`` raises a SpinoptError naming ``path`` and ``key``."""
+        also the per-disturbance peak tilts (``peak_tilt``, the validity tier). ``ratio_range``
+        (low, high): also the component gains for the scale laws (``scaled_direction``), over
+        inertia-ratio scales ``s_x / s_I`` in that range, with spins then the stretched spins ``p
+        s_t``; ``threads``: the ratio nodes' tables built side by side (NumPy releases the GIL in
+        their array work). A build past ``SURROGATE_MAX_WORK`` raises a SpinoptError naming
+        ``path`` and ``key``."""
         lo, hi = float(spin_low), float(spin_high)
         ratio = max(vehicle.inertia_ratio_range()[1], 1e-3)
         phase_period = 2.0 * math.pi / (max(1.0, ratio) * vehicle.burn_time)
@@ -247,8 +257,10 @@ class GainTable:
         # (a fuzzed 300000 s burn asked for 2.3e7 spins) is refused at once, not run for hours
         n_gain = _grid_points(lo, hi, phase_period, GAIN_POINTS_PER_PERIOD)
         n_tilt = _grid_points(lo, hi, ripple_period, TILT_POINTS_PER_PERIOD) if tilt else 0
+        ratios = None if ratio_range is None else _ratio_grid(vehicle, hi, *ratio_range)
+        n_ratio = 0 if ratios is None else len(ratios)
         segments = len(linear.segment_nodes(vehicle, hi)) - 1
-        work = (n_gain + n_tilt) * segments
+        work = (n_gain * (1 + n_ratio) + n_tilt) * segments
         if work > SURROGATE_MAX_WORK:
             raise SpinoptError(
                 f"the linear surrogate over spins of {lo / RPM:.4g} to {hi / RPM:.4g} rpm on a "
@@ -261,11 +273,24 @@ class GainTable:
         gains = np.asarray(linear.gains(vehicle, spins))
         peaks = (np.column_stack([linear.peak_tilt_bound(vehicle, tilt_spins, np.eye(N_DIST)[i])
                                   for i in range(N_DIST)]) if tilt else np.full((1, N_DIST), np.nan))
-        return cls(vehicle, tuple(float(g) for g in gravity), spins, gains, tilt_spins, peaks)
+        components = None
+        if ratios is not None:
+            def table(r):
+                return linear.component_gains(_with_ratio(vehicle, float(r)), spins)
+
+            if threads > 1 and len(ratios) > 1:
+                from concurrent.futures import ThreadPoolExecutor
+
+                with ThreadPoolExecutor(min(int(threads), len(ratios))) as pool:
+                    components = np.stack(list(pool.map(table, ratios)))
+            else:
+                components = np.stack([table(r) for r in ratios])
+        return cls(vehicle, tuple(float(g) for g in gravity), spins, gains, tilt_spins, peaks, ratios,
+                   components)
 
     def __getstate__(self):
         state = dict(self.__dict__)
-        state["_spline"] = None
+        state["_spline"] = state["_component_splines"] = None
         return state
 
     def gains(self, spins) -> np.ndarray:
@@ -328,21 +353,133 @@ class GainTable:
             yi += g.real * s_ + g.imag * c
         return yr, yi
 
-    def sigma(self, magnitudes, azimuths, spins) -> np.ndarray:
-        """sigma at burnout per sample [rad], from the undisturbed velocity (gravity included)."""
+    def sigma(self, magnitudes, azimuths, spins, scales=None) -> np.ndarray:
+        """sigma at burnout per sample [rad], from the undisturbed velocity (gravity included);
+        ``scales`` (n, 7) carried by the scale laws when the table is ``scaled`` (as ``evaluate``)."""
+        if self.scaled and scales is not None:
+            sc = np.asarray(scales, dtype=float)
+            d = self.scaled_direction(magnitudes, azimuths, spins, sc)
+            return self._scaled_sigma(d, burnout_velocity(self.vehicle, self.gravity, sc))
         yr, yi = self.direction(magnitudes, azimuths, spins)
         return self._sigma(yr, yi)
+
+    def _scaled_sigma(self, d: dict, vu) -> np.ndarray:
+        yr, yi, V = d["yr"], d["yi"], d["speed"]
+        if not has_gravity(self.gravity):
+            return np.hypot(yr, yi)
+        # the part of dv = V (0, Re Y, Im Y) normal to v_u, over |v_u| (models.reference)
+        speed_u = np.sqrt(vu[0] ** 2 + vu[1] ** 2 + vu[2] ** 2)
+        along = V * (yr * vu[1] + yi * vu[2]) / speed_u
+        return np.sqrt(np.maximum((V * np.hypot(yr, yi)) ** 2 - along**2, 0.0)) / speed_u
 
     def _sigma(self, yr, yi):
         if has_gravity(self.gravity):
             return surrogate_sigma(self.vehicle, self.gravity, self.vehicle.burn_time, yr + 1j * yi)
         return np.hypot(yr, yi)
 
-    def evaluate(self, magnitudes, azimuths, spins) -> dict[str, np.ndarray]:
+    @property
+    def scaled(self) -> bool:
+        """Whether the table carries the vehicle scales (built with ``ratio_range``)."""
+        return self.component_grid is not None
+
+    def components(self, spins, ratios) -> np.ndarray:
+        """Component gains (n, 5) at stretched spins ``spins`` [rad/s] and inertia-ratio scales
+        ``ratios``: a cubic spline in spin on each ratio node, and cubic Lagrange interpolation
+        over the four nodes around each ratio (one node: the spline alone); computed directly,
+        one sample a call, outside the table (so a sample's value never depends on the others)."""
+        P, r = np.asarray(spins, dtype=float), np.asarray(ratios, dtype=float)
+        if self._component_splines is None:
+            from scipy.interpolate import CubicSpline
+
+            self._component_splines = ([CubicSpline(self.spin_grid, c, axis=0) for c in self.component_grid]
+                                       if len(self.spin_grid) > 1 else None)
+        nodes = self.ratio_grid
+        single_spin = len(self.spin_grid) == 1
+        inside = (P == self.spin_grid[0]) if single_spin else (P >= self.spin_grid[0]) & (P <= self.spin_grid[-1])
+        if len(nodes) == 1:
+            inside &= r == nodes[0]
+        else:
+            inside &= (r >= nodes[0]) & (r <= nodes[-1])
+        out = np.zeros((len(P), 5), dtype=complex)
+        rows = np.flatnonzero(inside)
+
+        def at(node: int, q: np.ndarray) -> np.ndarray:
+            if single_spin:
+                return np.broadcast_to(self.component_grid[node, 0], (len(q), 5))
+            return self._component_splines[node](q)
+
+        if len(nodes) == 1:
+            out[rows] = at(0, P[rows])
+        else:
+            step = nodes[1] - nodes[0]
+            x = (r[rows] - nodes[0]) / step
+            first = np.clip(np.floor(x).astype(np.int64) - 1, 0, len(nodes) - 4)
+            t = x - first  # in [0, 3]: the sample's place among its four nodes
+            weights = (-(t - 1) * (t - 2) * (t - 3) / 6, t * (t - 2) * (t - 3) / 2,
+                       -t * (t - 1) * (t - 3) / 2, t * (t - 1) * (t - 2) / 6)
+            weights = np.column_stack(weights)  # (m, 4): each sample's weight on nodes first .. first + 3
+            for node in range(len(nodes)):
+                use = np.flatnonzero((first <= node) & (first >= node - 3))
+                if len(use):
+                    w = weights[use, node - first[use]]
+                    out[rows[use]] += w[:, None] * at(node, P[rows[use]])
+        for i in np.flatnonzero(~inside):
+            out[i] = linear.component_gains(_with_ratio(self.vehicle, float(r[i])), [float(P[i])])[0]
+        return out
+
+    def scaled_direction(self, magnitudes, azimuths, spins, scales) -> dict[str, np.ndarray]:
+        """The scale laws: ``Y`` (Re, Im) [rad] of vehicles with scale factors ``scales`` (n, 7),
+        the stretched spins, the no-gravity burnout speed ``V`` [m/s] and each disturbance's
+        factor on its nominal peak tilt (module notes of ``linear_surrogate_for``, docs/models.md).
+
+        In the stretched time ``tau = t / s_t`` a scaled vehicle is the nominal one spinning at ``P
+        = p s_t`` with ``I_x / I`` times ``r = s_x / s_I`` (the ratio nodes), forced by each
+        disturbance's nominal moment times ``k_delta = s_t^2 s_l s_T / s_I`` (misalignment),
+        ``k_d = s_t^2 s_T / s_I`` (offset), ``J_xe / s_I`` with ``J_xe = (s_x I_x(0) - s_I I(0))
+        epsilon`` (principal axis), a start rate ``s_t q0``, and ``Y = (a / V) int (T/m) (X + u
+        e^{i P tau}) dtau`` with ``a = s_t s_T / s_m`` and ``V = s_V V0 + a dV``. Exact for the linear
+        model without jet damping; with it, the damping profile is the nominal one in stretched time.
+        """
+        sc = np.asarray(scales, dtype=float)
+        col = {name: sc[:, i] for i, name in enumerate(SCALE_NAMES)}
+        st, sT, sI = col["burn_time"], col["thrust"], col["transverse_inertia"]
+        P = np.asarray(spins, dtype=float) * st
+        r = col["roll_inertia"] / sI
+        C = self.components(P, r)
+        v = self.vehicle
+        ix0, i0 = v.roll_inertia.initial, v.transverse_inertia.initial
+        dv = float(speed_gain(v, v.burn_time)[0])
+        a = speed_gain_factor(sc)
+        V = col["initial_speed"] * v.initial_speed + a * dv
+        f = a * (v.initial_speed + dv) / V  # the components are over the nominal speed
+        k_delta = st * st * col["nozzle_distance"] * sT / sI
+        k_offset = st * st * sT / sI
+        k_product = (col["roll_inertia"] * ix0 - sI * i0) / sI
+        G = (k_delta[:, None] * C[:, :1] + C[:, 1:2], k_offset[:, None] * C[:, 2:3],
+             k_product[:, None] * C[:, 3:4], st[:, None] * C[:, 4:5])
+        G = np.concatenate(G, axis=1) * f[:, None]
+        n = len(P)
+        yr, yi = np.zeros(n), np.zeros(n)
+        for i in range(N_DIST):
+            x = magnitudes[:, i]
+            if not np.any(x):
+                continue
+            c, s_ = x * np.cos(azimuths[:, i]), x * np.sin(azimuths[:, i])
+            g = G[:, i]
+            yr += g.real * c - g.imag * s_
+            yi += g.real * s_ + g.imag * c
+        tilt = np.column_stack([k_delta, k_offset, k_product / (ix0 - i0) if ix0 != i0 else k_product * 0, st])
+        return {"yr": yr, "yi": yi, "spins": P, "ratios": r, "speed": V, "tilt_factors": tilt}
+
+    def evaluate(self, magnitudes, azimuths, spins, scales=None) -> dict[str, np.ndarray]:
         """Per-sample outputs: ``sigma`` (``sigma``), ``gamma``, ``lambda`` and ``speed`` of the
         burnout velocity, ``Y`` (complex), ``peak_body_tilt_bound`` [rad] and the validity
-        ``tier`` (``validity``)."""
+        ``tier`` (``validity``). ``scales`` (n, 7): the samples' vehicle scales, carried by the
+        scale laws (``scaled_direction``) when the table was built for them (``scaled``); a
+        table without them takes the nominal vehicle."""
         spins = np.asarray(spins, dtype=float)
+        if self.scaled and scales is not None:
+            return self._evaluate_scaled(magnitudes, azimuths, spins, np.asarray(scales, dtype=float))
         yr, yi = self.direction(magnitudes, azimuths, spins)
         tb = self.vehicle.burn_time
         V = self.vehicle.initial_speed + float(speed_gain(self.vehicle, tb)[0])
@@ -355,6 +492,53 @@ class GainTable:
         tilt, tier = self.validity(spins, magnitudes)
         out.update(Y=yr + 1j * yi, peak_body_tilt_bound=tilt, tier=tier)
         return out
+
+    def _evaluate_scaled(self, magnitudes, azimuths, spins, scales) -> dict[str, np.ndarray]:
+        d = self.scaled_direction(magnitudes, azimuths, spins, scales)
+        yr, yi, V = d["yr"], d["yi"], d["speed"]
+        vu = burnout_velocity(self.vehicle, self.gravity, scales)
+        vx, vy, vz = vu[0], vu[1] + V * yr, vu[2] + V * yi
+        horizontal = np.hypot(vx, vy)
+        sigma = self._scaled_sigma(d, vu)
+        x = np.abs(magnitudes)
+        tilt = np.zeros(len(spins))
+        P = d["spins"]
+        q = np.clip(P, self.tilt_grid[0], self.tilt_grid[-1]) if len(self.tilt_grid) > 1 else None
+        for i in range(N_DIST):
+            if not np.any(x[:, i]):
+                continue
+            peak = (self.tilt_peaks[0, i] if q is None else np.interp(q, self.tilt_grid, self.tilt_peaks[:, i]))
+            tilt += peak * np.abs(d["tilt_factors"][:, i]) * x[:, i]
+        drift = validity.nutation_phase_drift(self.vehicle, P * d["ratios"], tilt)
+        return {"gamma": np.arctan2(vz, horizontal), "lambda": np.arctan2(vy, vx),
+                "speed": np.hypot(horizontal, vz), "sigma": sigma, "Y": yr + 1j * yi,
+                "peak_body_tilt_bound": tilt, "tier": validity.tier(tilt, drift).astype(np.int8)}
+
+
+# Inertia-ratio nodes of the scale laws: cubic Lagrange interpolation over the ratio scale r of
+# the nutation phase r n t_b, this many nodes a period of it (8: within about 1e-5 of the direct
+# gains on the Scout-like stage, tests/test_surrogate.py), spanning the range plus one node each side.
+RATIO_POINTS_PER_PERIOD = 8
+
+
+def _ratio_grid(vehicle: Vehicle, spin_high: float, low: float, high: float) -> np.ndarray:
+    """Uniform nodes over [low, high] (at least four, the range centred when it is one point)."""
+    lo, hi = float(low), float(high)
+    if hi == lo == 1.0:
+        return np.array([1.0])
+    phase = spin_high * vehicle.burn_time * vehicle.inertia_ratio_range()[1]  # nutation phase [rad]
+    step = 2.0 * math.pi / (RATIO_POINTS_PER_PERIOD * max(phase, 1e-9))  # the phase is r times it
+    count = max(4, math.ceil((hi - lo) / step) + 3)
+    pad = 0.5 * ((count - 1) * step - (hi - lo))
+    return lo - pad + step * np.arange(count)
+
+
+def _with_ratio(vehicle: Vehicle, ratio: float) -> Vehicle:
+    """The vehicle with its roll inertia times ``ratio`` (I_x / I times ``ratio``)."""
+    if ratio == 1.0:
+        return vehicle
+    ix = vehicle.roll_inertia
+    return replace(vehicle, roll_inertia=Profile(ix.times, tuple(ratio * x for x in ix.values)))
 
 
 __all__ = ["GAIN_GUARD", "GAIN_REFERENCE", "GainModel", "GainTable", "SURROGATE_MAX_WORK", "gain_model",

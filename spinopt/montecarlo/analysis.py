@@ -8,6 +8,8 @@ import time
 
 import numpy as np
 
+from ..checks import check_choice
+from ..options import REJECTED_CHOICES
 from ..models.reference import has_gravity
 from ..problem import Problem
 from ..vehicle import DISTURBANCE_NAMES
@@ -23,13 +25,25 @@ SPIN_QUADRATURE_POINTS = 512
 # The linear screen of the 6-DOF tail: the linear percentile this many points below the
 # requested one marks the samples it flags.
 SCREEN_MARGIN = 0.5  # [percentage points]
+# Bootstrap resamples of the Sobol' indices' intervals (the estimators on 1024 rows take about 2 ms
+# each, so 400 cost about a second; the interval ends then move by a few per cent of their width)
+SOBOL_RESAMPLES = 400
+# How rejected samples enter the tail statistics (monte_carlo.rejected)
+REJECTED_POLICIES = REJECTED_CHOICES
+# A rejected share above this fraction of the tail probability is warned about
+REJECTED_SHARE_WARNING = 0.1
 
 
 def sigma_statistics(sigma: np.ndarray, status: np.ndarray, percentile: float, confidence: float,
-                     tolerance: float | None) -> SigmaStatistics | None:
-    """The statistics of ``SigmaStatistics`` from per-sample sigma [rad] and status."""
-    keep = status != 1  # rejected samples are outside the dispersion model: left out
-    values = np.where(status == FAILED, np.nan, sigma)[keep]
+                     tolerance: float | None, rejected: str = "exclude") -> SigmaStatistics | None:
+    """The statistics of ``SigmaStatistics`` from per-sample sigma [rad] and status.
+
+    ``rejected`` (``REJECTED_POLICIES``): ``exclude`` leaves rejected samples out (the statement is
+    then about physical vehicles only); ``exceed`` counts them, like failed ones, as worse than
+    every sample in the tail statistics (the percentile, its bounds and the exceedance)."""
+    check_choice(rejected, REJECTED_POLICIES, "rejected")
+    keep = status != 1 if rejected == "exclude" else np.ones(len(status), bool)
+    values = np.where((status == FAILED) | (status == 1), np.nan, sigma)[keep]
     if not np.any(status == OK):
         return None
     summary = summarize(values)
@@ -37,12 +51,30 @@ def sigma_statistics(sigma: np.ndarray, status: np.ndarray, percentile: float, c
     exceedance = (exceedance_probability(values, tolerance, confidence, failed="worst")
                   if tolerance is not None else None)
     return SigmaStatistics(
-        n=int(values.size), n_rejected=int(np.count_nonzero(~keep)),
+        n=int(values.size), n_rejected=int(np.count_nonzero(status == 1)),
         n_failed=int(np.count_nonzero(status == FAILED)), mean=summary.mean, std=summary.std,
         median=summary.median, min=summary.min, max=summary.max, percentile=float(percentile),
         confidence=float(confidence), percentile_estimate=bound.estimate,
         percentile_upper_bound=bound.upper, samples_needed=wilks_sample_size(percentile, confidence).n,
-        tolerance=tolerance, exceedance=exceedance, bound=bound)
+        tolerance=tolerance, exceedance=exceedance, bound=bound, rejected=rejected)
+
+
+def rejected_warning(status: np.ndarray, percentile: float, rejected: str) -> str | None:
+    """A warning when the rejected share exceeds ``REJECTED_SHARE_WARNING`` of the tail
+    probability ``1 - percentile / 100``: then leaving them out (or counting them as exceeding)
+    moves the percentile by a visible part of its tail."""
+    n = len(status)
+    share = np.count_nonzero(status == 1) / n if n else 0.0
+    tail = 1.0 - percentile / 100.0
+    if share <= REJECTED_SHARE_WARNING * tail:
+        return None
+    how = ("left out of the statistics (rejected: exclude), so the statement is about physical "
+           "vehicles only and optimistic if they stand for bad flights; rejected: exceed counts them "
+           "as exceeding" if rejected == "exclude" else
+           "counted as exceeding every sample (rejected: exceed), so the statement is conservative")
+    return (f"{int(np.count_nonzero(status == 1))} of {n} samples ({100 * share:.3g} %) are rejected as "
+            f"outside the dispersion model, more than a tenth of the tail probability "
+            f"{100 * tail:.3g} % of the {percentile:g}th percentile: they are {how}")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -99,11 +131,16 @@ def linear_shares(problem: Problem, surrogate: GainTable, nominal_spin: float) -
                        seconds=time.perf_counter() - t0, warnings=tuple(warnings))
 
 
-def sobol(problem: Problem, evaluator: ChunkEvaluator, n: int, seed: int,
-          progress=None) -> Sensitivity | None:
+def sobol(problem: Problem, evaluator: ChunkEvaluator, n: int, seed: int, progress=None, *,
+          scheduler=None, confidence: float = 0.9) -> Sensitivity | None:
     """Grouped Sobol' indices of sigma on a Saltelli design of ``n`` rows (``n (g + 2)`` runs of
-    the evaluator's model), the inputs mapped by the same inverse CDFs as the samples;
-    ``progress(done, total)`` in runs."""
+    the evaluator's model, on the run's ``scheduler``, a ``tasks.Scheduler``: threads here or Dask),
+    the inputs mapped by the same inverse CDFs as the samples, with percentile-bootstrap
+    intervals at ``confidence`` (``SOBOL_RESAMPLES`` resamples of the design's rows; an estimate is
+    reported as it is, a negative first-order one with its interval, never clipped);
+    ``progress(done, total)`` in runs. Runs the cluster loses leave no indices, and say so."""
+    from .tasks import RowsEvaluator, evaluate_chunks, positions
+
     t0 = time.perf_counter()
     sampler: Sampler = evaluator.sampler
     groups = sampler.dispersed_columns()
@@ -120,25 +157,49 @@ def sobol(problem: Problem, evaluator: ChunkEvaluator, n: int, seed: int,
     points = np.clip(design.points(), SMALLEST_UNIFORM, 1.0 - 2.0**-53)
     u = np.full((len(points), N_COLUMNS), 0.5)
     u[:, cols] = points
-    sigma = np.empty(len(points))
-    chunk = 2048
-    for a in range(0, len(points), chunk):
-        inputs = sampler.from_uniforms(u[a:a + chunk])
-        sigma[a:a + chunk] = evaluator.evaluate(inputs).columns["sigma"]
-        if progress is not None:
-            progress(min(a + chunk, len(points)), len(points))
     runs = len(points)
+    sigma = np.full(runs, np.nan)
+    done = 0
+
+    def record(chunk):
+        nonlocal done
+        sigma[chunk.columns["sample"]] = np.where(chunk.columns["status"] == OK, chunk.columns["sigma"], np.nan)
+        done += chunk.stop - chunk.start
+        if progress is not None:
+            progress(done, runs)
+
+    chunk = 2048
+    cluster = evaluate_chunks(RowsEvaluator(evaluator, sampler.from_uniforms(u)), positions(runs, chunk),
+                              record, scheduler)
+    if cluster.lost:
+        lost = sum(b - a for a, b in cluster.lost)
+        return Sensitivity("sobol", evaluator.model, {}, n=n, runs=runs, seconds=time.perf_counter() - t0,
+                           warnings=(f"{lost} of the {runs} runs of the Saltelli design were lost by the "
+                                     "cluster; Sobol' indices need every run, so none are given: run again",),
+                           lost=lost)
     bad = int(np.count_nonzero(~np.isfinite(sigma)))
     if bad:
         return Sensitivity("sobol", evaluator.model, {}, n=n, runs=runs, seconds=time.perf_counter() - t0,
                            warnings=(f"{bad} of the {runs} runs of the Saltelli design were rejected or "
                                      "failed; Sobol' indices need every run, so none are given",))
     f_a, f_b, f_ab = design.split(sigma)
-    idx = sobol_group_indices(f_a, f_b, f_ab, names=names)
+    idx = sobol_group_indices(f_a, f_b, f_ab, names=names, confidence=confidence,
+                              n_resamples=SOBOL_RESAMPLES, seed=seed)
     first = dict(zip(names, map(float, idx.first_order)))
     total = dict(zip(names, map(float, idx.total_order)))
+    first_iv = {g: [float(a), float(b)] for g, (a, b) in zip(names, idx.first_order_interval)}
+    total_iv = {g: [float(a), float(b)] for g, (a, b) in zip(names, idx.total_order_interval)}
+    warnings = [w for w in idx.warnings if not w.startswith("negative first-order")]
+    negative = [g for g in names if first[g] < 0]
+    if negative:
+        warnings.append("negative first-order estimates (estimator noise around 0; a larger "
+                        "sensitivity_rows narrows it), with their "
+                        f"{100 * confidence:g} % bootstrap intervals: " +
+                        ", ".join(f"{g} {first[g]:.3g} [{first_iv[g][0]:.3g}, {first_iv[g][1]:.3g}]"
+                                  for g in negative))
     return Sensitivity("sobol", evaluator.model, total, first, total, n=n, runs=runs,
-                       seconds=time.perf_counter() - t0, warnings=idx.warnings)
+                       seconds=time.perf_counter() - t0, warnings=tuple(warnings), confidence=confidence,
+                       first_order_interval=first_iv, total_order_interval=total_iv)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -11,6 +11,11 @@ progress, and with ``out_dir`` can be stopped and resumed. So 1e7 linear samples
 machine with 8 GB or more; 1e8 samples (26 GB) are refused on this one (23 GB) until a run streams
 its samples to ``--out`` instead of keeping them.
 
+A screened 6-DOF run (``montecarlo.screen``, the default) costs the linear surrogate on every
+sample (in threads) plus the 6-DOF on its audit and on ``SCREENED_SHARE`` of the samples, and keeps
+``SCREEN_BYTES_PER_SAMPLE`` more a sample (the screen's arrays): 1e7 samples keep about 3.6 GB and
+are estimated at about a minute here, where the 6-DOF on every one would take 10 min.
+
 Counts that cost only overhead are bounded outright: ``MAX_THREADS``, ``MAX_WORKERS``.
 """
 
@@ -28,6 +33,14 @@ BYTES_PER_SAMPLE = 260
 # raised the peak by 250 MB, a 1,000,000-sample linear chunk by 240 MB over its 100,000 default)
 CHUNK_BYTES_PER_SAMPLE = {"sixdof": 13_000, "linear": 400}
 SALTELLI_BYTES_PER_RUN = 200  # the design's uniforms (16 columns) and sigma
+# A screened run's arrays beside the columns, a sample: the surrogate's sigma, status and tier
+# copies, the 6-DOF's sigma and flags, the spin factors, the sources, and the screen's interval and
+# partition work arrays (about 100 bytes)
+SCREEN_BYTES_PER_SAMPLE = 100
+# Share of a screened run's samples the 6-DOF runs beyond its audit, for the estimate: measured on
+# scout_monte_carlo.yaml (a tolerance at the 84th percentile, margins of 3 and 7 %) 7 % at 1e5
+# samples; a tolerance in the tail or none runs about 1 %
+SCREENED_SHARE = 0.07
 WORKER_BYTES = 300e6  # a local Dask worker process with spinopt and CasADi loaded
 MEMORY_FRACTION = 0.5  # of the machine's memory a run may keep
 FALLBACK_MEMORY = 8e9  # [bytes] assumed where the machine's memory cannot be read
@@ -52,16 +65,24 @@ def memory_bound() -> float:
 
 
 def seconds(model: str, samples: int, threads: int, sensitivity_runs: int = 0,
-            linear_samples: int = 0) -> float:
+            linear_samples: int = 0, screened: bool = False) -> float:
     """Estimated wall time [s] of a run in this process (the 6-DOF's burns spread over the
-    threads, up to the cores; the linear surrogate runs in one)."""
-    per = SECONDS_PER_SAMPLE[model] / (max(1, min(threads, os.cpu_count() or 1)) if model == "sixdof" else 1)
+    threads, up to the cores; the linear surrogate in one, or in ``threads`` for a screened run's
+    surrogate pass). ``screened``: the 6-DOF on its audit and ``SCREENED_SHARE`` of the samples."""
+    cores = max(1, min(threads, os.cpu_count() or 1))
+    per = SECONDS_PER_SAMPLE[model] / (cores if model == "sixdof" else 1)
+    if model == "sixdof" and screened:
+        from .screen import AUDIT_FRACTION, AUDIT_MIN
+
+        sixdof = min(samples, max(AUDIT_MIN, AUDIT_FRACTION * samples) + SCREENED_SHARE * samples)
+        return ((sixdof + sensitivity_runs) * per + samples * SECONDS_PER_SAMPLE["linear"] / cores
+                + linear_samples * SECONDS_PER_SAMPLE["linear"])
     return (samples + sensitivity_runs) * per + linear_samples * SECONDS_PER_SAMPLE["linear"]
 
 
 def check_run_size(*, model: str, samples: int, chunk_size: int, threads: int, workers: int | None,
                    local_cluster: bool, sensitivity_runs: int, linear_samples: int,
-                   names: dict[str, tuple[str | None, str]]) -> float:
+                   names: dict[str, tuple[str | None, str]], screened: bool = False) -> float:
     """Refuse a run past the bounds (module docstring), at once and with the numbers; else its
     estimated wall time [s]. ``names`` maps ``samples``, ``chunk_size``, ``threads`` and
     ``workers`` to (file or None, the key or argument that gave it), for the message."""
@@ -84,13 +105,18 @@ def check_run_size(*, model: str, samples: int, chunk_size: int, threads: int, w
              f"CasADi loaded), more than half the {format_bytes(bound)} a run may keep: give at most "
              f"{max(1, int(bound / 2 // WORKER_BYTES))}")
     chunk = min(chunk_size, samples)
-    kept = samples * BYTES_PER_SAMPLE
+    per_sample = BYTES_PER_SAMPLE + (SCREEN_BYTES_PER_SAMPLE if screened else 0)
+    kept = samples * per_sample
     chunk_bytes = chunk * CHUNK_BYTES_PER_SAMPLE[model]
+    if screened:  # the surrogate pass's chunks, one a thread
+        from .tail import LINEAR_CHUNK
+
+        chunk_bytes += min(LINEAR_CHUNK, samples) * CHUNK_BYTES_PER_SAMPLE["linear"] * max(1, threads)
     work = (chunk_bytes + sensitivity_runs * SALTELLI_BYTES_PER_RUN +
             ((workers or 2) if local_cluster else 0) * WORKER_BYTES)
-    time = seconds(model, samples, threads, sensitivity_runs, linear_samples)
+    time = seconds(model, samples, threads, sensitivity_runs, linear_samples, screened)
     if kept + work > bound:
-        fits = max(1, int((bound - work) // BYTES_PER_SAMPLE))
+        fits = max(1, int((bound - work) // per_sample))
         saltelli = sensitivity_runs * SALTELLI_BYTES_PER_RUN
         if saltelli > bound / 2 and "sensitivity_rows" in names:
             fail("sensitivity_rows", f"a Saltelli design of {format_count(sensitivity_runs)} runs needs "
@@ -105,9 +131,10 @@ def check_run_size(*, model: str, samples: int, chunk_size: int, threads: int, w
                  "keep (half this machine's memory): give a smaller chunk size (the default is "
                  "sized for it)")
         fail("samples", f"{format_count(samples)} samples would keep about {format_bytes(kept + work)} "
-             f"in memory ({BYTES_PER_SAMPLE} bytes a sample: its inputs, sigma and status, kept for "
+             f"in memory ({per_sample} bytes a sample: its inputs, sigma and status, kept for "
              f"the exact order statistics), more than the {format_bytes(bound)} a run may keep (half "
-             f"this machine's memory), and take about {format_duration(time)} on the {model} model: "
+             f"this machine's memory), and take about {format_duration(time)} on the {model} model"
+             f"{' (screened)' if screened else ''}: "
              f"give at most {format_count(fits)} samples (the sign-off bound needs far fewer: see "
              "spinopt montecarlo --plan)")
     return time
@@ -132,6 +159,6 @@ def run_size(problem, run, scheduler, samples_from_file: bool, chunk_from_file: 
     return check_run_size(model=run.model, samples=run.samples, chunk_size=run.chunk_size,
                           threads=run.threads, workers=run.workers,
                           local_cluster=scheduler == "local", sensitivity_runs=runs,
-                          linear_samples=linear_samples,
+                          linear_samples=linear_samples, screened=run.model == "sixdof" and run.screen == "on",
                           names={k: name(k) for k in ("samples", "chunk_size", "threads", "workers",
                                                       "sensitivity_rows")})

@@ -12,8 +12,9 @@
 - ``ChunkEvaluator`` draws a chunk (``sampling``), screens it, runs the model and returns its
   columns: it is what an in-process run and a Dask worker both call, so they agree bit for bit.
 
-The linear surrogate takes the nominal vehicle: vehicle dispersions are carried by the 6-DOF only
-(a gain table per sample would cost as much as the burn); results say so in their warnings.
+The linear surrogate carries the vehicle dispersions by its scale laws (``GainTable.scaled_direction``:
+exact for the linear model without jet damping; with it, the damping profile is the nominal one in
+stretched time).
 """
 
 from __future__ import annotations
@@ -131,16 +132,39 @@ def burnout_angles(velocity: np.ndarray, reference: np.ndarray) -> dict[str, np.
 # The linear surrogate (``models.surrogate.GainTable``) over a run's spins
 
 
-def linear_surrogate_for(problem: Problem, sampler: Sampler, nominal_spins) -> GainTable:
-    """The surrogate over every spin the samples can take at the nominal spins [rad/s] (the spin
-    factor's extremes at 5 standard deviations, ``Distribution.extremes``)."""
+def surrogate_table(problem: Problem, spin_range, *, tilt: bool = True, key: str | None = None,
+                    threads: int = 1) -> GainTable:
+    """The surrogate over every spin the samples can take at nominal spins in ``spin_range``
+    (low, high) [rad/s] (the spin factor's extremes at 5 standard deviations,
+    ``Distribution.extremes``). Where the problem disperses the vehicle, the table carries its
+    scales by the scale laws (``GainTable.scaled_direction``): the spins are then stretched by the
+    burn-time factor, and the inertia-ratio scale ``s_x / s_I`` spans its factors' extremes.
+    ``key``: what a build past the work bound names (default: the spin's dispersion, or the burn
+    time without one)."""
+    d = problem.dispersions
+
+    def extremes(name):
+        f = d.factor(name)
+        return (1.0, 1.0) if f is None else f.extremes()
+
+    lo_f, hi_f = extremes("spin_rate")
+    ratio_range = None
+    if d.vehicle_names:
+        lo_t, hi_t = extremes("burn_time")
+        lo_f, hi_f = lo_f * lo_t, hi_f * hi_t
+        (lo_x, hi_x), (lo_i, hi_i) = extremes("roll_inertia"), extremes("transverse_inertia")
+        ratio_range = (lo_x / hi_i, hi_x / lo_i)
+    if key is None:  # one spin without a spin dispersion: then only the burn is long
+        key = "vehicle.burn_time" if d.spin_rate is None else "dispersions.spin_rate"
+    return GainTable.build(problem.vehicle, problem.gravity, max(0.0, spin_range[0] * lo_f),
+                           spin_range[1] * hi_f, tilt=tilt, path=problem.path, ratio_range=ratio_range,
+                           threads=threads, key=key)
+
+
+def linear_surrogate_for(problem: Problem, sampler: Sampler, nominal_spins, threads: int = 1) -> GainTable:
+    """The surrogate of a run at its nominal spins [rad/s] (``surrogate_table``)."""
     nominal = np.atleast_1d(np.asarray(nominal_spins, dtype=float))
-    dist = problem.dispersions.spin_rate
-    lo_f, hi_f = (1.0, 1.0) if dist is None else dist.extremes()
-    return GainTable.build(problem.vehicle, problem.gravity, max(0.0, nominal.min() * lo_f),
-                                 nominal.max() * hi_f, path=problem.path,
-                                 # one spin without a spin dispersion: then only the burn is long
-                                 key="vehicle.burn_time" if dist is None else "dispersions.spin_rate")
+    return surrogate_table(problem, (nominal.min(), nominal.max()), threads=threads)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -193,7 +217,7 @@ class ChunkEvaluator:
         self.nominal_spin = float(nominal_spin)
         backend = backend or Backend()
         self.threads = backend.threads if threads is None else int(threads)
-        self.surrogate = surrogate or linear_surrogate_for(problem, self.sampler, nominal_spin)
+        self.surrogate = surrogate or linear_surrogate_for(problem, self.sampler, nominal_spin, self.threads)
         self.sixdof = SixDofEngine.from_problem(problem, backend) if model == "sixdof" else None
 
     def __call__(self, start: int, stop: int) -> Chunk:
@@ -215,7 +239,8 @@ class ChunkEvaluator:
         ok = np.flatnonzero(status == OK)
         if len(ok):
             sub = inputs if len(ok) == n else inputs.take(ok)
-            lin = self.surrogate.evaluate(sub.magnitudes, sub.azimuths, sub.spin_rates(self.nominal_spin))
+            lin = self.surrogate.evaluate(sub.magnitudes, sub.azimuths, sub.spin_rates(self.nominal_spin),
+                                          sub.scales)
             out["linear_sigma"][ok] = lin["sigma"]
             out["peak_body_tilt_bound"][ok] = lin["peak_body_tilt_bound"]
             out["validity_tier"][ok] = lin["tier"]
@@ -285,6 +310,6 @@ def evaluate_or_fail(evaluator: ChunkEvaluator, start: int, stop: int) -> Chunk:
         return failed_chunk(evaluator, start, stop, f"{type(exc).__name__}: {exc}")
 
 
-__all__ = ["Chunk", "ChunkEvaluator", "OUTPUT_COLUMNS", "SixDofEngine",
+__all__ = ["Chunk", "ChunkEvaluator", "OUTPUT_COLUMNS", "surrogate_table", "SixDofEngine",
            "burnout_angles", "evaluate_or_fail", "evaluate_sixdof", "failed_chunk", "input_columns",
            "linear_surrogate_for", "undisturbed_velocity"]

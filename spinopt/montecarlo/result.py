@@ -69,6 +69,13 @@ class SigmaStatistics:
     tolerance: float | None
     exceedance: ExceedanceProbability | None
     bound: PercentileBound
+    rejected: str = "exclude"  # how rejected samples entered the tail statistics: exclude or exceed
+    # A screened 6-DOF run (``montecarlo.screen``): the mean and the std by control variate, with
+    # their standard errors [rad]; the median is the run's sigma column's (the 6-DOF where it ran,
+    # the surrogate elsewhere), and the 6-DOF's median lies in ``median_interval`` [rad]
+    mean_std_error: float | None = None
+    std_std_error: float | None = None
+    median_interval: tuple[float, float] | None = None
 
     @property
     def meets_tolerance(self) -> bool | None:
@@ -82,6 +89,9 @@ class SigmaStatistics:
                "min": _deg(self.min), "max": _deg(self.max),
                "percentile": _deg(self.percentile_estimate),
                "percentile_upper_bound": _deg(self.percentile_upper_bound)}
+        if self.mean_std_error is not None:
+            out.update(mean_std_error=_deg(self.mean_std_error), std_std_error=_deg(self.std_std_error),
+                       median_interval=[_deg(x) for x in self.median_interval])
         return out
 
 
@@ -105,6 +115,11 @@ class Sensitivity:
     runs: int = 0  # model evaluations it took
     seconds: float = 0.0
     warnings: tuple[str, ...] = ()
+    # Sobol': percentile-bootstrap intervals (low, high) of each index at ``confidence``
+    confidence: float | None = None
+    first_order_interval: dict[str, list[float]] | None = None
+    total_order_interval: dict[str, list[float]] | None = None
+    lost: int = 0  # runs of the design a cluster lost (then no indices)
 
     def to_dict(self) -> dict:
         return json_plain(asdict(self))
@@ -124,7 +139,8 @@ class SurrogateCheck:
     the linear surrogate also puts above its own estimate of the percentile at
     ``screen_percentile`` [%] (the screen that finds the tail without running the 6-DOF).
     ``nominal_vehicle``: the 6-DOF dispersed the vehicle and the surrogate did not, so their
-    differences include the vehicle dispersions' effect.
+    differences include the vehicle dispersions' effect (no longer so: the surrogate carries the
+    vehicle scales, ``models.surrogate.GainTable.scaled_direction``; kept for the field's readers).
     """
 
     n: int
@@ -172,6 +188,20 @@ class MonteCarloInfo:
     sampling_scheme: str = ""
     out_dir: str | None = None
     sensitivity_runs: int = 0
+    # The screened 6-DOF tail (``montecarlo.screen``; docs/montecarlo.md): "on", "off" (every
+    # sample on the 6-DOF) or "all" (screened, then every sample run: the reason in screen_fallback)
+    screen: str = "off"
+    sixdof_samples: int = 0  # samples the 6-DOF ran (all ok samples when the screen is off)
+    audit_samples: int = 0  # of them, the random audit
+    screened_samples: int = 0  # of them, those near an order statistic or the tolerance
+    validity_samples: int = 0  # of them, those outside the surrogate's validity
+    screen_rounds: int = 0  # rounds of the screen (each after its margins grew)
+    screen_widened: int = 0  # rounds whose margins grew past the previous round's
+    screen_violations: int = 0  # samples the audit found outside the margins the rule gave
+    surrogate_error_max: float | None = None  # the largest relative surrogate error seen
+    screen_margin: dict = field(default_factory=dict)  # validity tier -> relative margin
+    screen_floor: float | None = None  # [rad] errors and margins are relative to max(sigma, floor)
+    screen_fallback: str | None = None  # why every sample ran, when it did
 
 
 @dataclass(eq=False)

@@ -20,19 +20,23 @@ import numpy as np
 from ..backend import Backend, resolve
 from ..checks import check_choice
 from ..dispersions import MonteCarloSpec
-from ..errors import DeferredInterrupt, Interrupted, SpinoptError
+from ..errors import Interrupted, SpinoptError
 from ..models.validity import TIERS
-from ..options import DEFAULT_CHUNK_SIZE, MONTE_CARLO_MODELS
+from ..options import DEFAULT_CHUNK_SIZE, MONTE_CARLO_MODELS, SCREEN_CHOICES
 from ..problem import Problem
 from . import analysis
-from ..progress import estimate, phased
+from .analysis import REJECTED_POLICIES
+from ..progress import adapt, estimate, phased
 from ..status import Status
 from .cost import run_size
-from .engine import Chunk, ChunkEvaluator, evaluate_or_fail, failed_chunk, input_columns
+from .engine import Chunk, ChunkEvaluator, input_columns
 from .result import MonteCarloInfo, MonteCarloResult
 from .sampling import FAILED, REASONS, SCHEME
 from .statistics import check_confidence, wilks_sample_size
 from .store import DamagedChunk
+from .screen import SAFETY_FACTOR
+from .tail import TailRun, run_tail
+from .tasks import Scheduler, evaluate_chunks
 
 # A share of samples outside the linear model's validity above this is worth a warning.
 VALIDITY_SHARE_WARNING = 0.01
@@ -74,6 +78,7 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
                 scheduler: str | None = None, workers: int | None = None, out_dir=None,
                 resume: bool = False, max_chunks: int | None = None, sensitivity: bool = True,
                 sensitivity_rows: int = DEFAULT_SENSITIVITY_ROWS, control_variate: bool = True,
+                screen: str | None = None, rejected: str | None = None,
                 backend: Backend | None = None, progress=None, compile=None) -> MonteCarloResult:
     """Monte Carlo of sigma at burnout over ``problem.dispersions``.
 
@@ -110,7 +115,18 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
         uniform azimuths), else Sobol' indices on a Saltelli design of ``sensitivity_rows`` rows
         (``sensitivity_rows (groups + 2)`` runs of the model).
     control_variate : bool
-        6-DOF runs: the linear surrogate over more samples as a control variate and tail screen.
+        6-DOF runs with the screen off: the linear surrogate over more samples as a control
+        variate and tail screen.
+    screen : {"on", "off"}, optional
+        6-DOF runs (default ``monte_carlo.screen``, on): the screened tail (``montecarlo.screen``,
+        docs/montecarlo.md): the linear surrogate on every sample and the 6-DOF where the
+        percentile, its bounds, the exceedance count, the minimum and the maximum can depend on
+        it (those are then the 6-DOF's on every sample, bit for bit), plus a random audit; the
+        mean and std by control variate with their standard errors. ``off``: the 6-DOF on every
+        sample.
+    rejected : {"exclude", "exceed"}, optional
+        How samples rejected as outside the dispersion model enter the tail statistics (default
+        ``monte_carlo.rejected``, exclude): left out, or counted as exceeding every sample.
     backend : Backend, optional
         How the 6-DOF runs (``spinopt.Backend``: native code, built before the samples run when
         it is not cached, or CasADi's virtual machine). ``compile`` (``"now"``, ``"off"``) is its
@@ -141,16 +157,28 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
                     confidence=confidence, spin_rate=spin_rate, tolerance=tolerance,
                     chunk_size=chunk_size, threads=threads, scheduler=scheduler, workers=workers,
                     out_dir=out_dir, resume=resume, max_chunks=max_chunks,
-                    sensitivity_rows=sensitivity_rows)
+                    sensitivity_rows=sensitivity_rows, screen=screen, rejected=rejected)
     n = run.samples
     linear = min(max(CONTROL_VARIATE_FACTOR * n, CONTROL_VARIATE_MIN), CONTROL_VARIATE_MAX)
+    screened = run.model == "sixdof" and run.screen == "on"
     estimate(progress, run_size(problem, run, scheduler, samples is None, chunk_size is None, sensitivity,
-                                linear if run.model == "sixdof" and control_variate else 0),
-             f"{n} samples on the {run.model} model")
+                                linear if run.model == "sixdof" and control_variate and not screened else 0),
+             f"{n} samples on the {run.model} model" + (", screened" if screened else ""))
     evaluator = ChunkEvaluator(problem, run.seed, run.model, run.nominal_spin, threads=run.threads,
                                backend=backend)
-    chunks = [(a, min(a + run.chunk_size, n)) for a in range(0, n, run.chunk_size)]
     store = _open_store(problem, run, out_dir, resume) if out_dir is not None else None
+    with Scheduler(scheduler, run.workers) as sched:  # one cluster for every phase, closed at the end
+        if screened:
+            return _screened(problem, run, evaluator, store, sched, sensitivity, progress, t_start)
+        return _every_sample(problem, run, evaluator, store, sched, sensitivity, control_variate, progress,
+                             t_start)
+
+
+def _every_sample(problem: Problem, run, evaluator: ChunkEvaluator, store, sched: Scheduler,
+                  sensitivity: bool, control_variate: bool, progress, t_start: float) -> MonteCarloResult:
+    """A run of the model on every sample, chunk by chunk (resumable with a store)."""
+    n, scheduler = run.samples, sched.address
+    chunks = [(a, min(a + run.chunk_size, n)) for a in range(0, n, run.chunk_size)]
     collected = _Collector(n, store, progress)
     try:  # Ctrl-C: what is finished is kept (on disk with out_dir); say so and how to go on
         damaged = []
@@ -166,7 +194,7 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
             todo = todo[:run.max_chunks]
         setup_seconds = time.perf_counter() - t_start
 
-        cluster = _evaluate(evaluator, todo, collected.record, scheduler, run.workers)
+        cluster = evaluate_chunks(evaluator, todo, collected.record, sched)
         evaluated = sum(b - a for a, b in todo if (a, b) in collected.messages)
         lost = sum(b - a for a, b in cluster.lost)
 
@@ -180,22 +208,21 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
         for c in present:
             warnings += [m for m in collected.messages[c] if m not in warnings]
         stats = (analysis.sigma_statistics(columns["sigma"], columns["status"], run.percentile,
-                                           run.confidence, run.tolerance) if columns else None)
+                                           run.confidence, run.tolerance, run.rejected) if columns else None)
         reasons = {}
         if columns:
             codes, counts = np.unique(columns["reason"], return_counts=True)
             reasons = {REASONS[int(c)]: int(k) for c, k in zip(codes, counts) if c != 0}
-        warnings += _run_warnings(problem, run.model, columns, stats)
+        warnings += _run_warnings(problem, run, columns, stats)
 
         sens = surrogate = None
         if complete and columns:
             if sensitivity:
-                sens = _sensitivity(problem, run, evaluator, warnings, phased(progress, "sensitivity"))
+                sens = _sensitivity(problem, run, evaluator, warnings, phased(progress, "sensitivity"), sched)
             if run.model == "sixdof" and control_variate:
                 big = min(max(CONTROL_VARIATE_FACTOR * n, CONTROL_VARIATE_MIN), CONTROL_VARIATE_MAX)
                 lin_sigma, lin_status = _linear_extension(evaluator, columns, n, big)
-                surrogate = analysis.surrogate_check(columns, lin_sigma, lin_status, run.percentile,
-                                                     bool(problem.dispersions.vehicle_names))
+                surrogate = analysis.surrogate_check(columns, lin_sigma, lin_status, run.percentile)
 
         status, message = _verdict(cluster.lost, lost, n, len(present), len(chunks), columns, stats,
                                    reasons, store)
@@ -212,7 +239,8 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
             native=evaluator.sixdof.native if evaluator.sixdof is not None else None,
             method=evaluator.sixdof.method if evaluator.sixdof is not None else None,
             sampling_scheme=SCHEME, out_dir=None if store is None else str(store.directory),
-            sensitivity_runs=sens.runs if sens is not None else 0)
+            sensitivity_runs=sens.runs if sens is not None else 0,
+            sixdof_samples=evaluated_sixdof(columns) if run.model == "sixdof" else 0)
         return MonteCarloResult(status, message, model=run.model, samples=n, seed=run.seed,
                                 spin_rate=run.nominal_spin, percentile=run.percentile,
                                 confidence=run.confidence, columns=columns, statistics=stats,
@@ -220,6 +248,73 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
                                 warnings=warnings, info=info, problem=problem, lost=lost)
     except KeyboardInterrupt:
         raise Interrupted(_kept(collected, n, store)) from None
+
+
+def _screened(problem: Problem, run, evaluator: ChunkEvaluator, store, sched: Scheduler, sensitivity: bool,
+              progress, t_start: float) -> MonteCarloResult:
+    """A screened 6-DOF run (``tail``, ``screen``): the surrogate on every sample, the 6-DOF where
+    the statistics can depend on it; the result as ``monte_carlo``'s."""
+    n, scheduler = run.samples, sched.address
+    out = TailRun({})
+    try:
+        run_tail(evaluator, run, store, sched, adapt(progress), out)
+    except KeyboardInterrupt:
+        kept = (f"the 6-DOF phase kept {out.sixdof_evaluated} samples in {store.directory}: continue with "
+                f"--resume --out {store.directory} (resume=True in Python)" if store is not None else
+                f"{out.sixdof_evaluated} 6-DOF samples were finished, but nothing is kept without --out "
+                "(out_dir): run again, with --out DIR to make the run resumable")
+        raise Interrupted(kept) from None
+    setup_seconds = time.perf_counter() - t_start - out.linear_seconds - out.sixdof_seconds
+    columns, state = out.columns, out.state
+    warnings: list[str] = list(problem.warnings) + out.damaged
+    warnings += [m for m in out.messages if m not in warnings]
+    stats = None
+    if out.complete:
+        stats = state.statistics(analysis.sigma_statistics(columns["sigma"], columns["status"], run.percentile,
+                                                          run.confidence, run.tolerance, run.rejected),
+                                 columns["status"])
+    reasons = {}
+    codes, counts = np.unique(columns["reason"], return_counts=True)
+    reasons = {REASONS[int(c)]: int(k) for c, k in zip(codes, counts) if c != 0}
+    if out.complete:
+        warnings += _run_warnings(problem, run, columns, stats)
+    if state.violations:
+        warnings.append(f"the screen's audit found {state.violations} samples outside the margin its rule "
+                        f"gave; the margins were restored to {SAFETY_FACTOR:g} times the largest error seen")
+    if state.fallback:
+        warnings.append(f"the screen ran the 6-DOF on every sample: {state.fallback}")
+    sens = surrogate = None
+    if out.complete and sensitivity:
+        sens = _sensitivity(problem, run, evaluator, warnings, phased(progress, "sensitivity"), sched)
+    if out.complete:
+        audit = state.source == 1
+        surrogate = analysis.surrogate_check({k: v[audit] for k, v in columns.items()}, columns["linear_sigma"],
+                                             columns["status"], run.percentile)
+    if out.lost:
+        status, message = _verdict(out.lost, out.lost_samples, n, 0, 0, columns, stats, reasons, store)
+        message = "the screen's 6-DOF phase: " + message
+    elif out.stopped:
+        status, message = Status.PARTIAL, (f"stopped after {out.batches} 6-DOF batches of the screened tail "
+                                           f"(max_chunks): continue with resume" + (" (--resume)" if store else ""))
+    elif stats is None:
+        status, message = Status.FAILED, f"no sample could be run: {', '.join(reasons) or 'all failed'}"
+    else:
+        status, message = Status.OK, _message(stats)
+    seconds = out.linear_seconds + out.sixdof_seconds
+    info = MonteCarloInfo(
+        seconds=time.perf_counter() - t_start, setup_seconds=max(setup_seconds, 0.0), evaluation_seconds=seconds,
+        samples_per_second=n / seconds if seconds > 0 else 0.0, samples_evaluated=n, chunks=out.batches,
+        chunks_resumed=out.batches_resumed, chunks_lost=len(out.lost), chunks_damaged=len(out.damaged),
+        chunk_size=run.chunk_size, scheduler="threads" if scheduler is None else scheduler,
+        workers=out.workers, workers_most=out.workers_most, workers_lost=out.workers_lost,
+        threads=run.threads if scheduler is None else 1, compiled=evaluator.sixdof.compiled,
+        native=evaluator.sixdof.native, method=evaluator.sixdof.method, sampling_scheme=SCHEME,
+        out_dir=None if store is None else str(store.directory),
+        sensitivity_runs=sens.runs if sens is not None else 0, **state.summary())
+    return MonteCarloResult(status, message, model=run.model, samples=n, seed=run.seed, spin_rate=run.nominal_spin,
+                            percentile=run.percentile, confidence=run.confidence, columns=columns,
+                            statistics=stats, sensitivity=sens, surrogate=surrogate, reasons=reasons,
+                            warnings=warnings, info=info, problem=problem, lost=out.lost_samples)
 
 
 def _verdict(lost_chunks: dict, lost: int, n: int, present: int, total: int, columns: dict, stats,
@@ -284,11 +379,13 @@ class _Settings:
     tolerance: float | None  # [rad]
     nominal_spin: float  # [rad/s]
     workers: int | None
+    screen: str = "off"  # the screened 6-DOF tail (model sixdof): on or off
+    rejected: str = "exclude"  # how rejected samples enter the tail statistics
 
 
 def _settings(problem: Problem, *, samples, seed, model, percentile, confidence, spin_rate,
               tolerance, chunk_size, threads, scheduler, workers, out_dir, resume, max_chunks,
-              sensitivity_rows) -> _Settings:
+              sensitivity_rows, screen=None, rejected=None) -> _Settings:
     """Every argument checked (a SpinoptError naming it) before anything runs."""
     if problem.dispersions is None:
         raise SpinoptError("the problem has no dispersions section: a Monte Carlo draws its inputs "
@@ -317,7 +414,10 @@ def _settings(problem: Problem, *, samples, seed, model, percentile, confidence,
         sensitivity_rows=_whole(sensitivity_rows, "sensitivity_rows", 2),
         tolerance=tolerance,
         nominal_spin=problem.spin_rate if spin_rate is None else float(spin_rate),
-        workers=None if workers is None else _whole(workers, "workers", 1))
+        workers=None if workers is None else _whole(workers, "workers", 1),
+        screen=check_choice(spec.screen if screen is None else screen, SCREEN_CHOICES, "screen")
+        if model == "sixdof" else "off",
+        rejected=check_choice(spec.rejected if rejected is None else rejected, REJECTED_POLICIES, "rejected"))
 
 
 def _open_store(problem: Problem, run: _Settings, out_dir, resume: bool):
@@ -327,7 +427,8 @@ def _open_store(problem: Problem, run: _Settings, out_dir, resume: bool):
     manifest = {"format": FORMAT, "problem": problem.name, "problem_source": problem.source,
                 "problem_hash": problem_hash(problem), "seed": run.seed, "model": run.model,
                 "nominal_spin_rate": run.nominal_spin, "samples": run.samples,
-                "chunk_size": run.chunk_size, "sampling_scheme": SCHEME, "versions": versions(),
+                "chunk_size": run.chunk_size, "sampling_scheme": SCHEME, "screen": run.screen,
+                "versions": versions(),
                 "columns": column_units(), "reasons": {str(k): v for k, v in REASONS.items()}}
     return RunStore.open(out_dir, manifest, resume=resume)
 
@@ -359,53 +460,16 @@ class _Collector:
         self.place(chunk)
 
 
-@dataclass(frozen=True)
-class _ClusterRun:
-    """How the chunks of one call went: the lost ones {(start, stop): why}, the wall time of the
-    evaluation [s], and the workers (alive at the end, the most at once, gone by the end)."""
-
-    lost: dict
-    seconds: float
-    workers: int = 1
-    workers_most: int = 1
-    workers_lost: int = 0
-
-
-def _evaluate(evaluator: ChunkEvaluator, todo: list, record, scheduler, workers) -> _ClusterRun:
-    """Every chunk of ``todo`` through ``record``, here or on Dask. A chunk whose evaluation raises
-    is recorded as failed samples (``engine.evaluate_or_fail``) and never stops the run; a chunk
-    the cluster loses is not recorded at all (``distributed``): it is returned as lost."""
-    if scheduler is None:
-        t0 = time.perf_counter()
-        with DeferredInterrupt() as interrupt:  # a chunk is written and counted whole, or not at all
-            for a, b in todo:
-                interrupt.check()
-                record(evaluate_or_fail(evaluator, a, b))
-        return _ClusterRun({}, time.perf_counter() - t0)
-    from .distributed import DaskRunner
-
-    with DeferredInterrupt() as interrupt:  # Ctrl-C: stop between distributed's calls, then close
-        runner = DaskRunner(scheduler, workers)  # started before the clock: throughput only
-        t0 = time.perf_counter()
-        try:
-            interrupt.check()
-            lost = runner.run(evaluator, todo, record,
-                              lambda a, b, msg: record(failed_chunk(evaluator, a, b, msg)), interrupt)
-        finally:
-            runner.close()
-    return _ClusterRun(lost, time.perf_counter() - t0, runner.workers, runner.workers_most,
-                       runner.workers_lost)
-
-
 def _sensitivity(problem: Problem, run: _Settings, evaluator: ChunkEvaluator, warnings: list,
-                 progress=None):
-    """Which input drives sigma: the exact linear shares where they apply, else Sobol' indices;
-    their warnings are appended to ``warnings``."""
+                 progress=None, scheduler=None):
+    """Which input drives sigma: the exact linear shares where they apply, else Sobol' indices on
+    the run's scheduler; their warnings are appended to ``warnings``."""
     exact, why = analysis.exact_shares_apply(problem)
     if run.model == "linear" and exact:
         sens = analysis.linear_shares(problem, evaluator.surrogate, run.nominal_spin)
     else:
-        sens = analysis.sobol(problem, evaluator, run.sensitivity_rows, run.seed, progress=progress)
+        sens = analysis.sobol(problem, evaluator, run.sensitivity_rows, run.seed, progress=progress,
+                              scheduler=scheduler, confidence=run.confidence)
         if sens is None:
             warnings.append("sensitivity: only one input is dispersed, so it drives all of sigma")
         elif run.model == "linear":
@@ -459,16 +523,26 @@ def _accuracy_warnings(sigma: np.ndarray, error: np.ndarray, stats) -> list[str]
     return out
 
 
-def _run_warnings(problem: Problem, model: str, columns: dict, stats) -> list[str]:
+def evaluated_sixdof(columns: dict) -> int:
+    """Samples the 6-DOF ran (its step counts are recorded)."""
+    return int(np.count_nonzero(columns["steps"] > 0)) if columns else 0
+
+
+def _run_warnings(problem: Problem, run, columns: dict, stats) -> list[str]:
+    model = run.model
     out = []
     if not columns:
         return out
     status = columns["status"]
     ok = status == 0
     vehicle = problem.dispersions.vehicle_names
-    if model == "linear" and vehicle:
-        out.append(f"model linear: the vehicle dispersions ({', '.join(vehicle)}) are not carried "
-                   "(the linear surrogate uses the nominal vehicle); run model sixdof for them")
+    if model == "linear" and vehicle and problem.vehicle.jet_damping != "none":
+        out.append(f"model linear: the vehicle dispersions ({', '.join(vehicle)}) are carried by the "
+                   "surrogate's scale laws, all but their change of the jet damping (its profile "
+                   "stays the nominal one in stretched time); run model sixdof for it")
+    note = analysis.rejected_warning(status, run.percentile, run.rejected)
+    if note:
+        out.append(note)
     if ok.any():
         tiers = columns["validity_tier"][ok]
         share = float(np.count_nonzero(tiers > 0)) / len(tiers)
@@ -482,7 +556,8 @@ def _run_warnings(problem: Problem, model: str, columns: dict, stats) -> list[st
     rejected = int(np.count_nonzero(status == 1))
     if rejected:
         out.append(f"{rejected} of {len(status)} samples rejected as outside the dispersion model "
-                   "(see reasons); they are left out of the statistics")
+                   "(see reasons); " + ("they are left out of the statistics" if run.rejected == "exclude"
+                                        else "the tail statistics count them as exceeding every sample"))
     failed = int(np.count_nonzero(status == FAILED))
     if failed:
         out.append(f"{failed} of {len(status)} samples failed; the tail statistics count them as worse "

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..models.surrogate import GainTable
+from .engine import surrogate_table
 from ..options import DEFAULT_CHUNK_SIZE
 from ..problem import Problem
 from .cost import check_run_size
@@ -38,13 +39,11 @@ class SampleSet:
         self.n, self.seed = int(n), int(seed)
         self.sampler = Sampler(problem, seed)
         self.inputs: Inputs = self.sampler.draw(0, self.n)
-        self.spin_dispersed = problem.dispersions.spin_rate is not None
+        self.spin_dispersed = problem.dispersions.spin_rate is not None or bool(problem.dispersions.vehicle_names)
         self.key = key
         self.table = None
         if self.spin_dispersed:
-            lo_f, hi_f = problem.dispersions.spin_rate.extremes()
-            self.table = GainTable.build(problem.vehicle, problem.gravity, max(0.0, spin_range[0] * lo_f),
-                                         spin_range[1] * hi_f, tilt=False, path=problem.path, key=key)
+            self.table = surrogate_table(problem, spin_range, tilt=False, key=key)
         self._at_spin: dict[float, GainTable] = {}
 
     @staticmethod
@@ -76,18 +75,15 @@ class SampleSet:
         spin ``spin`` [rad/s], magnitudes times ``factors``."""
         rows, inputs = self.physical(factors)
         sub = inputs.take(rows)
-        return rows, self._table(spin).sigma(sub.magnitudes, sub.azimuths, sub.spin_rates(spin))
+        return rows, self._table(spin).sigma(sub.magnitudes, sub.azimuths, sub.spin_rates(spin), sub.scales)
 
     def validity_share(self, spin: float, factors: np.ndarray | None = None) -> float:
         """Share of the screened samples outside the linear model's validity (tier > 0 by the
         peak-tilt bound, ``GainTable.validity``) at nominal spin ``spin``."""
         rows, inputs = self.physical(factors)
         sub = inputs.take(rows)
-        dist = self.problem.dispersions.spin_rate
-        lo_f, hi_f = (1.0, 1.0) if dist is None else dist.extremes()
-        table = GainTable.build(self.problem.vehicle, self.problem.gravity, spin * lo_f, spin * hi_f,
-                                path=self.problem.path, key=self.key)
-        _, tiers = table.validity(sub.spin_rates(spin), sub.magnitudes)
+        table = surrogate_table(self.problem, (spin, spin), key=self.key)
+        tiers = table.evaluate(sub.magnitudes, sub.azimuths, sub.spin_rates(spin), sub.scales)["tier"]
         return float(np.count_nonzero(tiers > 0)) / max(1, len(tiers))
 
 

@@ -36,12 +36,18 @@ from .engine import Chunk
 FORMAT = "spinopt-montecarlo-1"  # chunk checksums were added within it: a chunk without one is read unchecked
 MANIFEST = "manifest.json"
 _CHUNK_FILE = re.compile(r"chunk_(\d+)_(\d+)\.parquet")
-_TEMPORARY = re.compile(r"\.(?:chunk_\d+_\d+\.parquet|manifest\.json)\.(\d+)\.tmp")
+# A screened run's 6-DOF samples (its tail, audit and samples outside the surrogate's validity):
+# any samples, named by a digest of their indices
+_ROWS_FILE = re.compile(r"sixdof_([0-9a-f]{16})\.parquet")
+_TEMPORARY = re.compile(r"\.(?:chunk_\d+_\d+\.parquet|sixdof_[0-9a-f]{16}\.parquet|manifest\.json)\.(\d+)\.tmp")
 # The columns a chunk holds that are not float64 (``engine.input_columns``, ``OUTPUT_COLUMNS``).
 _INTEGER_COLUMNS = {"sample": np.int64, "status": np.int8, "reason": np.int8, "steps": np.int64,
                     "validity_tier": np.int8}
 # What must match for a resumed run to continue the samples on disk.
-IDENTITY = ("format", "problem_hash", "seed", "model", "nominal_spin_rate", "chunk_size", "sampling_scheme")
+IDENTITY = ("format", "problem_hash", "seed", "model", "nominal_spin_rate", "chunk_size", "sampling_scheme",
+            "screen")
+# What a manifest written before a key existed meant by it
+IDENTITY_DEFAULTS = {"screen": "off"}
 
 
 def problem_hash(problem: Problem) -> str:
@@ -159,13 +165,14 @@ class RunStore:
                 raise SpinoptError("already holds a Monte Carlo run (manifest.json); pass resume "
                                    "to continue it, or choose an empty directory", path=directory,
                                    argument="out_dir")
-            diff = [k for k in IDENTITY if old.get(k) != manifest.get(k)]
+            diff = [k for k in IDENTITY
+                    if old.get(k, IDENTITY_DEFAULTS.get(k)) != manifest.get(k, IDENTITY_DEFAULTS.get(k))]
             if diff:
                 shown = ", ".join(f"{k} {old.get(k)!r} on disk, {manifest.get(k)!r} now" for k in diff)
                 raise SpinoptError(f"holds a different run ({shown}): its samples cannot be "
                                    "continued; choose another directory or remove this one",
                                    path=directory, argument="out_dir")
-        elif any(directory.glob("chunk_*.parquet")):
+        elif any(directory.glob("chunk_*.parquet")) or any(directory.glob("sixdof_*.parquet")):
             raise SpinoptError("holds chunk files but no manifest.json; choose an empty directory",
                                path=directory, argument="out_dir")
         store = cls(directory, manifest)
@@ -209,22 +216,58 @@ class RunStore:
                 out.add((int(m.group(1)), int(m.group(2))))
         return out
 
-    def write(self, chunk: Chunk) -> None:
+    def _write(self, chunk: Chunk, path: Path) -> None:
         pa, pq = _pyarrow()
         columns = {k: np.asarray(v) for k, v in chunk.columns.items()}
         table = pa.table(columns)
         meta = {"messages": chunk.messages, "seconds": chunk.seconds,
                 "sha256": checksum(columns, chunk.messages)}
         table = table.replace_schema_metadata({b"spinopt": json.dumps(meta).encode()})
-        path = self.chunk_path(chunk.start, chunk.stop)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
         pq.write_table(table, tmp, use_dictionary=False)
         self._replace(tmp, path)
 
+    def rows_path(self, samples) -> Path:
+        digest = hashlib.sha256(np.ascontiguousarray(samples, dtype=np.int64).tobytes()).hexdigest()[:16]
+        return self.directory / f"sixdof_{digest}.parquet"
+
+    def rows_files(self) -> list[Path]:
+        """A screened run's files of 6-DOF samples, in name order."""
+        return sorted(p for p in self.directory.glob("sixdof_*.parquet") if _ROWS_FILE.fullmatch(p.name))
+
+    def write_rows(self, chunk: Chunk) -> None:
+        """A chunk of any samples (a screened run's 6-DOF samples): written like ``write``, named
+        by its samples (``rows_path``)."""
+        self._write(chunk, self.rows_path(chunk.columns["sample"]))
+
+    def write(self, chunk: Chunk) -> None:
+        self._write(chunk, self.chunk_path(chunk.start, chunk.stop))
+
+    def read_rows(self, path: Path, samples: int) -> Chunk:
+        """A file of ``write_rows``, checked as ``read`` checks a chunk, its sample column distinct
+        indices below ``samples`` (the run's count) and the file's name its digest."""
+        columns, messages, seconds = self._read_columns(Path(path))
+        index = columns["sample"]
+        if len(index) == 0 or np.any(index < 0) or np.any(index >= samples) or len(np.unique(index)) != len(index):
+            raise DamagedChunk(path, f"its sample column is not distinct samples of the run's {samples}")
+        if self.rows_path(index).name != Path(path).name:
+            raise DamagedChunk(path, "its samples are not those its name records")
+        return Chunk(0, len(index), columns, messages, seconds)
+
     def read(self, start: int, stop: int) -> Chunk:
         """The chunk of samples ``[start, stop)``, checked (module notes); ``DamagedChunk`` if not."""
-        _, pq = _pyarrow()
         path = self.chunk_path(start, stop)
+        columns, messages, seconds = self._read_columns(path)
+        if len(columns["sample"]) != stop - start:
+            raise DamagedChunk(path, f"{len(columns['sample'])} rows for the {stop - start} samples {start} to {stop - 1}")
+        if not np.array_equal(columns["sample"], np.arange(start, stop)):
+            raise DamagedChunk(path, f"its sample column is not the samples {start} to {stop - 1} in order")
+        return Chunk(start, stop, columns, messages, seconds)
+
+    def _read_columns(self, path: Path):
+        """A chunk file's columns, messages and seconds, checked: readable, the columns and dtypes
+        of a chunk, and its SHA-256; ``DamagedChunk`` if not."""
+        _, pq = _pyarrow()
         try:
             table = pq.read_table(path)
         except Exception as exc:  # whatever pyarrow raises on a damaged file: the file is the cause
@@ -245,8 +288,6 @@ class RunStore:
             if names - expected:
                 parts.append("unexpected " + ", ".join(sorted(names - expected)))
             raise DamagedChunk(path, "not the columns of a chunk (" + "; ".join(parts) + ")")
-        if table.num_rows != stop - start:
-            raise DamagedChunk(path, f"{table.num_rows} rows for the {stop - start} samples {start} to {stop - 1}")
         columns = {}
         for name in table.column_names:
             try:
@@ -257,8 +298,6 @@ class RunStore:
             if a.dtype != want:
                 raise DamagedChunk(path, f"column {name} is {a.dtype}, not {want}")
             columns[name] = a
-        if not np.array_equal(columns["sample"], np.arange(start, stop)):
-            raise DamagedChunk(path, f"its sample column is not the samples {start} to {stop - 1} in order")
         if "sha256" in meta and meta["sha256"] != checksum(columns, messages):
             raise DamagedChunk(path, "its data do not match the SHA-256 written with them")
-        return Chunk(start, stop, columns, messages, seconds)
+        return columns, messages, seconds
