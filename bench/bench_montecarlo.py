@@ -6,11 +6,15 @@ one process so the ratios are measured together:
 - sampling: the counter-based Philox blocks against a SeedSequence and a Generator per sample;
 - 6-DOF Monte Carlo in this process (CasADi map threads) against a plain loop of
   ``spinopt.simulate`` and against SciPy DOP853 on the same equations (``bench_sixdof``), per sample;
+- the screened 6-DOF tail (``montecarlo.screen``) against the 6-DOF on every sample, on the same
+  samples in the same run (their tail statistics compared: identical), and the screened run alone
+  at a million and, with ``--screened-samples``, more;
 - the linear-surrogate Monte Carlo of a million samples;
 - a Dask LocalCluster of two worker processes against this process on the same samples.
 
     python bench/bench_montecarlo.py                      # 1e5 6-DOF samples, 1e6 linear, 2e4 Dask
     python bench/bench_montecarlo.py --sixdof-samples 20000 --skip-dask
+    python bench/bench_montecarlo.py --screened-samples 1000000 10000000 --skip-dask
 """
 
 from __future__ import annotations
@@ -106,22 +110,42 @@ def main():
     ap.add_argument("--linear-samples", type=int, default=1_000_000)
     ap.add_argument("--dask-samples", type=int, default=20_000)
     ap.add_argument("--skip-dask", action="store_true")
+    ap.add_argument("--screened-samples", type=int, nargs="*", default=[1_000_000],
+                    help="screened 6-DOF runs of these sizes (whole calls timed)")
     args = ap.parse_args()
     problem = spinopt.load_problem(FILE)
     rows = sampling_rows(problem)
 
     spinopt.monte_carlo(problem, samples=200, sensitivity=False, control_variate=False)  # compile/load
     n6 = args.sixdof_samples
-    six = spinopt.monte_carlo(problem, samples=n6, sensitivity=False, control_variate=False)
+    six = spinopt.monte_carlo(problem, samples=n6, sensitivity=False, control_variate=False, screen="off")
     per6 = six.info.evaluation_seconds / n6
     steps = six.columns["steps"]
     loop = simulate_loop(problem, six, 50)
     scipy_s = scipy_per_sample(problem, six)
     rows += [("6-DOF Monte Carlo, threads in this process", n6, six.info.evaluation_seconds,
-              f"{six.info.method} {steps.min()}-{steps.max()} steps; {loop / per6:.1f}x a loop of simulate, "
+              f"every sample; {six.info.method} {steps.min()}-{steps.max()} steps; {loop / per6:.1f}x a loop of simulate, "
               f"{scipy_s / per6:.0f}x SciPy DOP853"),
              ("loop of spinopt.simulate (nominal vehicle)", 50, 50 * loop, "one recorded burn a call"),
              ("SciPy DOP853 per burn (bench_sixdof)", 2, 2 * scipy_s, "rtol for 1e-4 sigma accuracy")]
+
+    screened = spinopt.monte_carlo(problem, samples=n6, sensitivity=False)  # the default: screen on
+    a, b = screened.statistics, six.statistics
+    same = all(getattr(a, k) == getattr(b, k) for k in ("percentile_estimate", "percentile_upper_bound", "min", "max")) \
+        and a.exceedance.exceedances == b.exceedance.exceedances and a.bound.lower == b.bound.lower
+    i = screened.info
+    rows.append(("screened 6-DOF tail, the same samples", n6, i.seconds,
+                 f"{six.info.seconds / i.seconds:.1f}x the 6-DOF on every sample (whole calls); the 6-DOF on "
+                 f"{i.sixdof_samples} ({100 * i.sixdof_samples / n6:.3g} %); percentile, bounds, exceedance, "
+                 f"min, max identical: {same}"))
+    for n in args.screened_samples:
+        r = spinopt.monte_carlo(problem, samples=n, sensitivity=False)
+        i, st = r.info, r.statistics
+        rows.append(("screened 6-DOF tail", n, i.seconds,
+                     f"the 6-DOF on {i.sixdof_samples} ({100 * i.sixdof_samples / n:.3g} %), margins "
+                     + ", ".join(f"{100 * m:.2g} %" for m in i.screen_margin.values() if m is not None)
+                     + f"; P{st.percentile:g} {math.degrees(st.percentile_estimate):.4g} deg, bound "
+                     f"{math.degrees(st.percentile_upper_bound):.4g} deg"))
 
     nl = args.linear_samples
     spinopt.monte_carlo(problem, samples=1000, model="linear")
@@ -131,7 +155,7 @@ def main():
 
     if not args.skip_dask:
         nd = args.dask_samples
-        common = dict(samples=nd, chunk_size=DASK_CHUNK, sensitivity=False, control_variate=False)
+        common = dict(samples=nd, chunk_size=DASK_CHUNK, sensitivity=False, control_variate=False, screen="off")
         here_s, there_s = math.inf, math.inf
         for _ in range(2):  # alternated, the best of each: the load of a shared machine drifts
             here = spinopt.monte_carlo(problem, **common)

@@ -322,10 +322,12 @@ def test_a_plot_that_fails_at_the_end_leaves_the_result_printed(tmp_path, capsys
      ["--points: 1e+07 spin rates are more than the 100,000", "with linear"]),
     (["study", SCOUT, "--out", "OUT", "--points", "1000000000"],
      ["--points: 1e+09 spin rates are more than the 10,000 the study may take", "take the default 57"]),
-    (["montecarlo", MC, "--samples", "1000000000000"],
-     ["--samples: 1e+12 samples would keep about 260 TB in memory (260 bytes a sample",
-      "a run may keep (half this machine's memory), and take about", "on the sixdof model: give at most",
+    (["montecarlo", MC, "--samples", "1000000000000"],  # screened: 100 bytes a sample more
+     ["--samples: 1e+12 samples would keep about 360 TB in memory (360 bytes a sample",
+      "a run may keep (half this machine's memory), and take about", "on the sixdof model (screened): give at most",
       "see spinopt montecarlo --plan"]),
+    (["montecarlo", MC, "--samples", "1000000000000", "--screen", "off"],
+     ["--samples: 1e+12 samples would keep about 260 TB in memory (260 bytes a sample", "on the sixdof model: give"]),
     (["montecarlo", MC, "--samples", "1000000000000", "--model", "linear"],
      ["--samples: 1e+12 samples would keep about 260 TB", "on the linear model"]),
     (["montecarlo", MC, "--threads", "1000000"], ["--threads: 1,000,000 threads are more than the 1024"]),
@@ -354,7 +356,7 @@ def test_the_python_api_refuses_the_same_counts(scout, tmp_path):
     from spinopt.simulation import sweep
 
     mc = load_problem(MC)
-    with pytest.raises(SpinoptError, match=r"1e\+12 samples would keep about 260 TB") as exc:
+    with pytest.raises(SpinoptError, match=r"1e\+12 samples would keep about 360 TB") as exc:
         monte_carlo(mc, samples=10 ** 12)
     assert exc.value.argument == "samples"
     big = tmp_path / "big.yaml"

@@ -110,7 +110,7 @@ def test_monte_carlo_is_the_same_in_any_chunking_and_threads(full):
 def test_resume_after_an_interruption_gives_the_uninterrupted_answer(tmp_path, full):
     """Invariant: a run stopped after 2 of 4 chunks and resumed from its Parquet files gives the
     same samples and statistics as one uninterrupted run (in memory)."""
-    common = dict(samples=200, seed=2, chunk_size=50, sensitivity=False, control_variate=False)
+    common = dict(samples=200, seed=2, chunk_size=50, sensitivity=False, control_variate=False, screen="off")
     stopped = monte_carlo(full, out_dir=tmp_path, max_chunks=2, **common)
     assert not stopped.success and stopped.status == "partial" and "resume" in stopped.message
     assert len(list(tmp_path.glob("chunk_*.parquet"))) == 2
@@ -306,7 +306,7 @@ def test_sobol_indices_of_azimuth_only_dependence():
 def test_control_variate_reduces_the_error_of_the_mean(dispersed):
     """Invariant of the method: the linear sigma, correlated with the 6-DOF's, gives a smaller
     standard error than the plain mean, and an estimate within 4 standard errors of it."""
-    r = monte_carlo(dispersed, samples=300, seed=5, sensitivity=False)
+    r = monte_carlo(dispersed, samples=300, seed=5, sensitivity=False, screen="off")
     c = r.surrogate
     assert c.control_variate_std_error < 0.2 * c.plain_std_error
     assert abs(c.control_variate_mean - r.statistics.mean) < 4 * c.plain_std_error

@@ -38,7 +38,7 @@ STAGE = SCOUT_YAML + """dispersions:
 """
 # 40 chunks of 100 samples: a kill at the first chunk lands with most of them outstanding.
 COMMON = dict(samples=4000, seed=7, chunk_size=100, percentile=99.0, confidence=0.9,
-              sensitivity=False, control_variate=False)
+              sensitivity=False, control_variate=False, screen="off")  # the chunked brute force
 
 
 @pytest.fixture(scope="module")
@@ -112,6 +112,28 @@ def test_one_worker_of_two_killed_gives_the_in_process_answer(problem, here):
     assert len(state["killed"]) == 1
     assert there.status is Status.OK and there.lost == 0 and there.info.chunks_lost == 0
     assert there.info.workers_lost >= 1 and there.info.workers_most == 2
+    assert_same_samples(there, here)
+
+
+def test_a_screened_run_with_a_worker_killed_gives_the_in_process_answer(problem):
+    """Invariant under a fault, for the screened 6-DOF tail (montecarlo.screen): one of the two
+    worker processes SIGKILLed at the first batch of its 6-DOF phase; the scheduler reruns the
+    work, and the answer is the in-process screened run's bit for bit (the same rounds, the same
+    samples on the 6-DOF), which is the brute force's tail (tests/test_screen.py)."""
+    common = dict(COMMON, screen="on", samples=3000, chunk_size=250)
+    here = monte_carlo(problem, **common)
+    state = {"killed": []}
+
+    def progress(done, total, phase=None):
+        if phase and phase.startswith("6-DOF") and not state["killed"]:
+            pid = sorted(distributed.default_client().run(os.getpid).values())[0]
+            os.kill(pid, signal.SIGKILL)
+            state["killed"].append(pid)
+
+    there = monte_carlo(problem, scheduler="local", workers=2, progress=progress, **common)
+    assert len(state["killed"]) == 1
+    assert there.status is Status.OK and there.lost == 0 and there.info.screen == "on"
+    assert there.info.sixdof_samples == here.info.sixdof_samples
     assert_same_samples(there, here)
 
 

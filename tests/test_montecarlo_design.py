@@ -68,8 +68,10 @@ def test_budget_scale_of_one_fixed_disturbance_is_closed_form(weight):
 
 def test_verified_minimum_spin_meets_the_tolerance_on_the_6dof():
     """Independent recomputation: a fresh 6-DOF Monte Carlo at the answer, on the same seed and
-    samples, gives the bound the design reports, inside [tol (1 - ACTIVE_RTOL), tol]; and the
-    corrected surrogate statistic holds at every scan spin above the answer (robust to the ripple)."""
+    samples (the design's last: it grew them from 500 until the bound's margin cost under
+    design.precision), gives the bound the design reports, inside [tol (1 - ACTIVE_RTOL), tol];
+    and the corrected surrogate statistic holds at every scan spin above the answer (robust to
+    the ripple)."""
     disp = {"thrust_misalignment": {"distribution": "rayleigh", "scale": "0.05 deg"},
             "initial_pitch_rate": {"distribution": "rayleigh", "scale": "0.25 deg/s"},
             "thrust": {"distribution": "normal", "std": "1 %"}}
@@ -79,13 +81,15 @@ def test_verified_minimum_spin_meets_the_tolerance_on_the_6dof():
     tol = 0.5 * DEG
     assert d.success, d.message
     assert tol * (1 - ACTIVE_RTOL) <= d.sigma["sixdof"] <= tol
-    fresh = monte_carlo(p, samples=500, seed=3, percentile=99.0, confidence=0.9, spin_rate=d.spin_rate,
+    fresh = monte_carlo(p, samples=d.samples, seed=3, percentile=99.0, confidence=0.9, spin_rate=d.spin_rate,
                         sensitivity=False, control_variate=False)
     assert fresh.statistics.percentile_upper_bound == d.sigma["sixdof"]
     above = d.statistic_scan.values > d.spin_rate
     assert np.all(d.statistic_scan.bound[above] <= tol)
-    assert d.solver.sixdof_burns == 500 * len(d.history)
-    assert any("nominal vehicle" in w for w in d.warnings)
+    assert d.sample_sizes[0] == 500 and d.samples == d.sample_sizes[-1] > 500
+    assert d.achieved_margin <= d.precision == 0.01
+    # the screened verifications ran the 6-DOF on fewer samples than they had
+    assert 0 < d.solver.sixdof_burns < sum(d.sample_sizes) * len(d.history)
 
 
 def test_infeasible_tolerance_is_reported():

@@ -35,7 +35,7 @@ STAGE = SCOUT_YAML + """dispersions:
   spin_rate: {distribution: normal, std: 2 %}
   thrust: {distribution: normal, std: 1 %}
 """
-FAST = dict(sensitivity=False, control_variate=False)
+FAST = dict(sensitivity=False, control_variate=False, screen="off")  # the chunked brute force
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +101,7 @@ def test_a_damaged_chunk_through_the_command_line_is_a_warning(tmp_path, capsys)
     traceback, and the JSON of the uninterrupted run."""
     f = tmp_path / "stage.yaml"
     f.write_text(STAGE)
-    args = ["montecarlo", str(f), "--samples", "200", "--chunk-size", "50", "--no-sensitivity",
+    args = ["montecarlo", str(f), "--samples", "200", "--chunk-size", "50", "--no-sensitivity", "--screen", "off",
             "--json"]
     assert main(args) == 0
     whole = json.loads(capsys.readouterr().out)
@@ -207,7 +207,7 @@ def check_interrupted_run(problem, tmp_path, scheduler_args=(), group=False):
     out = tmp_path / "run"
     n, size = 5000, 50  # 100 chunks: the interrupt lands long before the end
     code, err = interrupt_when(["montecarlo", str(f), "--samples", str(n), "--chunk-size", str(size),
-                                "--no-sensitivity", "--out", str(out), *scheduler_args],
+                                "--no-sensitivity", "--screen", "off", "--out", str(out), *scheduler_args],
                                lambda: bool(glob.glob(str(out / "chunk_*.parquet"))), group=group)
     assert code == EXIT_INTERRUPTED, err[-2000:]
     assert "Traceback" not in err, err[-2000:]

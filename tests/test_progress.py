@@ -183,7 +183,7 @@ def test_the_monte_carlo_reports_its_sensitivity_phase(every_call, capsys):
     assert main(["montecarlo", str(ROOT / "problems" / "scout_monte_carlo.yaml"), "--samples", "200"]) in (0, 1)
     err = capsys.readouterr().err
     assert re.search(r"montecarlo, sensitivity: \d+ % \(\d+ of \d+\)", err), err
-    assert "montecarlo: about" in err and "expected (200 samples on the sixdof model)" in err
+    assert "montecarlo: about" in err and "expected (200 samples on the sixdof model, screened)" in err
 
 
 def test_the_probabilistic_design_reports_its_monte_carlo_checks(every_call, capsys):

@@ -60,7 +60,7 @@ SCALE_RANGE = (1e-3, 1e3)
 SCALE_POINTS = 121
 SCAN_SPAN = 10.0  # the reported scan of a budget covers scales from 1/10 to 10 times the answer
 VALIDITY_SHARE = 0.01
-BISECTION_RTOL = 1e-7  # far below any precision a design may ask (design.precision >= 0.1 %)
+BISECTION_RTOL = 1e-9
 # design.precision: after a verified answer, the confidence bound's margin is costed as the spin
 # (or scale) between the bound and the percentile's point estimate meeting the tolerance, from the
 # estimate's slope over MARGIN_STEP either side; while it costs more than the precision, the
