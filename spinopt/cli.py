@@ -335,7 +335,8 @@ def cmd_montecarlo(args) -> int:
                              percentile=pct, confidence=conf, chunk_size=args.chunk_size,
                              threads=args.threads, scheduler=args.scheduler, workers=args.workers,
                              out_dir=args.out, resume=args.resume, max_chunks=args.max_chunks,
-                             sensitivity=not args.no_sensitivity, screen=args.screen, progress=progress,
+                             sensitivity=not args.no_sensitivity, screen=args.screen,
+                             rejected=args.rejected, progress=progress,
                              backend=args.backend)
     return _finish(result, args, lambda plot: _print_json(result.to_dict()) if args.json else
                    _print_rows(_montecarlo_rows(problem, result, args.out), plot))
@@ -577,8 +578,9 @@ def _add_export(sub) -> None:
 
 def _add_montecarlo(sub) -> None:
     p = sub.add_parser("montecarlo", help="Monte Carlo of sigma over the dispersions, with sign-off statistics",
-                       description="Draw the problem's dispersions, run the 6-DOF (or the linear "
-                                   "surrogate) on every sample and report sigma's percentile with its "
+                       description="Draw the problem's dispersions, run the linear surrogate on every "
+                                   "sample and the 6-DOF where the answer can depend on it (--screen; "
+                                   "or --model linear alone), and report sigma's percentile with its "
                                    "upper confidence bound, the probability of exceeding the pointing "
                                    "tolerance and which input drives sigma. Samples a Dask cluster "
                                    "loses are retried on the workers left, else reported lost (exit 4: "
@@ -596,6 +598,10 @@ def _add_montecarlo(sub) -> None:
                         "minimum and the maximum can depend on it, plus a random audit (those statistics "
                         "are then the 6-DOF's on every sample; the mean and std by control variate); off "
                         "runs the 6-DOF on every sample")
+    p.add_argument("--rejected", default=None, choices=options.REJECTED_CHOICES,
+                   help="samples rejected as outside the dispersion model: exclude (default, "
+                        "monte_carlo.rejected) leaves them out of the statistics; exceed counts them as "
+                        "exceeding every sample")
     p.add_argument("--percentile", default=None, metavar="P", help='percentile of sigma, e.g. "99.73 %%"')
     p.add_argument("--confidence", default=None, metavar="C", help='confidence of its bound, e.g. "90 %%"')
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",

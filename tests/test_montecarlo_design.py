@@ -9,6 +9,7 @@ rule (the statistic holds at every scan spin above the answer).
 
 import json
 import math
+from pathlib import Path
 from dataclasses import replace
 
 import numpy as np
@@ -121,3 +122,36 @@ def test_example_probabilistic_design_is_verified(problems_dir):
     assert d.success and 0.5 * DEG * (1 - ACTIVE_RTOL) <= d.sigma["sixdof"] <= 0.5 * DEG
     assert d.plot() is not None
     assert replace is not None
+
+
+def test_converged_minimum_spin_is_within_the_precision_of_the_true_requirement():
+    """Exact: one Rayleigh thrust misalignment of scale s at a uniform azimuth, the spin fixed,
+    gives sigma = |G(p)| x, so its 99.73th percentile is |G(p)| s sqrt(-2 ln 0.0027) in closed
+    form; the true minimum spin is the worst-case design's for that magnitude (verified on the
+    6-DOF). design.precision 1 % puts the answer within -1 % / +1.5 % of it (issue 17's goal),
+    where the 1000 samples it starts from alone answer 12 % above it (precision 20 %)."""
+    s = 0.05 * DEG
+    xq = s * math.sqrt(-2.0 * math.log(1.0 - 0.9973))
+    tol = {"find": "min_spin_rate", "pointing_tolerance": "0.5 deg", "spin_rate_range": ["40 rpm", "400 rpm"]}
+    truth = solve(problem_from_dict(dict(STAGE, disturbances={"thrust_misalignment": f"{math.degrees(xq)!r} deg"},
+                                         design=tol), "truth.yaml"))
+    assert truth.success
+    dist = {"thrust_misalignment": {"distribution": "rayleigh", "scale": "0.05 deg"}}
+    design = dict(tol, combine="probability", probability="99.73 %")
+    d = solve(problem(dist, design, monte_carlo={"samples": 1000, "seed": 1}))
+    assert d.success and d.achieved_margin <= 0.01 and d.samples > 1000
+    assert -0.01 <= d.spin_rate / truth.spin_rate - 1 <= 0.015, (d.spin_rate / RPM, truth.spin_rate / RPM)
+    loose = solve(problem(dist, dict(design, precision="20 %"), monte_carlo={"samples": 1000, "seed": 1}))
+    assert loose.samples == 1000 and loose.spin_rate / truth.spin_rate - 1 > 0.05
+
+
+@pytest.mark.slow
+def test_the_example_answers_the_same_across_seeds():
+    """Invariant of the converged method (issue 17's goal): problems/scout_probabilistic.yaml
+    answers the same minimum spin to 1.5 % across seeds 1 to 5 (it spread by 10 % on its 4000
+    samples alone)."""
+    from spinopt.problem import load_problem
+
+    base = load_problem(Path(__file__).parents[1] / "problems" / "scout_probabilistic.yaml")
+    spins = [solve(replace(base, monte_carlo=replace(base.monte_carlo, seed=seed))).spin_rate for seed in range(1, 6)]
+    assert max(spins) / min(spins) - 1 <= 0.015, [x / RPM for x in spins]

@@ -63,12 +63,16 @@ VALIDITY_SHARE = 0.01
 BISECTION_RTOL = 1e-9
 # design.precision: after a verified answer, the confidence bound's margin is costed as the spin
 # (or scale) between the bound and the percentile's point estimate meeting the tolerance, from the
-# estimate's slope over MARGIN_STEP either side; while it costs more than the precision, the
-# samples grow (the margin shrinks as 1/sqrt(n)) by SAMPLES_SAFETY times the square of the excess
-# (between SAMPLES_GROWTH), up to MAX_DESIGN_SAMPLES
+# estimate's slope over MARGIN_STEP either side. The margin may take MARGIN_SHARE of the precision:
+# the point estimate's own sampling error, at the same confidence, is as large, and the answer is
+# to be within the precision of the true requirement (measured on scout_probabilistic.yaml: with
+# the whole precision to the margin, seeds 1 to 5 answered within 2.2 % of each other). While it
+# costs more, the samples grow (the margin shrinks as 1/sqrt(n)) by SAMPLES_SAFETY times the square
+# of the excess (between SAMPLES_GROWTH), up to MAX_DESIGN_SAMPLES
 MARGIN_STEP = 0.01
+MARGIN_SHARE = 0.5
 SAMPLES_SAFETY = 1.5
-SAMPLES_GROWTH = (2.0, 16.0)
+SAMPLES_GROWTH = (2.0, 32.0)
 MAX_DESIGN_SAMPLES = 1_000_000
 # Once the samples grow, each solve scans the surrogate's grid only this fraction either side of
 # the last answer (samples added near the answer): the first solve, on all the grid above it,
@@ -331,7 +335,8 @@ class _ProbabilisticRun:
         if self.n >= MAX_DESIGN_SAMPLES:
             return False
         lo, hi = SAMPLES_GROWTH
-        factor = min(hi, max(lo, SAMPLES_SAFETY * (cost / self.spec.precision) ** 2)) if math.isfinite(cost) else hi
+        wanted = MARGIN_SHARE * self.spec.precision
+        factor = min(hi, max(lo, SAMPLES_SAFETY * (cost / wanted) ** 2)) if math.isfinite(cost) else hi
         n = min(MAX_DESIGN_SAMPLES, math.ceil(self.n * factor))
         SampleSet.check_size(n, (None, "design.precision"))
         self.crn = _CommonSamples(self.problem, n, self.seed, self.spin_range)
@@ -384,13 +389,13 @@ class _ProbabilisticRun:
             if not (verify and converged and active and result is not None):
                 break
             self.achieved = self.margin_cost(x)
-            if self.achieved <= self.spec.precision:
+            if self.achieved <= MARGIN_SHARE * self.spec.precision:
                 break
             cost = self.achieved
             if not self.grow(cost):
                 self.warnings.append(
-                    f"the confidence bound's margin costs {100 * cost:.3g} % of the answer, more than the "
-                    f"{100 * self.spec.precision:g} % of design.precision, at the {MAX_DESIGN_SAMPLES} "
+                    f"the confidence bound's margin costs {100 * cost:.3g} % of the answer, more than half "
+                    f"the {100 * self.spec.precision:g} % of design.precision, at the {MAX_DESIGN_SAMPLES} "
                     "samples a design may take: the answer is conservative by about that much")
                 break
             window = (x / (1 + WINDOW), x * (1 + WINDOW))
@@ -451,14 +456,20 @@ class _ProbabilisticRun:
         return _rms(self.problem, self.scaled_problem(x).dispersions)
 
     def scan(self, x: float | None = None) -> StatisticScan:
-        """The corrected statistic over the spin grid, or over scales around ``x`` (budget)."""
+        """The corrected statistic over the spin grid, or over scales around ``x`` (budget); once
+        the samples grew, over the grid within ``WINDOW`` of the answer only (where the last solves
+        looked: the whole grid on a million samples would cost a minute)."""
         if self.spec.find == "min_spin_rate":
             values = self.grid
+            if x is not None and len(self.sizes) > 1:
+                near = (self.grid >= x / (1 + WINDOW)) & (self.grid <= x * (1 + WINDOW))
+                values = self.grid[near] if near.any() else self.grid
         elif x is None:
             values = np.geomspace(*SCALE_RANGE, SCALE_POINTS)
         else:
-            values = np.geomspace(max(SCALE_RANGE[0], x / SCAN_SPAN), min(SCALE_RANGE[1], x * SCAN_SPAN),
-                                  SCALE_POINTS // 2)
+            span = 1 + WINDOW if len(self.sizes) > 1 else SCAN_SPAN
+            values = np.geomspace(max(SCALE_RANGE[0], x / span), min(SCALE_RANGE[1], x * span),
+                                  SCALE_POINTS // 2 if span == SCAN_SPAN else 9)
         bound = np.array([self.stat(float(v)) for v in values])
         return StatisticScan(np.asarray(values), bound, self.n)
 
@@ -471,8 +482,11 @@ class _ProbabilisticRun:
             confidence=self.spec.confidence, samples=self.n, seed=self.seed, precision=self.spec.precision,
             achieved_margin=self.achieved, sample_sizes=tuple(self.sizes), **fields)
 
-    def stats(self) -> SolverStats:
-        return SolverStats(0, len(self.history), 0, "", self.burns, len(self.grid), dict(self.native))
+    def stats(self, result: MonteCarloResult | None = None) -> SolverStats:
+        accuracy = result.integration_error() if result is not None and result.columns else None
+        return SolverStats(0, len(self.history), 0, "", self.burns, len(self.grid),
+                           None if accuracy is None else accuracy["estimate_rad"],
+                           None if accuracy is None else accuracy["relative"], native=dict(self.native))
 
     def timings(self) -> DesignTimings:
         return DesignTimings(self.t_sur, self.setup_seconds, self.t_six, 0.0, _time.perf_counter() - self.start)
@@ -522,7 +536,7 @@ class _ProbabilisticRun:
         robust = Robustness()
         spin = x if find == "min_spin_rate" else self.problem.spin_rate
         if find == "min_spin_rate" and active:
-            found = dips(self.grid, scan.bound, x, self.target)
+            found = dips(scan.values, scan.bound, x, self.target)
             robust = Robustness(bracket_rpm=None, dips_rpm=tuple(tuple(d) for d in found),
                                 scan_points=len(self.grid))
         factors = {}
@@ -534,7 +548,7 @@ class _ProbabilisticRun:
         return self.common(converged and six is not None if result is not None else converged, msg,
                            spin_rate=float(spin), budget=self.budget_at(x),
                            designed=tuple(factors) if find == "budget" else (), sigma=sigma,
-                           active=bool(active), iterations=len(self.history), solver=self.stats(),
+                           active=bool(active), iterations=len(self.history), solver=self.stats(result),
                            timings=self.timings(), robustness=robust,
                            dispersion_scale=scale, dispersion_factors=factors, validity_share=share,
                            statistic_scan=scan, monte_carlo=result)

@@ -45,6 +45,7 @@ class SampleSet:
         if self.spin_dispersed:
             self.table = surrogate_table(problem, spin_range, tilt=False, key=key)
         self._at_spin: dict[float, GainTable] = {}
+        self._physical = None  # the screen of the samples as drawn, computed once
 
     @staticmethod
     def check_size(n: int, argument: tuple[str | None, str] = (None, "samples")) -> None:
@@ -67,14 +68,19 @@ class SampleSet:
     def physical(self, factors: np.ndarray | None = None) -> tuple[np.ndarray, Inputs]:
         """The indices of the samples that pass the physical screen (``sampling.screen``) with
         magnitudes times ``factors`` (4,) (None: as drawn), and those inputs."""
-        inputs = self.inputs if factors is None else self.inputs.with_magnitude_factors(factors)
+        if factors is None:
+            if self._physical is None:
+                rows = np.flatnonzero(screen(self.problem.vehicle, self.inputs) == 0)
+                self._physical = (rows, self.inputs, self.inputs if len(rows) == self.n else self.inputs.take(rows))
+            return self._physical[:2]
+        inputs = self.inputs.with_magnitude_factors(factors)
         return np.flatnonzero(screen(self.problem.vehicle, inputs) == 0), inputs
 
     def linear_sigma(self, spin: float, factors: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The screened samples (their indices) and their linear-surrogate sigma [rad] at nominal
         spin ``spin`` [rad/s], magnitudes times ``factors``."""
         rows, inputs = self.physical(factors)
-        sub = inputs.take(rows)
+        sub = self._physical[2] if factors is None else inputs.take(rows)
         return rows, self._table(spin).sigma(sub.magnitudes, sub.azimuths, sub.spin_rates(spin), sub.scales)
 
     def validity_share(self, spin: float, factors: np.ndarray | None = None) -> float:

@@ -39,8 +39,8 @@ from .statistics import bound_order_statistic
 # The margin is this many times the largest relative error seen: the audit's largest error is that
 # of 1 in its size, and the screened samples near the order statistics are thousands more; twice
 # the worst of them leaves room for the unseen (measured on scout_monte_carlo.yaml: the largest
-# relative error of 10,000 samples 1.5 % in tier none, 3.3 % in tier minor; the next 90,000 raised
-# neither by a tenth)
+# error seen in tier minor was 2.7 % on 10,000 samples, 1544 of them on the 6-DOF, and 3.5 % on
+# 100,000, 9000 on the 6-DOF: inside the 5.3 % margin the smaller run screened with)
 SAFETY_FACTOR = 2.0
 # The random audit: this share of the samples, at least AUDIT_MIN (all when fewer), drawn from a
 # stream of its own so that it never depends on the screen
