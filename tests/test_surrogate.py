@@ -102,3 +102,40 @@ def test_probabilistic_design_uses_the_monte_carlo_public_api():
         if isinstance(node, ast.ImportFrom) and node.module and "montecarlo" in node.module:
             imported.add(node.module)
     assert imported <= {"montecarlo", "montecarlo.statistics"}, imported
+
+
+@pytest.mark.parametrize("inertia", [False, True])
+def test_scale_laws_against_the_scaled_vehicles_own_gains(inertia):
+    """Independent method: the Monte Carlo's surrogate of dispersed vehicles (the scale laws on
+    the nominal vehicle's component gains, ``GainTable.scaled_direction``) against
+    ``linear.gains`` of each sample's vehicle rebuilt by ``scaled_vehicle``. Without an inertia
+    dispersion the laws are exact (the spline's 1e-6 is left); with one, the inertia-ratio
+    table's interpolation adds up to 3e-4."""
+    from spinopt.models import linear
+    from spinopt.montecarlo.engine import linear_surrogate_for
+    from spinopt.montecarlo.sampling import Sampler
+
+    vehicle = {"thrust": {"distribution": "normal", "std": "1 %"},
+               "mass": {"distribution": "normal", "std": "1 %"},
+               "burn_time": {"distribution": "normal", "std": "1 %"},
+               "nozzle_distance": {"distribution": "normal", "std": "2 %"},
+               "initial_speed": {"distribution": "normal", "std": "2 %"}}
+    if inertia:
+        vehicle.update(transverse_inertia={"distribution": "normal", "std": "1 %"},
+                       roll_inertia={"distribution": "normal", "std": "1 %"})
+    p = _stage(dict({"thrust_misalignment": {"distribution": "rayleigh", "scale": "0.05 deg"},
+                     "thrust_offset": {"distribution": "uniform", "low": "0 mm", "high": "1 mm"},
+                     "principal_axis_misalignment": {"distribution": "uniform", "low": "0 deg", "high": "0.1 deg"},
+                     "initial_pitch_rate": {"distribution": "rayleigh", "scale": "0.3 deg/s"},
+                     "spin_rate": {"distribution": "normal", "std": "2 %"}}, **vehicle))
+    sampler = Sampler(p, 9)
+    table = linear_surrogate_for(p, sampler, p.spin_rate)
+    inputs = sampler.draw(0, 24)
+    spins = inputs.spin_rates(p.spin_rate)
+    d = table.scaled_direction(inputs.magnitudes, inputs.azimuths, spins, inputs.scales)
+    err = []
+    for k in range(inputs.n):
+        G = linear.gains(scaled_vehicle(p.vehicle, inputs.scales[k]), [spins[k]])[0]
+        Y = np.sum(G * inputs.magnitudes[k] * np.exp(1j * inputs.azimuths[k]))
+        err.append(abs(d["yr"][k] + 1j * d["yi"][k] - Y) / abs(Y))
+    assert max(err) < (5e-4 if inertia else 1e-5), max(err)

@@ -516,8 +516,9 @@ class GainTable:
 
 
 # Inertia-ratio nodes of the scale laws: cubic Lagrange interpolation over the ratio scale r of
-# the nutation phase r n t_b, this many nodes a period of it (8: within about 1e-5 of the direct
-# gains on the Scout-like stage, tests/test_surrogate.py), spanning the range plus one node each side.
+# the nutation phase r n t_b, this many nodes a period of it (8: within 3e-4 of the direct gains
+# of the scaled vehicle on scout_monte_carlo.yaml, tests/test_surrogate.py, where the surrogate's
+# own error against the 6-DOF is 1e-3 to 3e-2), spanning the range plus one node each side.
 RATIO_POINTS_PER_PERIOD = 8
 
 
