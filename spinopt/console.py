@@ -163,6 +163,13 @@ def montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
     if model == "sixdof" and steps is not None and np.any(steps > 0):
         used = steps[steps > 0]  # the method that ran (info.method: dp5_nonrolling by default)
         model += f" ({info.method or 'fixed'} method, {used.min()} to {used.max()} steps a burn)"
+    if info.screen != "off":
+        margin = ", ".join(f"{100 * m:.3g} %" for m in info.screen_margin.values() if m is not None)
+        model += (f"; screened: the 6-DOF on {info.sixdof_samples} samples ({info.audit_samples} audit, "
+                  f"{info.screened_samples} near the tail statistics or the tolerance, {info.validity_samples} "
+                  f"outside the surrogate's validity), margins {margin or 'none'}, largest surrogate "
+                  f"error {100 * (info.surrogate_error_max or 0.0):.3g} %"
+                  + (f"; every sample ran: {info.screen_fallback}" if info.screen_fallback else ""))
     rows = [("problem", problem.name), ("model", model),
             ("samples", f"{result.samples} drawn (seed {result.seed}): {result.n_ok} ok, "
                         f"{result.n_rejected} rejected, {result.n_failed} failed"
@@ -170,8 +177,15 @@ def montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
             ("spin rate", f"{result.spin_rate_rpm:.6g} rpm nominal")]
     if s is not None:
         deg = math.degrees
-        rows.append(("sigma at burnout", f"mean {deg(s.mean):.4g} deg, std {deg(s.std):.4g} deg, "
-                                         f"median {deg(s.median):.4g} deg, max {deg(s.max):.4g} deg"))
+        if s.mean_std_error is not None:  # a screened run: by control variate, with standard errors
+            rows.append(("sigma at burnout", f"mean {deg(s.mean):.4g} +- {deg(s.mean_std_error):.2g} deg, "
+                                             f"std {deg(s.std):.4g} +- {deg(s.std_std_error):.2g} deg "
+                                             "(control variate), median in "
+                                             f"[{deg(s.median_interval[0]):.4g}, {deg(s.median_interval[1]):.4g}] "
+                                             f"deg, max {deg(s.max):.4g} deg"))
+        else:
+            rows.append(("sigma at burnout", f"mean {deg(s.mean):.4g} deg, std {deg(s.std):.4g} deg, "
+                                             f"median {deg(s.median):.4g} deg, max {deg(s.max):.4g} deg"))
         bound = ("no bound: " + s.bound.upper_order.message if s.percentile_upper_bound is None else
                  f"at most {deg(s.percentile_upper_bound):.4g} deg with {format_percent(100 * s.confidence)} % confidence "
                  f"(sample {s.bound.upper_order.rank_from_top} from the top)")
