@@ -20,7 +20,7 @@ from scipy.integrate import solve_ivp
 
 import spinopt
 from spinopt import Backend
-from spinopt.models import orbit
+from spinopt.models import linear, orbit
 from spinopt.models.sixdof import SixDof
 from spinopt.models.sixdof_orbit import (
     CentralField, OrbitSixDof, UniformField, ignition_row, orbit_sixdof_model, undisturbed_burn,
@@ -239,12 +239,15 @@ def test_batch_lanes_and_scales(injection, sim):
     assert one.sigma[0] == pytest.approx(both.sigma[1], rel=1e-6)
 
 
-def test_linear_map_matches_the_sixdof_to_first_order(injection):
-    """Oracle: the 6-DOF. Where the linear model is valid (disturbances small enough that the
-    second-order terms are below the first: 1e-4 deg of thrust misalignment, 1 um of offset,
-    5e-4 deg/s of pitch rate), every element's deviation of the linear model's first-order map
-    is within 1 % of the 6-DOF's; the gap shrinks in proportion to the disturbances (second-order
-    terms, docs/injection.md)."""
+def test_linear_first_order_map_converges_to_the_sixdof(injection):
+    """Oracle: the 6-DOF. The first-order map (``injection.from_surrogate`` without the vehicle:
+    the element Jacobian on the linear model's first-order burnout deviation) is exact to first
+    order: where the disturbances are small enough that the second-order terms are below the
+    first (1e-4 deg of thrust misalignment, 1 um of offset, 5e-4 deg/s of pitch rate), every
+    element's deviation is within 1 % of the 6-DOF's, and the gap shrinks in proportion to the
+    disturbances (second-order terms, docs/injection.md)."""
+    from spinopt.models import injection as inj
+
     gaps = []
     for scale in (1e-3, 1e-4):
         d = Disturbances(thrust_misalignment=Disturbance(0.1 * DEG * scale, 0.7),
@@ -252,7 +255,13 @@ def test_linear_map_matches_the_sixdof_to_first_order(injection):
                          initial_pitch_rate=Disturbance(0.5 * DEG * scale, -1.0))
         p = dataclasses.replace(injection, disturbances=d)
         a = spinopt.simulate(p, model="sixdof").orbit_deviation.to_dict()
-        b = spinopt.simulate(p, model="linear").orbit_deviation.to_dict()
+        run = linear.simulate_linear(p.vehicle, d, p.spin_rate)
+        ref = inj.undisturbed_state(p)
+        burn = undisturbed_burn(p.vehicle, CentralField("earth"), Backend())
+        positions, _ = burn.record(NOMINAL_SCALES, ignition_row(p.trajectory), run.outputs["time"])
+        mapped, _ = inj.from_surrogate(run, p.trajectory, ref, positions)
+        assert mapped.method == "first-order map"
+        b = mapped.deviation.to_dict()
         keys = [k for k in a if isinstance(a[k], float)]
         assert {"semi_major_axis_km", "inclination_deg", "raan_deg", "perigee_altitude_km",
                 "apogee_altitude_km", "flight_path_angle_deg", "c3_km2_s2"} <= set(keys)
@@ -260,6 +269,34 @@ def test_linear_map_matches_the_sixdof_to_first_order(injection):
         assert max(gap.values()) < 1e-2, gap
         gaps.append(max(gap.values()))
     assert gaps[1] < 0.2 * gaps[0]
+
+
+ORBIT_KEYS = ("semi_major_axis_km", "eccentricity", "inclination_deg", "raan_deg", "argument_of_perigee_deg",
+              "true_anomaly_deg", "perigee_altitude_km", "apogee_altitude_km", "period_s",
+              "flight_path_angle_deg", "c3_km2_s2")
+
+
+@pytest.mark.parametrize("rpm", [120, 180, 240, 360])
+def test_linear_orbit_deviation_at_the_files_magnitudes(injection, rpm):
+    """Oracle: the 6-DOF (48 steps a revolution). At the example's own magnitude (0.1 deg of
+    thrust misalignment) and spins where the linear model does not warn, every element's
+    deviation of the linear model is within 1 % of the 6-DOF's (issue 18; measured: 1e-6, the
+    linear model's own accuracy), though the speed the coning loses (second order) dominates the
+    apogee and the semi-major axis: the first-order map alone misses the apogee by far more."""
+    p = dataclasses.replace(injection, spin_rate=rpm * RPM)
+    six = spinopt.simulate(p, model="sixdof", steps_per_revolution=48)
+    lin = spinopt.simulate(p, model="linear")
+    assert not [w for w in lin.warnings if w.startswith("linear")]
+    assert lin.injection.method == "surrogate burnout"
+    a, b = six.orbit_deviation.to_dict(), lin.orbit_deviation.to_dict()
+    gap = {k: abs(b[k] / a[k] - 1) for k in ORBIT_KEYS}
+    assert max(gap.values()) < 1e-3, gap
+    if rpm == 120:  # the first-order map: apogee -0.30 km against the 6-DOF's -5.13 km
+        from spinopt.models import injection as inj
+
+        run = linear.simulate_linear(p.vehicle, p.disturbances, p.spin_rate)
+        first, _ = inj.from_surrogate(run, p.trajectory, lin.injection.undisturbed_state)
+        assert abs(first.deviation.apogee_altitude / six.orbit_deviation.apogee_altitude - 1) > 0.5
 
 
 def test_json_orbit_keys_and_text(problems_dir, capsys):

@@ -48,12 +48,16 @@ _ROWS = {
 # beside e (orbit.element_function): past this fraction of e a note says so
 CONE_FRACTION = 0.1
 SURROGATE_NOTE = {
-    "linear": ("mapped to first order from the linear model's burnout velocity and position "
-               "deviations through the exact sensitivities of the elements (second-order terms "
-               "and the field's gradient left out: docs/injection.md)"),
-    "r110": ("mapped to first order from R-110's closed-form velocity direction through the exact "
-             "sensitivities of the elements: it carries the closed form's own error (its fitted "
-             "speed and inertia ratio; compare model linear), besides the first-order map's"),
+    "linear": ("the elements of the linear model's burnout state: its velocity and position "
+               "deviations, the field's gradient on them, and the thrust direction to every order "
+               "from the model's own transverse rate (the speed lost to the coning; "
+               "docs/injection.md)"),
+    "r110": ("the elements of R-110's burnout state, built as the linear model's from the closed "
+             "form's velocity direction and rates: it carries the closed form's own error (its "
+             "fitted speed and inertia ratio; compare model linear)"),
+    "first_order": ("mapped to first order from the surrogate's burnout velocity and position "
+                    "deviations through the exact sensitivities of the elements (the speed lost "
+                    "to the coning, second order, left out: docs/injection.md)"),
 }
 
 
@@ -154,23 +158,71 @@ def row_of(state, body: str, name: str) -> float:
     return float(element_function(body)(state[:3], state[3:6])[SMOOTH_ELEMENT_NAMES.index(name)])
 
 
-def surrogate_burnout_deviation(run, attitude_matrix, positions=None, field=None) -> tuple[np.ndarray, np.ndarray]:
-    """``(dr, dv)`` at burnout [m, m/s, inertial] of a surrogate's run, exact to first order in
-    the disturbances.
+def attitude_remainder(run, vehicle, thrust_misalignment: complex) -> np.ndarray:
+    """``(3, k)`` the velocity [m/s, ignition body axes] that the thrust's direction adds beyond
+    the surrogate's first order, ``int_0^t (T/m) (n - n_1) dt``, at the run's output times.
+
+    The surrogate's first-order thrust direction is ``n_1 = (1, X + u_b e^{i p0 t})`` (complex y +
+    i z of the ignition body axes; ``V Y`` is its integral). The exact direction follows from the
+    same model's transverse rate ``w`` (``run.directions``): the non-rolling triad (body x and two
+    axes across it, rolling with it but not spinning) turns with the angular velocity ``(0, Re w,
+    Im w)`` in its own axes, ``C' = C [Omega]x``, and the thrust is ``C (cos|u_b|, sin|u_b| e^{i
+    (arg u_b + p0 t)})``. The triad is integrated step by step on the output grid (fourth-order
+    Magnus steps, ``w`` a cubic spline between the nodes), and its first-order part, summed the
+    same way, is taken off: the remainder is of second order along the thrust (``-|X + u_b
+    e^{i p0 t}|^2 / 2``, the speed the coning loses) and of third order across it, and the
+    quadrature's own error cancels at first order (docs/injection.md)."""
+    from scipy.interpolate import CubicSpline
+    from scipy.spatial.transform import Rotation
+
+    t = np.asarray(run.outputs["time"], dtype=float)
+    w = np.asarray(run.directions["w"], dtype=complex)
+    h = np.diff(t)
+    spline = CubicSpline(t, w)
+    # the two Gauss points of each step, and their triad rates (0, Re w, Im w)
+    rates = []
+    for node in (0.5 - math.sqrt(3.0) / 6.0, 0.5 + math.sqrt(3.0) / 6.0):
+        wk = spline(t[:-1] + node * h)
+        rates.append(np.stack([np.zeros_like(h), wk.real, wk.imag], axis=1))
+    first = 0.5 * h[:, None] * (rates[0] + rates[1])
+    steps = Rotation.from_rotvec(first + (math.sqrt(3.0) / 12.0) * (h * h)[:, None]
+                                 * np.cross(rates[0], rates[1])).as_matrix()
+    triad = np.empty((len(t), 3, 3))
+    triad[0] = np.eye(3)
+    for k in range(len(h)):
+        triad[k + 1] = triad[k] @ steps[k]
+    phi = np.vstack([np.zeros(3), np.cumsum(first, axis=0)])  # the first-order turn of the triad
+    x1 = phi[:, 2] - 1j * phi[:, 1]  # its body axis, X to first order (dX/dt = -i w)
+    side = complex(thrust_misalignment) * np.exp(1j * run.spin_rate * t)  # u_b e^{i p0 t}
+    size = np.abs(side)
+    across = np.where(size > 0.0, np.sin(size) / np.where(size > 0.0, size, 1.0), 1.0) * side
+    n = np.einsum("kij,jk->ik", triad, np.vstack([np.cos(size), across.real, across.imag]))
+    theta = x1 + side
+    n1 = np.vstack([np.ones_like(t), theta.real, theta.imag])
+    accel = vehicle.thrust.sample(t) / vehicle.mass.sample(t)
+    return np.array([CubicSpline(t, row).antiderivative()(t) for row in accel * (n - n1)])
+
+
+def surrogate_burnout_deviation(run, attitude_matrix, positions=None, field=None,
+                                remainder=None) -> tuple[np.ndarray, np.ndarray]:
+    """``(dr, dv)`` at burnout [m, m/s, inertial] of a surrogate's run.
 
     The surrogate gives the velocity the thrust's deviation added, ``u(t) = R0 V Y`` (flat
-    space). In the field the deviation obeys ``dr' = dv``, ``dv' = u' + G(t) dr``, ``G`` the
-    field's gradient along the undisturbed path (``positions`` (3, k) at the run's output times,
-    ``field`` a ``sixdof_orbit.CentralField``; without them ``G = 0``): with ``dv = u + w``,
-    ``w' = G dr``, solved by fixed-point iteration (``G t_b^2`` is 1e-3, so two iterations leave
-    1e-9). The integrals are cubic splines' on the output grid (fourth order in its spacing: 24
-    points a revolution of the spin)."""
+    space, first order), plus ``remainder`` (3, k) [m/s, ignition body axes] when given
+    (``attitude_remainder``: the higher orders of the thrust's direction). In the field the
+    deviation obeys ``dr' = dv``, ``dv' = u' + G(t) dr``, ``G`` the field's gradient along the
+    undisturbed path (``positions`` (3, k) at the run's output times, ``field`` a
+    ``sixdof_orbit.CentralField``; without them ``G = 0``): with ``dv = u + w``, ``w' = G dr``,
+    solved by fixed-point iteration (``G t_b^2`` is 1e-3, so two iterations leave 1e-9). The
+    integrals are cubic splines' on the output grid (fourth order in its spacing: 24 points a
+    revolution of the spin)."""
     from scipy.interpolate import CubicSpline
 
     t = np.asarray(run.outputs["time"], dtype=float)
     dvt = np.asarray(run.outputs["speed"], dtype=float) * np.asarray(run.directions["Y"])
     r0 = np.asarray(attitude_matrix, dtype=float)
-    u = r0 @ np.vstack([np.zeros_like(t), dvt.real, dvt.imag])
+    local = np.vstack([np.zeros_like(t), dvt.real, dvt.imag])
+    u = r0 @ (local if remainder is None else local + remainder)
 
     def integral(f):  # (3, k) -> its running integral from t[0], (3, k)
         return np.array([CubicSpline(t, row).antiderivative()(t) for row in f])
@@ -188,23 +240,34 @@ def surrogate_burnout_deviation(run, attitude_matrix, positions=None, field=None
     return dr[:, -1], u[:, -1] + w[:, -1]
 
 
-def from_surrogate(run, trajectory, undisturbed_state, positions=None) -> tuple[Injection, float]:
-    """The orbit deviation of a surrogate's run on a problem with ``trajectory``, by the
-    first-order map, and its sigma measured from the undisturbed burnout velocity (the part of
-    ``dv`` across ``v_u`` over ``|v_u|``, as ``reference.surrogate_sigma`` with gravity)."""
+def from_surrogate(run, trajectory, undisturbed_state, positions=None, vehicle=None,
+                   disturbances=None) -> tuple[Injection, float]:
+    """The orbit deviation of a surrogate's run on a problem with ``trajectory``, and its sigma
+    measured from the undisturbed burnout velocity (the part of ``dv`` across ``v_u`` over
+    ``|v_u|``, as ``reference.surrogate_sigma`` with gravity).
+
+    With ``vehicle`` and ``disturbances`` (the run's), the burnout state carries the higher orders
+    of the thrust's direction (``attitude_remainder``) and the deviation is the exact difference
+    of the elements of that state and of the undisturbed one (method ``"surrogate burnout"``);
+    without them, the first-order map through the element Jacobian (``mapped_deviation``)."""
     from .sixdof_orbit import field_of
 
     ig = ignition(trajectory)
-    dr, dv = surrogate_burnout_deviation(run, ig.attitude_matrix, positions, field_of(trajectory))
+    higher = vehicle is not None and disturbances is not None
+    remainder = attitude_remainder(run, vehicle, disturbances.amplitudes()[0]) if higher else None
+    dr, dv = surrogate_burnout_deviation(run, ig.attitude_matrix, positions, field_of(trajectory), remainder)
     ref = np.asarray(undisturbed_state, dtype=float)
-    deviation, _ = mapped_deviation(ref, dr, dv, trajectory.body)
     undisturbed = orbital_elements(ref[:3], ref[3:6], trajectory.body)
     vu = ref[3:6]
-    sigma = float(angle_between((vu + dv)[:, None], vu[:, None])[0])
-    notes = (SURROGATE_NOTE[run.model],)
     state = ref + np.concatenate([dr, dv])
     elements = orbital_elements(state[:3], state[3:6], trajectory.body)
-    return Injection(elements, undisturbed, deviation, state, ref, "first-order map", notes), sigma
+    if higher:
+        deviation, method = elements.deviation_from(undisturbed), "surrogate burnout"
+    else:
+        deviation, method = mapped_deviation(ref, dr, dv, trajectory.body)[0], "first-order map"
+    sigma = float(angle_between((vu + dv)[:, None], vu[:, None])[0])
+    notes = (SURROGATE_NOTE[run.model if higher else "first_order"],)
+    return Injection(elements, undisturbed, deviation, state, ref, method, notes), sigma
 
 
 def undisturbed_state(problem, backend=None) -> np.ndarray:
@@ -258,7 +321,7 @@ def run_in_orbit(module: str, fn, problem, spin, **options):
         vu = r0t @ vi
         speed_u = np.sqrt(np.sum(vu * vu, axis=0))
         sigma = _surrogate_sigma(np.asarray(res.outputs["speed"]) * np.asarray(res.directions["Y"]), speed_u, vu)
-        inj, _ = from_surrogate(res, traj, ref, ru)
+        inj, _ = from_surrogate(res, traj, ref, ru, problem.vehicle, problem.disturbances)
         outputs = {**res.outputs, "sigma": sigma, "speed": speed_u,
                    "gravity_turn": angle_between(vu, np.repeat((r0t @ row[3:6])[:, None], len(t), axis=1))}
         return replace(res, outputs=outputs, sigma_final=float(sigma[-1]), orbit=inj,
