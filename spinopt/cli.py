@@ -231,11 +231,16 @@ def cmd_solve(args) -> int:
     if problem.design is None:
         raise SpinoptError(f"{args.problem}: design: solve needs a design block, e.g. "
                            "design: {find: min_spin_rate, pointing_tolerance: 0.5 deg} (problems/README.md)")
+    aim = problem.design.find == "aim"
+    if aim and args.plot:  # refused before the work, not after it
+        raise SpinoptError(f"{args.problem}: --plot: find: aim has no plot (its answer is the attitude "
+                           "and the orbit, printed); remove --plot")
     with Progress("solve") as progress:
         result = solve(problem, verify=False if args.no_verify else None, surrogate=args.surrogate,
                        progress=progress, backend=args.backend)
+    rows = result.summary_rows if aim else (lambda: _solve_rows(problem, result))
     return _finish(result, args, lambda plot: _print_json(result.to_dict()) if args.json else
-                   _print_rows(_solve_rows(problem, result), plot))
+                   _print_rows(rows(), plot))
 
 
 def _solve_rows(problem, result) -> list[tuple[str, str]]:
@@ -520,10 +525,12 @@ def _add_study(sub) -> None:
 
 
 def _add_solve(sub) -> None:
-    p = sub.add_parser("solve", help="design: minimum spin rate and misalignment budget",
+    p = sub.add_parser("solve", help="design: minimum spin rate and misalignment budget, or the aim",
                        description="Solve the problem's design block (minimum spin rate, misalignment "
-                                   "budget, or both) on a surrogate and verify it on the 6-DOF. Exit 1 "
-                                   "if the design is infeasible or fails verification.")
+                                   "budget, or both) on a surrogate and verify it on the 6-DOF; or, with "
+                                   "find: aim and a trajectory section, the ignition pitch (and yaw) that "
+                                   "puts the undisturbed burnout on design.target, checked on the 6-DOF. "
+                                   "Exit 1 if the design is infeasible or fails verification.")
     p.add_argument("problem", metavar="PROBLEM", help="problem file (YAML) with a design block")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument("--plot", metavar="FILE.png", help="write sigma against spin for the design here "

@@ -30,7 +30,7 @@ JET_DAMPING_MODELS = ("none", "mass_flow", "coefficient")
 # exhaust takes away the angular momentum the burned propellant had), "free" integrates it with the
 # chamber gas turning with the case (its own jet damping mdot r_n^2/2 + dI_x/dt, and a roll torque).
 ROLL_MODELS = ("constant", "free")
-FIND_CHOICES = ("min_spin_rate", "budget", "spin_and_budget")  # design.find
+FIND_CHOICES = ("min_spin_rate", "budget", "spin_and_budget", "aim")  # design.find
 COMBINE_CHOICES = ("worst_case", "rss", "probability")  # design.combine
 SURROGATE_CHOICES = ("linear", "r110")  # design.surrogate
 # vehicle.<key>.follows: what a time-varying quantity moves with (spinopt.motors.ImpulseGrid)

@@ -25,7 +25,7 @@ from .plausibility import (  # noqa: F401  (re-exported: the lines were defined 
 )
 from .options import (COMBINE_CHOICES, DEFAULT_CONFIDENCE, FIND_CHOICES, JET_DAMPING_MODELS,
                       ROLL_MODELS, SURROGATE_CHOICES)
-from .trajectory_spec import TrajectorySpec, read_trajectory
+from .trajectory_spec import AimSpec, TrajectorySpec, read_aim, read_trajectory
 from .units import (DIMENSIONS, RPM, display_unit, echo, format_quantity,
                     parse_quantity, shorten)
 from .vehicle import (DISTURBANCE_NAMES, Disturbance, Disturbances, Profile, Vehicle,
@@ -118,7 +118,7 @@ class Problem:
     gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m/s^2] reference axes; zeros when off
     description: str = ""
     path: str | None = None
-    design: DesignSpec | None = None
+    design: DesignSpec | AimSpec | None = None  # AimSpec: find: aim (spinopt.trajectory_spec)
     # plausibility warnings from loading (a stage no solid motor could be): "file: key: message"
     warnings: tuple[str, ...] = ()
     dispersions: Dispersions | None = None  # the Monte Carlo's distributions (spinopt.dispersions)
@@ -255,7 +255,7 @@ class _Reader(VehicleForms):
         source = self.text(data["source"], "source") if data.get("source") is not None else SOURCE_NOT_GIVEN
         trajectory, trajectory_warnings = read_trajectory(data, self)
         vehicle = self.vehicle(data["vehicle"], None if trajectory is None else trajectory.ignition.speed)
-        design = self.design(data["design"]) if data.get("design") is not None else None
+        design = self.design(data["design"], trajectory) if data.get("design") is not None else None
         if "spin_rate" in data and data["spin_rate"] is not None:
             spin_rate = self.q(data["spin_rate"], "angular_rate", "spin_rate")
             if spin_rate < 0:
@@ -264,8 +264,10 @@ class _Reader(VehicleForms):
         else:  # only when the design searches the spin: start from the top of the range
             spin_rate = design.spin_rate_range[1]
         disturbances = self.disturbances(data.get("disturbances"))
+        aim = design if isinstance(design, AimSpec) else None  # no budget, no combine
         design, warnings = self.check_inertia_tensor(vehicle, data.get("disturbances"), disturbances,
-                                                     data.get("design"), design)
+                                                     data.get("design"), None if aim else design)
+        design = aim or design
         dispersions = (read_dispersions(data["dispersions"], self,
                                         disturbance_dimensions=DISTURBANCE_DIMENSIONS,
                                         small_angle=SMALL_ANGLE_DISTURBANCES,
@@ -273,7 +275,7 @@ class _Reader(VehicleForms):
                        if data.get("dispersions") is not None else None)
         monte_carlo = (read_monte_carlo(data["monte_carlo"], self)
                        if data.get("monte_carlo") is not None else None)
-        warnings += self.check_dispersions(vehicle, dispersions, monte_carlo, design)
+        warnings += self.check_dispersions(vehicle, dispersions, monte_carlo, None if aim else design)
         return Problem(
             name=name,
             source=source,
@@ -621,7 +623,12 @@ class _Reader(VehicleForms):
 
     # -- design -----------------------------------------------------------------------------
 
-    def design(self, raw) -> DesignSpec:
+    def design(self, raw, trajectory: TrajectorySpec | None = None) -> DesignSpec | AimSpec:
+        if isinstance(raw, dict) and raw.get("find") == "aim":  # spinopt.trajectory_spec
+            return read_aim(raw, self, trajectory)
+        if isinstance(raw, dict) and "target" in raw:
+            self.fail("design.target", "is used only by find: aim (the orbit the ignition attitude "
+                      "aims at); remove it, or set find: aim")
         d = self.mapping(raw, "design", DESIGN_KEYS, ("find", "pointing_tolerance"))
         find = self.choice(d["find"], FIND_CHOICES, "design.find")
         tol = self.q(d["pointing_tolerance"], "angle", "design.pointing_tolerance")

@@ -175,3 +175,95 @@ def read_trajectory(data: dict, reader) -> tuple[TrajectorySpec | None, list[str
                             longitude=0.0 - _wrap(-longitude, -HALF_TURN))
     return TrajectorySpec(body=body, ignition=ignition, attitude=AttitudeSpec(pitch=pitch, yaw=yaw),
                           j2=j2), warnings
+
+
+# ----------------------------------------------------------------------------------------------
+# The aim design (``design: {find: aim, target: {...}}``): the ignition attitude that puts the
+# undisturbed burnout on a target orbit (spinopt.design.aim)
+
+# The quantities a target may set, with the dimension of their value. Each is one equation; the
+# in-plane ones are set by pitch, the inclination by yaw.
+AIM_TARGETS = {"flight_path_angle": "angle", "perigee_altitude": "length", "apogee_altitude": "length",
+               "inclination": "angle"}
+IN_PLANE_TARGETS = ("flight_path_angle", "perigee_altitude", "apogee_altitude")
+AIM_KEYS = ("find", "target", "verify", "note")
+# Design keys of the other finds, which mean nothing for aim: refused with the reason
+AIM_MEANINGLESS = ("pointing_tolerance", "combine", "spin_rate_range", "surrogate", "budget",
+                   "spin_cost", "probability", "confidence")
+AIM_RULE = ("each target is one equation and each designed angle one unknown: the pitch sets one "
+            "of flight_path_angle, perigee_altitude, apogee_altitude (the burn's impulse is fixed, "
+            "so the others follow from it), the yaw sets the inclination; give one in-plane "
+            "quantity, or the inclination, or one of each (pitch and yaw together)")
+
+
+@dataclass(frozen=True)
+class AimSpec:
+    """``design`` with ``find: aim`` [SI]: the targets of the undisturbed burnout orbit
+    (``AIM_TARGETS``: a flight-path angle or inclination [rad], a perigee or apogee altitude [m]
+    above the equatorial radius), and whether the answer is checked on the 6-DOF."""
+
+    target: dict  # quantity -> value [SI], keys from AIM_TARGETS
+    verify: bool = True
+    find: str = "aim"
+
+    @property
+    def designed(self) -> tuple[str, ...]:
+        """The angles the design chooses: ``pitch`` for an in-plane target, ``yaw`` for the
+        inclination (the other keeps the file's ``trajectory.attitude``)."""
+        return tuple(name for name, wanted in (
+            ("pitch", any(k in self.target for k in IN_PLANE_TARGETS)),
+            ("yaw", "inclination" in self.target)) if wanted)
+
+    @property
+    def pointing_tolerance(self) -> None:
+        """None: an aim design has no pointing tolerance (a Monte Carlo of its file has no
+        tolerance unless given one)."""
+        return None
+
+
+def read_aim(raw: dict, reader, trajectory: TrajectorySpec | None) -> AimSpec:
+    """The ``AimSpec`` of a ``design`` mapping with ``find: aim`` (``reader``: the problem
+    reader, as for ``read_trajectory``), every rule of problems/README.md checked."""
+    for key in AIM_MEANINGLESS:
+        if key in raw:
+            reader.fail(f"design.{key}", "means nothing for find: aim, which designs the ignition "
+                        "attitude from the undisturbed burn (no disturbance and no spin enter it; "
+                        "the 6-DOF check flies the file's disturbances at its spin_rate): remove it, "
+                        "or use another find")
+    if trajectory is None:
+        reader.fail("design.find", "aim needs a trajectory section: it aims the ignition attitude "
+                    "for an orbit at burnout, which only a burn in the field of a body has; add "
+                    "trajectory (problems/README.md), or use another find")
+    if raw.get("target") is None:
+        reader.fail("design.target", "missing: find: aim needs the orbit to aim at, e.g. target: "
+                    "{flight_path_angle: 0 deg} (a horizontal injection), or a perigee_altitude, "
+                    "apogee_altitude or inclination")
+    d = reader.mapping(raw, "design", AIM_KEYS, ("find", "target"))
+    t = reader.mapping(d["target"], "design.target", tuple(AIM_TARGETS) + ("note",))
+    target = {}
+    for name, dimension in AIM_TARGETS.items():
+        if t.get(name) is None:
+            continue
+        key = f"design.target.{name}"
+        value = reader.q(t[name], dimension, key)
+        if name == "flight_path_angle" and not -QUARTER_TURN < value < QUARTER_TURN:
+            reader.fail(key, f"{format_quantity(value, 'deg')} is out of range: a flight-path angle "
+                        "is from the local horizontal, strictly between -90 deg and 90 deg")
+        if name == "inclination" and not 0.0 <= value <= HALF_TURN:
+            reader.fail(key, f"{format_quantity(value, 'deg')} is out of range: an inclination is in "
+                        "[0 deg, 180 deg] (above 90 deg: retrograde)")
+        if dimension == "length" and value < 0.0:
+            reader.fail(key, f"{format_quantity(value, 'km')} is below the surface of "
+                        f"{trajectory.body}: an orbit that meets the body is no target; give an "
+                        "altitude above the equatorial radius, e.g. 600 km")
+        target[name] = value
+    if not target:
+        reader.fail("design.target", "is empty: give the orbit to aim at, e.g. target: "
+                    "{flight_path_angle: 0 deg}")
+    in_plane = [k for k in target if k in IN_PLANE_TARGETS]
+    if len(in_plane) > 1:
+        reader.fail("design.target", f"sets {' and '.join(in_plane)}: {AIM_RULE}")
+    verify = d.get("verify", True)
+    if not isinstance(verify, bool):
+        reader.fail("design.verify", f"must be true or false; got {echo(verify)}")
+    return AimSpec(target=target, verify=verify)

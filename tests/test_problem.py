@@ -459,7 +459,7 @@ def test_magnitude_rules(changes, match):
      r'got "massflow" \(did you mean "mass_flow"\?\)'),
     ({"vehicle__jet_damping": True}, r"vehicle\.jet_damping: expected a damping coefficient"),
     ({"design": {**MIN_SPIN, "find": "min_spin"}},
-     r'design\.find: must be one of min_spin_rate, budget, spin_and_budget; got "min_spin" \(did you mean "min_spin_rate"\?\)'),
+     r'design\.find: must be one of min_spin_rate, budget, spin_and_budget, aim; got "min_spin" \(did you mean "min_spin_rate"\?\)'),
     ({"design": {**MIN_SPIN, "combine": "worst"}}, r'design\.combine: must be one of worst_case, rss, probability; got "worst"'),
     ({"design": {**MIN_SPIN, "surrogate": "R110"}}, r'design\.surrogate: must be one of linear, r110; got "R110" \(did you mean "r110"\?\)'),
     ({"design": {**MIN_SPIN, "verify": "yes please"}}, r"design\.verify: must be true or false"),

@@ -255,10 +255,16 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
         Spin rate [rad/s], budget [SI], sigma per model [rad]; an infeasible problem is
         ``success=False`` with the reason in ``message``. With ``combine: probability``, a
         ``design.probabilistic.ProbabilisticDesign`` (a percentile of sigma over the dispersions,
-        on a Monte Carlo).
+        on a Monte Carlo). With ``find: aim``, a ``design.aim_result.AimDesign`` (the ignition
+        attitude for a target orbit, ``design.aim.solve_aim``).
     """
     from ..models.injection import refuse_trajectory
 
+    if getattr(problem.design, "find", None) == "aim":  # the ignition attitude: design.aim
+        from .aim import solve_aim
+
+        return solve_aim(problem, verify=verify, surrogate=surrogate, backend=backend, compile=compile,
+                         progress=progress)
     refuse_trajectory(problem, "the design (spinopt solve)")
     spec = problem.design
     if spec is None:
