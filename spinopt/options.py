@@ -36,7 +36,11 @@ SURROGATE_CHOICES = ("linear", "r110")  # design.surrogate
 # vehicle.<key>.follows: what a time-varying quantity moves with (spinopt.motors.ImpulseGrid)
 FOLLOWS_CHOICES = ("impulse",)
 
-EXPORT_FUNCTIONS = ("rhs", "burn", "sigma", "design")
+EXPORT_FUNCTIONS = ("rhs", "burn", "sigma", "design", "elements")
+# What export writes by default: without a trajectory the flat-space functions; with one the
+# orbit-aware burn and the elements of its burnout (sigma and design are flat-space functions)
+FLAT_EXPORT_FUNCTIONS = ("rhs", "burn", "sigma", "design")
+TRAJECTORY_EXPORT_FUNCTIONS = ("rhs", "burn", "elements")
 # File types a --plot may name: what matplotlib's Agg, PDF, SVG and PS backends write at every
 # supported matplotlib release (pgf is left out: it needs a LaTeX installation, and would fail
 # only after the run; tests/test_hostile.py checks each is one matplotlib writes)

@@ -214,7 +214,7 @@ def _burn_exportable(problem: Problem, prefix: str, n_steps: int, steps_per_revo
         f"profiles' breakpoints on step boundaries); valid up to "
         f"{validity['spin_rate_range_rpm'][1]:.4g} rpm",
         sample, helpers=[helper],
-        extra={"steps": schedule.steps, "resolution": n_steps, "block_steps": BLOCK_STEPS,
+        extra={"method": "rk4", "steps": schedule.steps, "resolution": n_steps, "block_steps": BLOCK_STEPS,
                "step_size": vehicle.burn_time / n_steps, "burn_time": vehicle.burn_time,
                "schedule": {
                    "runs": [{"steps": n, "step_size": h} for n, h in schedule.runs],
@@ -308,6 +308,15 @@ def build_exportables(problem: Problem, keys, prefix: str, spin_rate: float | No
     ``steps_per_revolution``; it also widens the linear surrogate's range.
     """
     n_steps = burn_steps(problem, spin_rate, steps_per_revolution)
+    if problem.trajectory is not None:  # the burn in its orbit (codegen.orbit_exportables)
+        from . import orbit_exportables as orb
+
+        builders = {
+            "rhs": lambda: orb.orbit_rhs_exportable(problem, prefix),
+            "burn": lambda: orb.orbit_burn_exportable(problem, prefix, n_steps, steps_per_revolution),
+            "elements": lambda: orb.elements_exportable(problem, prefix),
+        }
+        return [builders[key]() for key in keys]
     builders = {
         "rhs": lambda: _rhs_exportable(problem, prefix),
         "burn": lambda: _burn_exportable(problem, prefix, n_steps, steps_per_revolution),

@@ -9,7 +9,13 @@
 - ``sigma``: the linear-surrogate sigma and its gradient with respect to the 9 parameters;
 - ``design``: the minimum-spin solve on the surrogate as one function of the tolerance and the
   disturbances, ``error_on_fail`` so an infeasible call raises; IPOPT cannot be generated, so it is
-  serialized only.
+  serialized only;
+- with a ``trajectory`` section (``orbit_exportables``): ``rhs`` and ``burn`` in the field of the
+  body, inertial, the burn measuring sigma from the undisturbed burn it integrates from ``x0``,
+  with the helpers ``initial_state`` ((params, ignition) -> x0) and ``ignition`` (the file's
+  ignition quantities and attitude -> the inertial ignition row); ``elements``, the osculating
+  orbit of a burnout state with its Jacobian and a flag for each quantity the orbit lacks.
+  ``sigma`` and ``design`` are flat-space functions and are refused there.
 
 Each gets a C source and header (``casadi_real`` double, or float on request), a serialized
 ``.casadi`` file, and an entry in ``manifest.json`` (versions, problem hash, input and output names,
@@ -43,6 +49,7 @@ from ..errors import SpinoptError
 from ..models.sixdof import DEFAULT_STEPS_PER_REVOLUTION, MAX_STEPS, STATE_NAMES, STATE_UNITS
 from ..options import DEFAULT_PREFIX
 from ..options import EXPORT_FUNCTIONS as FUNCTION_CHOICES
+from ..options import FLAT_EXPORT_FUNCTIONS, TRAJECTORY_EXPORT_FUNCTIONS
 from ..options import REAL_TYPES as REAL_CHOICES
 from ..problem import Problem, load_problem
 from ..progress import adapt
@@ -51,13 +58,15 @@ from .check import EXPORT_FLAGS, compile_and_check
 from .docs import layout_header, readme
 from ..text import format_duration
 from .exportables import Exportable, build_exportables, burn_steps
+from .orbit_exportables import trajectory_manifest
 from .result import Exported, ExportResult
 
 MANIFEST_FORMAT = 1
 # An exported RK4 burn step through casadi.external: 0.40 ms for 320 steps (README, Speed).
 RK4_SECONDS_PER_STEP = 1.25e-6  # [s]
 # The names export builds from the prefix (``exportables``): each must pass CasADi's rule.
-EXPORTED_NAMES = ("rhs", "burn", "rk4_block", "initial_state", "sigma", "design")
+EXPORTED_NAMES = ("rhs", "burn", "rk4_block", "initial_state", "sigma", "design", "ignition",
+                  "reference_block", "elements")
 PREFIX_RULE = ("a function name starts with a letter, followed by letters, digits or single "
                "underscores (never two in a row), and is not null, jac or hess (CasADi's "
                "Function::check_name)")
@@ -100,9 +109,10 @@ def is_export(directory) -> bool:
 # Export
 
 
-def _choose_functions(functions) -> tuple[str, ...]:
+def _choose_functions(functions, problem: Problem | None = None) -> tuple[str, ...]:
+    orbit = problem is not None and problem.trajectory is not None
     if functions is None:
-        return FUNCTION_CHOICES
+        return TRAJECTORY_EXPORT_FUNCTIONS if orbit else FLAT_EXPORT_FUNCTIONS
     if isinstance(functions, str):
         functions = [f.strip() for f in functions.split(",") if f.strip()]
     functions = list(functions)
@@ -112,6 +122,14 @@ def _choose_functions(functions) -> tuple[str, ...]:
         if f not in FUNCTION_CHOICES:
             raise SpinoptError(f"unknown function {f!r}; choose from {', '.join(FUNCTION_CHOICES)} "
                                "(comma separated)", argument="functions")
+    allowed = TRAJECTORY_EXPORT_FUNCTIONS if orbit else FLAT_EXPORT_FUNCTIONS
+    for f in functions:
+        if f not in allowed:
+            why = ("is a flat-space function (the linear surrogate's sigma, the minimum-spin design), "
+                   "and this problem flies its burn in orbit (trajectory)" if orbit else
+                   "is the orbit of a burnout state, and this problem has no trajectory section")
+            raise SpinoptError(f"{f!r} {why}: export {', '.join(allowed)} here", argument="functions",
+                               path=problem.path if problem is not None else None)
     return tuple(k for k in FUNCTION_CHOICES if k in functions)
 
 
@@ -155,7 +173,8 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
         earlier export (recognised by its ``manifest.json``, ``is_export``) is refused unless
         ``force``, so nothing a user keeps there is overwritten.
     functions : list or comma string, optional
-        Any of ``FUNCTION_CHOICES`` (default all).
+        Any of ``FUNCTION_CHOICES`` (default all that apply: ``FLAT_EXPORT_FUNCTIONS``, or with a
+        ``trajectory`` section ``TRAJECTORY_EXPORT_FUNCTIONS``).
     compile : bool
         Build each C file with the system compiler, load it and compare it with the in-memory
         function; ``flags`` replace ``EXPORT_FLAGS`` (a list of arguments, never a shell string;
@@ -191,9 +210,6 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
     backend = resolve(backend, where="export")
     if not isinstance(problem, Problem):
         problem = load_problem(problem)
-    from ..models.injection import refuse_trajectory
-
-    refuse_trajectory(problem, "the export")
     check_choice(real, REAL_CHOICES, "real")
     steps_per_revolution = check_whole_number(steps_per_revolution, "steps_per_revolution", 4)
     if spin_rate is not None:
@@ -205,7 +221,7 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
                            f"(each starting with '-', no shell string); got {flags!r}", argument="flags")
     flags = tuple(flags)
     clean_prefix, warnings = check_prefix(prefix)
-    keys = _choose_functions(functions)
+    keys = _choose_functions(functions, problem)
     if "burn" in keys:
         _check_burn_steps(problem, spin_rate, steps_per_revolution)
     out = output_directory(out_dir, previous=is_export, force=force, force_flag="--force (force=True)")
@@ -218,7 +234,8 @@ def export(problem, out_dir, *, functions: Sequence[str] | str | None = None, co
         entries[item.key] = _write_item(item, out, real, files, warnings, say)
     report(len(items), len(items), "writing")
     layout = out / f"{clean_prefix}layout.h"
-    layout.write_text(layout_header(clean_prefix, entries.get("burn")))
+    layout.write_text(layout_header(clean_prefix, entries.get("burn"), entries.get("elements"),
+                                    problem.trajectory is not None))
     files.append(layout)
     manifest = _manifest(problem, real, clean_prefix, flags, entries, layout.name)
     result = ExportResult(out, keys, files, manifest, warnings=warnings)
@@ -293,6 +310,7 @@ def _manifest(problem: Problem, real: str, prefix: str, flags: tuple, entries: d
         "param_layout": [{"index": i, "name": n, "units": u} for i, (n, u) in
                          enumerate(zip(PARAM_NAMES, PARAM_UNITS))],
         "gravity": list(problem.gravity),
+        **({"trajectory": trajectory_manifest(problem)} if problem.trajectory is not None else {}),
         "physics": problem.vehicle.options(),
         "functions": entries,
         "layout_header": layout,
