@@ -234,8 +234,10 @@ def valid_documents(draw):
                 else:
                     dist[key] = value
         data["disturbances"] = dist
-    data["gravity"] = draw(st.sampled_from([False, None, "off", ["0 m/s^2", 0, "-9.81 m/s^2"],
-                                            {"vector": [0, 0, -32.2], "unit": "ft/s^2"}]))
+    # a trajectory has its own field: a uniform one beside it is refused (only the off forms are
+    # documented there)
+    uniform = [] if "trajectory" in data else [["0 m/s^2", 0, "-9.81 m/s^2"], {"vector": [0, 0, -32.2], "unit": "ft/s^2"}]
+    data["gravity"] = draw(st.sampled_from([False, None, "off", *uniform]))
     if draw(st.booleans()):
         data.pop("source", None)
     if "design" not in data and draw(st.booleans()):

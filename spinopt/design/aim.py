@@ -152,11 +152,13 @@ class AimNlp:
                 for name in ("pitch", "yaw")}
 
     def misses(self, elements) -> dict[str, float]:
-        """Each target quantity of ``elements`` (``OrbitalElements``) minus its target [SI]."""
-        return {k: getattr(elements, k) - self.spec.target[k] for k in self.targets}
+        """Each target quantity of ``elements`` (``OrbitalElements``) minus its target [SI]; None
+        where the orbit lacks it (the apogee of an escape orbit)."""
+        return {k: None if getattr(elements, k) is None else getattr(elements, k) - self.spec.target[k]
+                for k in self.targets}
 
     def meets(self, misses: dict) -> bool:
-        return all(abs(misses[k]) <= AIM_TOLERANCE[k] for k in self.targets)
+        return all(misses[k] is not None and abs(misses[k]) <= AIM_TOLERANCE[k] for k in self.targets)
 
 
 def _undisturbed_burnout(vehicle, field, r0, v0, direction):
@@ -256,8 +258,10 @@ def solve_aim(problem: Problem, *, verify: bool | None = None, surrogate: str | 
         x, stats = nlp.run("aim", x0)
         iterations += int(stats.get("iter_count", 0))
         b = nlp.burnout(x)
+        if not (stats.get("success") and np.all(np.isfinite(b))):
+            continue
         misses = nlp.misses(orbital_elements(b[:3], b[3:6], problem.trajectory.body))
-        if stats.get("success") and nlp.meets(misses):
+        if nlp.meets(misses):
             found.append((x, str(stats.get("return_status", ""))))
     feasible = bool(found)
     if feasible:
@@ -270,6 +274,11 @@ def solve_aim(problem: Problem, *, verify: bool | None = None, surrogate: str | 
             closest.append((_squared_miss(nlp, x), x, str(stats.get("return_status", ""))))
         _, x, chosen_status = min(closest, key=lambda item: item[0])
     burnout = nlp.burnout(x)
+    if not np.all(np.isfinite(burnout)):
+        raise SpinoptError("the undisturbed burn does not end in a finite state at any attitude tried "
+                           "(the stage, or its ignition state, is far from a credible one): check the "
+                           "vehicle and the trajectory with spinopt simulate", path=problem.path,
+                           argument="design.target")
     elements = orbital_elements(burnout[:3], burnout[3:6], problem.trajectory.body)
     attitude, misses = nlp.attitude(x), nlp.misses(elements)
     solver = AimSolver(iterations, len(starts), chosen_status)
@@ -281,8 +290,8 @@ def solve_aim(problem: Problem, *, verify: bool | None = None, surrogate: str | 
     if feasible:
         message = f"{turned} puts the undisturbed burnout on {wanted}"
     else:
-        message = (f"no attitude reaches {wanted}: {_limits(nlp, elements, burnout)}; the closest, at "
-                   f"{turned}, is {', '.join(describe(k, getattr(elements, k)) for k in nlp.targets)}")
+        message = (f"no attitude reaches {wanted}: {_limits(nlp, elements, burnout)}; the closest orbit "
+                   f"(below) is at {turned}")
     sixdof_seconds = 0.0
     if verify and feasible:
         tick(len(starts), len(starts) + 1, "6-DOF check")
@@ -309,6 +318,8 @@ def solve_aim(problem: Problem, *, verify: bool | None = None, surrogate: str | 
 
 def _squared_miss(nlp: AimNlp, x) -> float:
     b = nlp.burnout(x)
+    if not np.all(np.isfinite(b)):
+        return math.inf
     misses = nlp.misses(orbital_elements(b[:3], b[3:6], nlp.trajectory.body))
     return float(sum((v / SCALES[k]) ** 2 for k, v in misses.items() if v is not None)) if all(
         v is not None for v in misses.values()) else math.inf
