@@ -545,13 +545,17 @@ def _add_solve(sub) -> None:
 def _add_export(sub) -> None:
     p = sub.add_parser("export", help="export the dynamics and design functions as C and .casadi",
                        description="Write C source and headers, serialized CasADi functions, "
-                                   "manifest.json and README.md for the problem's functions. With "
+                                   "manifest.json and README.md for the problem's functions (with a "
+                                   "trajectory section: the burn in its orbit and the elements of a "
+                                   "burnout state). With "
                                    "--compile, build shared libraries and check them against the "
                                    "in-memory functions. Exit 1 if compiling or the check fails.")
     p.add_argument("problem", metavar="PROBLEM", help="problem file (YAML)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if missing)")
     p.add_argument("--functions", default=None, metavar="LIST",
-                   help=f"comma list of {', '.join(options.EXPORT_FUNCTIONS)} (default: all)")
+                   help=f"comma list of {', '.join(options.EXPORT_FUNCTIONS)} (default: all that apply: "
+                        f"{','.join(options.FLAT_EXPORT_FUNCTIONS)}, or with a trajectory "
+                        f"{','.join(options.TRAJECTORY_EXPORT_FUNCTIONS)})")
     p.add_argument("--compile", action="store_true",
                    help="build shared libraries with the system C compiler and check them")
     p.add_argument("--real", default="double", metavar="TYPE",
