@@ -263,6 +263,10 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
     if getattr(problem.design, "find", None) == "aim":  # the ignition attitude: design.aim
         from .aim import solve_aim
 
+        for name, value in (("gains", gains), ("scan_points", scan_points)):
+            if value is not None:
+                raise SpinoptError("find: aim solves on the undisturbed burn: it has no gain model and "
+                                   f"no spin scan; remove {name}", argument=name)
         return solve_aim(problem, verify=verify, surrogate=surrogate, backend=backend, compile=compile,
                          progress=progress)
     refuse_trajectory(problem, "the design (spinopt solve)")
