@@ -246,10 +246,15 @@ def cmd_solve(args) -> int:
     if problem.design is None:
         raise SpinoptError(f"{args.problem}: design: solve needs a design block, e.g. "
                            "design: {find: min_spin_rate, pointing_tolerance: 0.5 deg} (problems/README.md)")
+    aim = problem.design.find == "aim"
+    if aim and args.plot:  # refused before the work, not after it
+        raise SpinoptError(f"{args.problem}: --plot: find: aim has no plot (its answer is the attitude "
+                           "and the orbit, printed); remove --plot")
     with Progress("solve") as progress:
         result = solve(problem, verify=False if args.no_verify else None, surrogate=args.surrogate,
                        progress=progress, backend=args.backend)
-    return _finish(result, args, lambda plot: _print_rows(solve_rows(problem, result), plot))
+    rows = result.summary_rows if aim else (lambda: solve_rows(problem, result))
+    return _finish(result, args, lambda plot: _print_rows(rows(), plot))
 
 
 def cmd_export(args) -> int:
@@ -467,10 +472,12 @@ def _add_study(sub) -> None:
 
 
 def _add_solve(sub) -> None:
-    p = sub.add_parser("solve", help="design: minimum spin rate and misalignment budget",
+    p = sub.add_parser("solve", help="design: minimum spin rate and misalignment budget, or the aim",
                        description="Solve the problem's design block (minimum spin rate, misalignment "
-                                   "budget, or both) on a surrogate and verify it on the 6-DOF. Exit 1 "
-                                   "if the design is infeasible or fails verification.")
+                                   "budget, or both) on a surrogate and verify it on the 6-DOF; or, with "
+                                   "find: aim and a trajectory section, the ignition pitch (and yaw) that "
+                                   "puts the undisturbed burnout on design.target, checked on the 6-DOF. "
+                                   "Exit 1 if the design is infeasible or fails verification.")
     p.add_argument("problem", metavar="PROBLEM", help="problem file (YAML) with a design block")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument("--plot", metavar="FILE.png", help="write sigma against spin for the design here "
@@ -485,13 +492,17 @@ def _add_solve(sub) -> None:
 def _add_export(sub) -> None:
     p = sub.add_parser("export", help="export the dynamics and design functions as C and .casadi",
                        description="Write C source and headers, serialized CasADi functions, "
-                                   "manifest.json and README.md for the problem's functions. With "
+                                   "manifest.json and README.md for the problem's functions (with a "
+                                   "trajectory section: the burn in its orbit and the elements of a "
+                                   "burnout state). With "
                                    "--compile, build shared libraries and check them against the "
                                    "in-memory functions. Exit 1 if compiling or the check fails.")
     p.add_argument("problem", metavar="PROBLEM", help="problem file (YAML)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if missing)")
     p.add_argument("--functions", default=None, metavar="LIST",
-                   help=f"comma list of {', '.join(options.EXPORT_FUNCTIONS)} (default: all)")
+                   help=f"comma list of {', '.join(options.EXPORT_FUNCTIONS)} (default: all that apply: "
+                        f"{','.join(options.FLAT_EXPORT_FUNCTIONS)}, or with a trajectory "
+                        f"{','.join(options.TRAJECTORY_EXPORT_FUNCTIONS)})")
     p.add_argument("--compile", action="store_true",
                    help="build shared libraries with the system C compiler and check them")
     p.add_argument("--real", default="double", metavar="TYPE",

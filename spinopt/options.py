@@ -30,13 +30,17 @@ JET_DAMPING_MODELS = ("none", "mass_flow", "coefficient")
 # exhaust takes away the angular momentum the burned propellant had), "free" integrates it with the
 # chamber gas turning with the case (its own jet damping mdot r_n^2/2 + dI_x/dt, and a roll torque).
 ROLL_MODELS = ("constant", "free")
-FIND_CHOICES = ("min_spin_rate", "budget", "spin_and_budget")  # design.find
+FIND_CHOICES = ("min_spin_rate", "budget", "spin_and_budget", "aim")  # design.find
 COMBINE_CHOICES = ("worst_case", "rss", "probability")  # design.combine
 SURROGATE_CHOICES = ("linear", "r110")  # design.surrogate
 # vehicle.<key>.follows: what a time-varying quantity moves with (spinopt.motors.ImpulseGrid)
 FOLLOWS_CHOICES = ("impulse",)
 
-EXPORT_FUNCTIONS = ("rhs", "burn", "sigma", "design")
+EXPORT_FUNCTIONS = ("rhs", "burn", "sigma", "design", "elements")
+# What export writes by default: without a trajectory the flat-space functions; with one the
+# orbit-aware burn and the elements of its burnout (sigma and design are flat-space functions)
+FLAT_EXPORT_FUNCTIONS = ("rhs", "burn", "sigma", "design")
+TRAJECTORY_EXPORT_FUNCTIONS = ("rhs", "burn", "elements")
 # File types a --plot may name: what matplotlib's Agg, PDF, SVG and PS backends write at every
 # supported matplotlib release (pgf is left out: it needs a LaTeX installation, and would fail
 # only after the run; tests/test_hostile.py checks each is one matplotlib writes)

@@ -258,10 +258,21 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
         ``infeasible`` (the reason in ``message``) or ``not_verified`` (the 6-DOF did not confirm
         it within ``max_corrections`` rounds). With ``combine: probability`` the ``Design`` is a
         ``design.probabilistic.ProbabilisticDesign``: the same fields and status, with the
-        statistics of its Monte Carlo attached (``probability``, ``monte_carlo``, ...).
+        statistics of its Monte Carlo attached (``probability``, ``monte_carlo``, ...). With
+        ``find: aim`` (another question: an attitude, not a spin or a budget) an
+        ``design.aim_result.AimDesign``, with the same statuses (``design.aim.solve_aim``).
     """
     from ..models.injection import refuse_trajectory
 
+    if getattr(problem.design, "find", None) == "aim":  # the ignition attitude: design.aim
+        from .aim import solve_aim
+
+        for name, value in (("gains", gains), ("scan_points", scan_points)):
+            if value is not None:
+                raise SpinoptError("find: aim solves on the undisturbed burn: it has no gain model and "
+                                   f"no spin scan; remove {name}", argument=name)
+        return solve_aim(problem, verify=verify, surrogate=surrogate, backend=backend, compile=compile,
+                         progress=progress)
     refuse_trajectory(problem, "the design (spinopt solve)")
     spec = problem.design
     if spec is None:
