@@ -68,6 +68,7 @@ def test_budget_scale_of_one_fixed_disturbance_is_closed_form(weight):
     assert d.budget["thrust_misalignment"] == pytest.approx(d.dispersion_scale * weight * 0.1 * DEG, rel=1e-8)
 
 
+@pytest.mark.slow  # 10 to 25 s: the design grows its samples to design.precision
 def test_verified_minimum_spin_meets_the_tolerance_on_the_6dof():
     """Independent recomputation: a fresh 6-DOF Monte Carlo at the answer, on the same seed and
     samples (the design's last: it grew them from 500 until the bound's margin cost under

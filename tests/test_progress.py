@@ -186,9 +186,14 @@ def test_the_monte_carlo_reports_its_sensitivity_phase(every_call, capsys):
     assert "montecarlo: about" in err and "expected (200 samples on the sixdof model, screened)" in err
 
 
-def test_the_probabilistic_design_reports_its_monte_carlo_checks(every_call, capsys):
+def test_the_probabilistic_design_reports_its_monte_carlo_checks(every_call, capsys, tmp_path):
     """Oracle: the display's rule: each 6-DOF Monte Carlo check of a probabilistic design is a
-    phase of solve's progress, counted in samples (4000, the file's monte_carlo.samples)."""
-    assert main(["solve", str(ROOT / "problems" / "scout_probabilistic.yaml")]) == 0
+    phase of solve's progress, counted in samples (4000, the file's monte_carlo.samples). The
+    example at a coarse design.precision (20 %), so that its samples do not grow: the display is
+    what is tested here, the precision in tests/test_montecarlo_design.py."""
+    text = (ROOT / "problems" / "scout_probabilistic.yaml").read_text()
+    f = tmp_path / "coarse.yaml"
+    f.write_text(text.replace("  confidence: 90 %", "  precision: 20 %\n  confidence: 90 %", 1))
+    assert main(["solve", str(f)]) == 0
     err = capsys.readouterr().err
     assert re.search(r"solve, 6-DOF Monte Carlo check 1: 100 % \(4000 of 4000\)", err), err
