@@ -340,18 +340,7 @@ class GainTable:
     def direction(self, magnitudes, azimuths, spins) -> tuple[np.ndarray, np.ndarray]:
         """``Y = sum_i G_i x_i e^{i phi_i}`` as (Re, Im) per sample [rad], in real arithmetic over
         the disturbances present; ``magnitudes`` and ``azimuths`` (n, 4) [SI], ``spins`` (n,)."""
-        G = self.gains(spins)
-        n = len(G)
-        yr, yi = np.zeros(n), np.zeros(n)
-        for i in range(N_DIST):
-            x = magnitudes[:, i]
-            if not np.any(x):
-                continue
-            c, s_ = x * np.cos(azimuths[:, i]), x * np.sin(azimuths[:, i])
-            g = G[:, i]
-            yr += g.real * c - g.imag * s_
-            yi += g.real * s_ + g.imag * c
-        return yr, yi
+        return _summed(self.gains(spins), magnitudes, azimuths)
 
     def sigma(self, magnitudes, azimuths, spins, scales=None) -> np.ndarray:
         """sigma at burnout per sample [rad], from the undisturbed velocity (gravity included);
@@ -458,16 +447,7 @@ class GainTable:
         G = (k_delta[:, None] * C[:, :1] + C[:, 1:2], k_offset[:, None] * C[:, 2:3],
              k_product[:, None] * C[:, 3:4], st[:, None] * C[:, 4:5])
         G = np.concatenate(G, axis=1) * f[:, None]
-        n = len(P)
-        yr, yi = np.zeros(n), np.zeros(n)
-        for i in range(N_DIST):
-            x = magnitudes[:, i]
-            if not np.any(x):
-                continue
-            c, s_ = x * np.cos(azimuths[:, i]), x * np.sin(azimuths[:, i])
-            g = G[:, i]
-            yr += g.real * c - g.imag * s_
-            yi += g.real * s_ + g.imag * c
+        yr, yi = _summed(G, magnitudes, azimuths)
         tilt = np.column_stack([k_delta, k_offset, k_product / (ix0 - i0) if ix0 != i0 else k_product * 0, st])
         return {"yr": yr, "yi": yi, "spins": P, "ratios": r, "speed": V, "tilt_factors": tilt}
 
@@ -520,6 +500,22 @@ class GainTable:
 # of the scaled vehicle on scout_monte_carlo.yaml, tests/test_surrogate.py, where the surrogate's
 # own error against the 6-DOF is 1e-3 to 3e-2), spanning the range plus one node each side.
 RATIO_POINTS_PER_PERIOD = 8
+
+
+def _summed(G: np.ndarray, magnitudes: np.ndarray, azimuths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``sum_i G_i x_i e^{i phi_i}`` as (Re, Im) per sample, in real arithmetic over the
+    disturbances present (a disturbance zero on every sample adds nothing, not even a rounding)."""
+    n = len(G)
+    yr, yi = np.zeros(n), np.zeros(n)
+    for i in range(N_DIST):
+        x = magnitudes[:, i]
+        if not np.any(x):
+            continue
+        c, s_ = x * np.cos(azimuths[:, i]), x * np.sin(azimuths[:, i])
+        g = G[:, i]
+        yr += g.real * c - g.imag * s_
+        yi += g.real * s_ + g.imag * c
+    return yr, yi
 
 
 def _ratio_grid(vehicle: Vehicle, spin_high: float, low: float, high: float) -> np.ndarray:
