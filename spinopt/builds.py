@@ -48,8 +48,9 @@ META_FORMAT = 1  # of the metadata .json beside each library
 # the virtual machine instead.
 LOCK_WAIT_SECONDS = 120.0
 LOCK_POLL_SECONDS = 0.05
-# -O2 rather than -O3: measured on the 6-DOF block, -O3 compiles slower and runs no faster.
-DEFAULT_FLAGS = ("-O2", "-fPIC", "-shared")
+# -O2 rather than -O3: measured on the 6-DOF block, -O3 compiles slower and runs no faster;
+# -ffp-contract=off: the virtual machine's rounding, operation for operation (native.SIMD_FLAGS).
+DEFAULT_FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
 
 
 def find_compiler() -> str | None:

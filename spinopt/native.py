@@ -49,11 +49,14 @@ from .cache import prepare_directory, untrusted_file, untrusted_message, unusabl
 # cache): the 6-DOF blocks run about 25 % faster with them (bench/bench_sixdof.py). Asked for by
 # name rather than -march=native so a library cached on one CPU is valid on every CPU that has
 # these features, and the flags are part of the library's name.
-SIMD_FLAGS = ("-mavx2", "-mfma")
+# -ffp-contract=off: no multiply-add fused by the compiler, so the compiled code rounds as the
+# virtual machine does, operation for operation (a resume that mixes chunks run both ways, or a
+# run on a cluster whose workers differ, gives one answer bit for bit; measured: no cost here).
+SIMD_FLAGS = ("-mavx2", "-mfma", "-ffp-contract=off")
 # SIMD widths for code written by spinopt.models.lanes, widest first: (doubles a register, flags,
 # CPU features they need). Without any, SSE2 (part of x86-64, and 128-bit NEON on arm64) holds 2.
 LANE_LEVELS = (
-    (8, ("-mavx512f", "-mavx2", "-mfma"), frozenset({"avx512f", "avx2", "fma"})),
+    (8, ("-mavx512f", "-mavx2", "-mfma", "-ffp-contract=off"), frozenset({"avx512f", "avx2", "fma"})),
     (4, SIMD_FLAGS, frozenset({"avx2", "fma"})),
 )
 # How much slower the virtual machine runs a 6-DOF burn with the default method than the compiled

@@ -107,6 +107,22 @@ def test_monte_carlo_is_the_same_in_any_chunking_and_threads(full):
         assert r.statistics.mean == ref.statistics.mean
 
 
+def test_compiled_and_virtual_machine_give_the_same_samples_bit_for_bit(full):
+    """Invariant (reproducer: a resume at the dependency floors whose first chunks ran in the
+    virtual machine, while another process was compiling the shared cache's lanes, and the rest
+    compiled, differed from the uninterrupted run in the last bit): the compiled block and lanes
+    (built with -ffp-contract=off) round as CasADi's virtual machine does, so every column of
+    every sample is the same either way."""
+    common = dict(samples=120, seed=5, chunk_size=40, sensitivity=False, control_variate=False, screen="off")
+    vm = monte_carlo(full, backend=Backend(compile="vm"), **common)
+    native = monte_carlo(full, backend=Backend(compile="compile"), **common)
+    if native.info.native != "compiled":
+        pytest.skip(f"no compiled 6-DOF here: {native.info.native}")
+    assert vm.info.native.startswith("virtual machine")
+    for k, v in vm.columns.items():
+        np.testing.assert_array_equal(native.columns[k], v, err_msg=k)
+
+
 def test_resume_after_an_interruption_gives_the_uninterrupted_answer(tmp_path, full):
     """Invariant: a run stopped after 2 of 4 chunks and resumed from its Parquet files gives the
     same samples and statistics as one uninterrupted run (in memory)."""
