@@ -1,7 +1,7 @@
 """How spinopt runs its CasADi functions: one explicit runtime object, ``Backend``.
 
 A ``Backend`` says whether functions are compiled to native code (``compile="compile"``) or run
-in CasADi's virtual machine (``"vm"``: the same answer up to rounding, several times slower),
+in CasADi's virtual machine (``"vm"``: the same answer bit for bit, several times slower),
 where compiled libraries are cached (``cache_dir``), how many threads a batch of burns uses, and
 whether a missing library is built in the background while this run uses the virtual machine
 (``background=True``, what the command line does) or before the run goes on (the default of the
