@@ -55,12 +55,15 @@ class SixDofEngine:
     gravity: tuple[float, float, float]
     method: str = SIXDOF_METHOD
     backend: Backend = field(default_factory=Backend)
+    # a problem's trajectory section: the orbit-aware 6-DOF from its ignition (models.sixdof_orbit)
+    trajectory: object = None
     _model: SixDof | None = field(default=None, repr=False)
 
     @classmethod
     def from_problem(cls, problem: Problem, backend: Backend | None = None,
                      method: str = SIXDOF_METHOD) -> "SixDofEngine":
-        return cls(problem.vehicle, tuple(float(g) for g in problem.gravity), method, backend or Backend())
+        return cls(problem.vehicle, tuple(float(g) for g in problem.gravity), method, backend or Backend(),
+                   getattr(problem, "trajectory", None))
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -70,8 +73,13 @@ class SixDofEngine:
     def model(self) -> SixDof:
         """The 6-DOF, built (compiled or loaded) on first use in this process."""
         if self._model is None:
-            self._model = sixdof_model(self.vehicle, self.gravity, self.backend.with_(background=False),
-                                       self.method)
+            backend = self.backend.with_(background=False)
+            if self.trajectory is not None:
+                from ..models.sixdof_orbit import field_of, orbit_sixdof_model
+
+                self._model = orbit_sixdof_model(self.vehicle, field_of(self.trajectory), backend, self.method)
+            else:
+                self._model = sixdof_model(self.vehicle, self.gravity, backend, self.method)
         return self._model
 
     @property
@@ -110,6 +118,28 @@ def evaluate_sixdof(engine: SixDofEngine, params: np.ndarray, scales: np.ndarray
                                      threads=engine.backend.threads if threads is None else threads)
         xf[run], steps[run], error[run] = burnt.xf, burnt.steps_taken, burnt.error
     return xf, steps, error
+
+
+def evaluate_orbit_sixdof(engine: SixDofEngine, params: np.ndarray, scales: np.ndarray, *,
+                          threads: int | None = None) -> tuple[np.ndarray, ...]:
+    """``evaluate_sixdof`` of an engine with a trajectory: the burns in their orbit from the
+    trajectory's ignition state and attitude (``OrbitSixDof.batch``), and also each sample's sigma
+    (against its undisturbed burn from the same ignition, R-110's meaning) and its undisturbed
+    burnout state (n, 6) [m, m/s, inertial]: ``(xf, steps, error, sigma, reference)``, NaN rows
+    for the samples past ``MAX_STEPS``."""
+    from ..models.sixdof_orbit import ignition_row
+
+    n = len(params)
+    xf, error, sigma = np.full((n, N_STATES), np.nan), np.full(n, np.nan), np.full(n, np.nan)
+    reference = np.full((n, 6), np.nan)
+    steps = engine.steps(params, scales)
+    run = np.flatnonzero(steps <= MAX_STEPS)
+    if len(run):
+        burnt = engine.model().batch(params[run], scales[run], ignition=ignition_row(engine.trajectory),
+                                     threads=engine.backend.threads if threads is None else threads)
+        xf[run], steps[run], error[run] = burnt.xf, burnt.steps_taken, burnt.error
+        sigma[run], reference[run] = burnt.sigma, burnt.reference
+    return xf, steps, error, sigma, reference
 
 
 def undisturbed_velocity(vehicle: Vehicle, gravity, scales: np.ndarray) -> np.ndarray:
@@ -236,6 +266,8 @@ class ChunkEvaluator:
                                               "peak_body_tilt_bound", "integration_error")}
         out["steps"] = np.zeros(n, dtype=np.int64)
         out["validity_tier"] = np.full(n, -1, dtype=np.int8)
+        if self.orbit:
+            out.update(orbit_nan_columns(n))
         messages: list[str] = []
         ok = np.flatnonzero(status == OK)
         if len(ok):
@@ -259,31 +291,65 @@ class ChunkEvaluator:
         stop = start + n if stop is None else stop
         return Chunk(start, stop, cols, messages, time.perf_counter() - t0)
 
+    @property
+    def orbit(self) -> bool:
+        """Whether this run flies the burns in their orbit (a 6-DOF run of a trajectory problem)."""
+        return self.sixdof is not None and self.sixdof.trajectory is not None
+
     def _sixdof(self, sub: Inputs, rows: np.ndarray, out: dict, messages: list[str]) -> None:
         params = sub.params(self.nominal_spin)
         raised = np.zeros(len(out["sigma"]), bool)
+        evaluate = evaluate_orbit_sixdof if self.orbit else evaluate_sixdof
         try:
-            xf, steps, error = evaluate_sixdof(self.sixdof, params, sub.scales, threads=self.threads)
+            burnt = evaluate(self.sixdof, params, sub.scales, threads=self.threads)
         except Exception as exc:  # isolate the samples that raise: the rest of the chunk still runs
-            xf, steps = np.full((len(rows), N_STATES), np.nan), np.zeros(len(rows), dtype=np.int64)
-            error = np.full(len(rows), np.nan)
+            burnt = (np.full((len(rows), N_STATES), np.nan), np.zeros(len(rows), dtype=np.int64),
+                     np.full(len(rows), np.nan), np.full(len(rows), np.nan), np.full((len(rows), 6), np.nan))
+            burnt = burnt if self.orbit else burnt[:3]
             for k in range(len(rows)):
                 try:
-                    xf[k], steps[k], error[k] = (a[0] for a in evaluate_sixdof(
-                        self.sixdof, params[k:k + 1], sub.scales[k:k + 1], threads=1))
+                    one = evaluate(self.sixdof, params[k:k + 1], sub.scales[k:k + 1], threads=1)
+                    for whole, part in zip(burnt, one):
+                        whole[k] = part[0]
                 except Exception as exc_k:
                     raised[rows[k]] = True
                     messages.append(f"sample {int(sub.index[k])}: {type(exc_k).__name__}: {exc_k}")
             if not raised.any():
                 messages.append(f"a batch raised {type(exc).__name__}: {exc}; its samples ran one by one")
+        xf, steps, error = burnt[:3]
         messages += [w for w in self.sixdof.warnings if w not in messages]
-        angles = burnout_angles(xf[:, 3:6], undisturbed_velocity(self.problem.vehicle, self.problem.gravity,
-                                                                 sub.scales))
+        if self.orbit:
+            angles = self._orbit(xf, burnt[3], burnt[4], rows, out)
+        else:
+            angles = burnout_angles(xf[:, 3:6], undisturbed_velocity(self.problem.vehicle, self.problem.gravity,
+                                                                     sub.scales))
         for k in ("sigma", "gamma", "lambda", "speed"):
             out[k][rows] = angles[k]
         out["steps"][rows] = steps
         out["integration_error"][rows] = error
         out["_raised"] = raised
+
+
+    def _orbit(self, xf, sigma, reference, rows, out) -> dict:
+        """The orbit columns of burns in their orbit, and sigma (the 6-DOF's, against each
+        sample's undisturbed burn), gamma, lambda and the speed of the burnout velocity in the
+        ignition body axes (the reference axes of a burn without a trajectory, docs/injection.md)."""
+        from ..models.orbit import ignition
+        from .orbit import orbit_columns
+
+        for k, v in orbit_columns(xf[:, :6], reference, self.problem.trajectory.body).items():
+            out[k][rows] = v
+        local = xf[:, 3:6] @ ignition(self.problem.trajectory).attitude_matrix  # R0^T v, row by row
+        angles = burnout_angles(local, local)
+        angles["sigma"] = sigma
+        return angles
+
+
+def orbit_nan_columns(n: int) -> dict[str, np.ndarray]:
+    """The orbit columns (``montecarlo.orbit``) of ``n`` samples not evaluated: NaN."""
+    from .orbit import column_units
+
+    return {k: np.full(n, np.nan) for k in column_units()}
 
 
 def failed_chunk(evaluator: ChunkEvaluator, start: int, stop: int, message: str) -> Chunk:
@@ -296,6 +362,8 @@ def failed_chunk(evaluator: ChunkEvaluator, start: int, stop: int, message: str)
                 **{k: np.full(n, np.nan) for k in ("sigma", "gamma", "lambda", "speed", "linear_sigma",
                                                    "peak_body_tilt_bound", "integration_error")},
                 steps=np.zeros(n, np.int64), validity_tier=np.full(n, -1, np.int8))
+    if getattr(evaluator, "orbit", False):
+        cols.update(orbit_nan_columns(n))
     return Chunk(start, stop, cols, [f"samples {start} to {stop - 1}: {message}"], 0.0)
 
 
@@ -312,5 +380,5 @@ def evaluate_or_fail(evaluator: ChunkEvaluator, start: int, stop: int) -> Chunk:
 
 
 __all__ = ["Chunk", "ChunkEvaluator", "OUTPUT_COLUMNS", "surrogate_table", "SixDofEngine",
-           "burnout_angles", "evaluate_or_fail", "evaluate_sixdof", "failed_chunk", "input_columns",
+           "burnout_angles", "evaluate_or_fail", "evaluate_orbit_sixdof", "evaluate_sixdof", "failed_chunk", "input_columns",
            "linear_surrogate_for", "undisturbed_velocity"]

@@ -245,6 +245,8 @@ class MonteCarloResult(Outcome):
     info: MonteCarloInfo = field(default_factory=MonteCarloInfo)
     problem: Problem | None = None
     lost: int = 0  # samples the cluster lost (status partial): a resume computes exactly these
+    # a trajectory run: the orbit at burnout over the samples (``montecarlo.orbit.OrbitStatistics``)
+    orbit: object = None
 
     @property
     def percentile(self) -> float:
@@ -354,6 +356,8 @@ class MonteCarloResult(Outcome):
             out["sensitivity_detail"] = self.sensitivity.to_dict()
         if self.surrogate is not None:
             out["surrogate"] = self.surrogate.to_dict()
+        if self.orbit is not None:
+            out["orbit"] = self.orbit.to_dict()
         out["warnings"] = list(self.warnings)
         out["info"] = json_plain(asdict(self.info))
         return out
@@ -378,7 +382,7 @@ class MonteCarloResult(Outcome):
         manifest uses) and ``df.attrs["reasons"]`` the reason codes. Needs pandas."""
         from .store import column_units
 
-        units = column_units()
+        units = column_units(orbit=self.orbit is not None)
         df = data_frame(self.columns, {k: units.get(k, "1") for k in self.columns},
                         "MonteCarloResult.to_pandas")
         df.attrs["reasons"] = dict(REASONS)

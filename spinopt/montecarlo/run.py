@@ -164,9 +164,6 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
     spinopt.errors.Interrupted
         Ctrl-C: the outstanding work cancelled, the cluster closed; ``kept`` says what is kept.
     """
-    from ..models.injection import refuse_trajectory
-
-    refuse_trajectory(problem, "the Monte Carlo")
     t_start = time.perf_counter()
     probability = probability_argument(probability, percentile, where="monte_carlo")
     backend = resolve(backend, compile, where="monte_carlo")
@@ -245,6 +242,7 @@ def _every_sample(problem: Problem, run, evaluator: ChunkEvaluator, store, sched
 
         status, message = _verdict(cluster.lost, lost, n, len(present), len(chunks), columns, stats,
                                    reasons, store)
+        orbit = _orbit_statistics(problem, run, columns, warnings)
         info = MonteCarloInfo(
             seconds=time.perf_counter() - t_start, setup_seconds=setup_seconds,
             evaluation_seconds=cluster.seconds,
@@ -259,12 +257,13 @@ def _every_sample(problem: Problem, run, evaluator: ChunkEvaluator, store, sched
             method=evaluator.sixdof.method if evaluator.sixdof is not None else None,
             sampling_scheme=SCHEME, out_dir=None if store is None else str(store.directory),
             sensitivity_runs=sens.runs if sens is not None else 0,
-            sixdof_samples=evaluated_sixdof(columns) if run.model == "sixdof" else 0)
+            sixdof_samples=evaluated_sixdof(columns) if run.model == "sixdof" else 0,
+            screen_fallback=run.screen_note)
         return MonteCarloResult(status, message, model=run.model, samples=n, seed=run.seed,
                                 spin_rate=run.nominal_spin, probability=run.probability,
                                 confidence=run.confidence, columns=columns, statistics=stats,
                                 sensitivity=sens, surrogate=surrogate, reasons=reasons,
-                                warnings=warnings, info=info, problem=problem, lost=lost)
+                                warnings=warnings, info=info, problem=problem, lost=lost, orbit=orbit)
     except KeyboardInterrupt:
         raise Interrupted(_kept(collected, n, store)) from None
 
@@ -336,6 +335,22 @@ def _screened(problem: Problem, run, evaluator: ChunkEvaluator, store, sched: Sc
                             warnings=warnings, info=info, problem=problem, lost=out.lost_samples)
 
 
+def _orbit_statistics(problem: Problem, run, columns: dict, warnings: list):
+    """The orbit statistics of a trajectory run (``montecarlo.orbit``), None without a
+    trajectory; a failed sample's unknown orbit is said in ``warnings``."""
+    if problem.trajectory is None or not columns:
+        return None
+    from .orbit import orbit_statistics
+
+    spec = problem.monte_carlo
+    tolerance = None if spec is None else getattr(spec, "orbit_tolerance", None)
+    failed = int(np.count_nonzero(columns["status"] == FAILED))
+    if failed:
+        warnings.append(f"orbit: {failed} failed samples have no orbit: the percentile bounds count them "
+                        "beyond every sample at both ends, and an orbit tolerance as missed")
+    return orbit_statistics(columns, run.probability, run.confidence, tolerance, run.rejected)
+
+
 def _verdict(lost_chunks: dict, lost: int, n: int, present: int, total: int, columns: dict, stats,
              reasons: dict, store) -> tuple[Status, str]:
     """The run's status and message: partial (samples lost, or stopped early), failed, or ok."""
@@ -400,6 +415,7 @@ class _Settings:
     workers: int | None
     screen: str = "off"  # the screened 6-DOF tail (model sixdof): on or off
     rejected: str = "exclude"  # how rejected samples enter the tail statistics
+    screen_note: str | None = None  # why the screen is off when it was asked (a trajectory run)
 
     @property
     def percentile(self) -> float:
@@ -428,6 +444,13 @@ def _settings(problem: Problem, *, samples, seed, model, probability, confidence
         from .distributed import check_scheduler
 
         check_scheduler(scheduler)
+    screen = check_choice(spec.screen if screen is None else screen, SCREEN_CHOICES, "screen")
+    screen_note = None
+    if problem.trajectory is not None:
+        _check_trajectory_model(problem, model)
+        if screen == "on" and model == "sixdof":
+            screen_note = TRAJECTORY_SCREEN_NOTE
+        screen = "off"
     return _Settings(
         samples=check_whole_number(spec.samples if samples is None else samples, "samples", 1),
         seed=check_whole_number(spec.seed if seed is None else seed, "seed", 0),
@@ -441,9 +464,29 @@ def _settings(problem: Problem, *, samples, seed, model, probability, confidence
         tolerance=tolerance,
         nominal_spin=problem.spin_rate if spin_rate is None else check_spin_rate(spin_rate),
         workers=None if workers is None else check_whole_number(workers, "workers", 1),
-        screen=check_choice(spec.screen if screen is None else screen, SCREEN_CHOICES, "screen")
-        if model == "sixdof" else "off",
+        screen=screen if model == "sixdof" else "off", screen_note=screen_note,
         rejected=check_choice(spec.rejected if rejected is None else rejected, REJECTED_POLICIES, "rejected"))
+
+
+TRAJECTORY_SCREEN_NOTE = ("a trajectory run: the 6-DOF flies every sample in its orbit (the screened tail "
+                          "is about sigma's order statistics, and the orbit statistics need every "
+                          "sample's orbit)")
+
+
+def _check_trajectory_model(problem: Problem, model: str) -> None:
+    """The linear model is refused on a problem with a trajectory: its gain table gives each
+    sample's burnout velocity direction only, and the orbit needs the position deviation too (the
+    integral of the velocity deviation over the burn, ``models.injection.from_surrogate``), which
+    only a recorded run of the surrogate has."""
+    if model != "linear":
+        return
+    from ..errors import ProblemError
+
+    raise ProblemError("model linear cannot give the orbit of a Monte Carlo sample: its gain table has "
+                       "each sample's burnout velocity direction, not the position deviation the orbit "
+                       "also depends on (docs/injection.md); use model sixdof (--model sixdof), which "
+                       "flies every sample in its orbit, or remove the trajectory section for sigma "
+                       "alone in flat space", path=problem.path, key="monte_carlo.model")
 
 
 def _open_store(problem: Problem, run: _Settings, out_dir, resume: bool):
@@ -455,7 +498,7 @@ def _open_store(problem: Problem, run: _Settings, out_dir, resume: bool):
                 "nominal_spin_rate": run.nominal_spin, "samples": run.samples,
                 "chunk_size": run.chunk_size, "sampling_scheme": SCHEME, "screen": run.screen,
                 "versions": versions(),
-                "columns": column_units(), "reasons": {str(k): v for k, v in REASONS.items()}}
+                "columns": column_units(orbit=problem.trajectory is not None), "reasons": {str(k): v for k, v in REASONS.items()}}
     return RunStore.open(out_dir, manifest, resume=resume)
 
 

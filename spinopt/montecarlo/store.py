@@ -57,12 +57,17 @@ IDENTITY_DEFAULTS = {"screen": "off"}
 def problem_hash(problem: Problem) -> str:
     """SHA-256 of what the samples depend on: the vehicle, the nominal disturbances, spin and
     gravity, and the dispersions (not the file's name, path, text or warnings)."""
-    key = repr((problem.vehicle, problem.disturbances, float(problem.spin_rate),
-                tuple(map(float, problem.gravity)), problem.dispersions))
+    parts = (problem.vehicle, problem.disturbances, float(problem.spin_rate),
+             tuple(map(float, problem.gravity)), problem.dispersions)
+    if getattr(problem, "trajectory", None) is not None:  # without one, the hash of before
+        parts += (problem.trajectory,)
+    key = repr(parts)
     return hashlib.sha256(key.encode()).hexdigest()
 
 
-def column_units() -> dict[str, str]:
+def column_units(orbit: bool = False) -> dict[str, str]:
+    """Each column of a chunk with its unit; ``orbit``: a trajectory run's, with the orbit columns
+    (``montecarlo.orbit.column_units``)."""
     units = {"sample": "1"}
     for name in DISTURBANCE_NAMES:
         units[name] = DISTURBANCE_SI_UNITS[name]
@@ -74,6 +79,10 @@ def column_units() -> dict[str, str]:
                  peak_body_tilt_bound="rad (linear model, all responses aligned)",
                  validity_tier="0 none, 1 minor, 2 major, 3 invalid (-1 not evaluated)",
                  integration_error="rad (6-DOF estimate of sigma's, models.sixdof_error)")
+    if orbit:
+        from .orbit import column_units as orbit_units
+
+        units.update(orbit_units())
     return units
 
 
@@ -297,7 +306,7 @@ class RunStore:
             seconds = float(meta.get("seconds", 0.0))
         except (ValueError, TypeError, AttributeError) as exc:
             raise DamagedChunk(path, f"its spinopt metadata cannot be read ({exc})") from None
-        expected = set(column_units())
+        expected = set(self.manifest.get("columns") or column_units())
         names = set(table.column_names)
         if names != expected:
             parts = []

@@ -1,0 +1,363 @@
+"""The orbit at burnout of every Monte Carlo sample of a problem with a ``trajectory`` section
+(issue 18): its columns, their statistics and the probability of missing an orbit tolerance.
+
+Each sample's burn is flown in its orbit by the orbit-aware 6-DOF (``models.sixdof_orbit``); its
+burnout state (r, v) gives the osculating orbit (``models.orbit.orbital_elements``, the function
+``simulate`` uses) and its undisturbed burnout state, the undisturbed burn of the same ignition
+state, attitude and vehicle scales, the undisturbed orbit the deviations are taken from. The
+columns (``QUANTITIES``, SI: m, rad, m^2/s^2) are NaN where the orbit lacks the quantity (an
+escape orbit has no apogee; a circular one no argument of perigee, an equatorial one no RAAN and
+no argument of perigee) and for a sample that was rejected or failed.
+
+The statistics (``orbit_statistics``) are over the ok samples: the mean and standard deviation
+of the quantities defined, and the two-sided percentile interval ``(1 - p)/2``, ``(1 + p)/2``
+of the run's probability ``p``, each end with its distribution-free bound by exact binomial order
+statistics at the run's confidence (``statistics.bound_order_statistic``): the lower
+percentile's lower bound, the upper percentile's upper bound. A failed sample counts below every
+sample at the lower end and above every sample at the upper end (its orbit is unknown: the
+bounds stay conservative); an escape orbit's apogee counts as above every bound apogee. The
+angles of orientation (RAAN, argument of perigee), wrapped to [0, 360 deg) in the columns, enter
+the statistics as the undisturbed value plus the deviation (wrapped to (-180, 180] deg), so that a
+dispersion across 0 deg is not torn apart.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..models.orbit import orbital_elements
+from .sampling import FAILED, OK, REJECTED
+from .statistics import bound_order_statistic, exceedance_probability
+
+# quantity -> (SI unit, the unit of the --json keys, factor from SI, angle of orientation)
+QUANTITIES = {
+    "perigee_altitude": ("m", "km", 1e-3, False),
+    "apogee_altitude": ("m", "km", 1e-3, False),
+    "inclination": ("rad", "deg", 180.0 / math.pi, False),
+    "eccentricity": ("1", "", 1.0, False),
+    "semi_major_axis": ("m", "km", 1e-3, False),
+    "raan": ("rad", "deg", 180.0 / math.pi, True),
+    "argument_of_perigee": ("rad", "deg", 180.0 / math.pi, True),
+    "flight_path_angle": ("rad", "deg", 180.0 / math.pi, False),
+    "c3": ("m^2/s^2", "km2_s2", 1e-6, False),
+}
+DEVIATION = "_deviation"  # the column of a quantity's deviation from the undisturbed orbit
+# What a tolerance's bound on a quantity is measured in (the problem reader checks the unit)
+DIMENSION = {"m": "length", "rad": "angle", "1": "dimensionless", "m^2/s^2": "specific energy"}
+
+
+def json_key(name: str) -> str:
+    """The --json key of a quantity: its name and the unit (``perigee_altitude_km``)."""
+    unit = QUANTITIES[name][1]
+    return f"{name}_{unit}" if unit else name
+
+
+def column_units() -> dict[str, str]:
+    """The orbit columns a trajectory run adds to the store, with their units."""
+    out = {}
+    for name, (unit, *_rest) in QUANTITIES.items():
+        out[name] = unit + " (NaN: rejected, failed, or the orbit lacks it, e.g. no apogee on escape)"
+        out[name + DEVIATION] = unit + " (from the undisturbed orbit of the same ignition; angles in (-pi, pi])"
+    return out
+
+
+def orbit_columns(states: np.ndarray, references: np.ndarray, body: str) -> dict[str, np.ndarray]:
+    """The orbit columns of burnout states (n, 6) [m, m/s, inertial] against each sample's
+    undisturbed burnout state (n, 6): NaN where a state is not finite or the orbit lacks the
+    quantity (``orbital_elements``' None)."""
+    n = len(states)
+    out = {k: np.full(n, np.nan) for name in QUANTITIES for k in (name, name + DEVIATION)}
+    undisturbed = {}
+    for i in range(n):
+        x, ref = states[i], references[i]
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(ref))):
+            continue
+        key = ref.tobytes()
+        if key not in undisturbed:  # one undisturbed orbit for undispersed scales
+            undisturbed[key] = orbital_elements(ref[:3], ref[3:6], body)
+        elements = orbital_elements(x[:3], x[3:6], body)
+        deviation = elements.deviation_from(undisturbed[key])
+        for name in QUANTITIES:
+            value, dev = getattr(elements, name), getattr(deviation, name)
+            if value is not None:
+                out[name][i] = value
+            if dev is not None:
+                out[name + DEVIATION][i] = dev
+    return out
+
+
+def statistic_values(columns: dict, name: str) -> np.ndarray:
+    """The values of quantity ``name`` the statistics take (module notes): the column, or for an
+    angle of orientation the undisturbed value plus the deviation."""
+    if not QUANTITIES[name][3]:
+        return columns[name]
+    undisturbed = _wrap_full(columns[name] - columns[name + DEVIATION])
+    return undisturbed + columns[name + DEVIATION]
+
+
+def _wrap_full(a: np.ndarray) -> np.ndarray:
+    """Angles to [0, 2 pi) (the undisturbed value, the same for every sample of one ignition)."""
+    return np.mod(a, 2.0 * math.pi)
+
+
+@dataclass(frozen=True)
+class QuantityStatistics:
+    """One orbit quantity over a run's samples [SI: m, rad, m^2/s^2].
+
+    ``n``: ok samples with the quantity defined (finite); ``undefined``: ok samples without it
+    (an escape orbit's apogee, which the upper end counts as above every bound); ``n_failed``:
+    failed samples (below every sample at the lower end, above at the upper end). ``lower`` and
+    ``upper``: the percentile estimates at ``lower_percentile`` and ``upper_percentile`` [%];
+    ``lower_bound`` the lower percentile's lower confidence bound, ``upper_bound`` the upper
+    one's upper bound (None: too few samples, ``lower_order`` and ``upper_order`` say how many are
+    needed; +-inf: the bound falls on a failed sample or an escape orbit)."""
+
+    name: str
+    n: int
+    undefined: int
+    n_failed: int
+    mean: float | None
+    std: float | None
+    min: float | None
+    max: float | None
+    lower_percentile: float
+    upper_percentile: float
+    lower: float | None
+    upper: float | None
+    lower_bound: float | None
+    upper_bound: float | None
+    lower_order: object = None  # statistics.OrderStatistic
+    upper_order: object = None
+
+    def to_dict(self) -> dict:
+        factor = QUANTITIES[self.name][2]
+        unit = QUANTITIES[self.name][1]
+        suffix = f"_{unit}" if unit else ""
+
+        def f(x):
+            return None if x is None or not math.isfinite(x) else float(x) * factor
+
+        return {"n": self.n, "undefined": self.undefined, "failed": self.n_failed,
+                "mean" + suffix: f(self.mean), "std" + suffix: f(self.std),
+                "min" + suffix: f(self.min), "max" + suffix: f(self.max),
+                "lower_percentile": self.lower_percentile, "upper_percentile": self.upper_percentile,
+                "lower" + suffix: f(self.lower), "upper" + suffix: f(self.upper),
+                "lower_bound" + suffix: _signed(self.lower_bound, factor),
+                "upper_bound" + suffix: _signed(self.upper_bound, factor),
+                "lower_bound_rank": None if self.lower_order is None else self.lower_order.k,
+                "upper_bound_rank": None if self.upper_order is None else self.upper_order.k}
+
+
+def _signed(x, factor):
+    """A bound for JSON: None when there is none, the strings "-inf"/"inf" when it falls on a
+    failed sample or an escape orbit (JSON has no infinity)."""
+    if x is None:
+        return None
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return float(x) * factor
+
+
+def quantity_statistics(values: np.ndarray, status: np.ndarray, name: str, probability: float,
+                        confidence: float) -> QuantityStatistics:
+    """``QuantityStatistics`` of one quantity's ``values`` (the statistic values, NaN where
+    undefined) with the samples' ``status`` (module notes)."""
+    ok = status == OK
+    x = np.asarray(values, dtype=float)[ok]
+    finite = x[np.isfinite(x)]
+    undefined = int(x.size - finite.size)
+    failed = int(np.count_nonzero(status == FAILED))
+    # the ends: failed samples beyond every sample; an escape apogee above every sample
+    top = np.inf if name == "apogee_altitude" else np.nan
+    low_end = np.sort(np.concatenate([finite, np.full(failed, -np.inf)]))
+    high_end = np.sort(np.concatenate([finite, np.full(undefined, top), np.full(failed, np.inf)]))
+    high_end = high_end[~np.isnan(high_end)]
+    p_lo, p_hi = 50.0 * (1.0 - probability), 50.0 * (1.0 + probability)
+    lo_est = hi_est = lo_b = hi_b = None
+    lo_order = hi_order = None
+    if low_end.size:
+        lo_order = bound_order_statistic(low_end.size, p_lo, confidence, "lower")
+        lo_b = None if lo_order.k is None else float(low_end[lo_order.k - 1])
+        lo_est = _percentile(low_end, p_lo)
+    if high_end.size:
+        hi_order = bound_order_statistic(high_end.size, p_hi, confidence, "upper")
+        hi_b = None if hi_order.k is None else float(high_end[hi_order.k - 1])
+        hi_est = _percentile(high_end, p_hi)
+    have = finite.size > 0
+    return QuantityStatistics(
+        name=name, n=int(finite.size), undefined=undefined, n_failed=failed,
+        mean=float(np.mean(finite)) if have else None,
+        std=float(np.std(finite, ddof=1)) if finite.size > 1 else None,
+        min=float(finite.min()) if have else None, max=float(finite.max()) if have else None,
+        lower_percentile=p_lo, upper_percentile=p_hi, lower=lo_est, upper=hi_est,
+        lower_bound=lo_b, upper_bound=hi_b, lower_order=lo_order, upper_order=hi_order)
+
+
+def _percentile(sorted_values: np.ndarray, p: float) -> float:
+    """``numpy.percentile`` (linear interpolation), +-inf where it falls among infinite ends."""
+    with np.errstate(invalid="ignore"):
+        out = float(np.percentile(sorted_values, p))
+    if math.isnan(out):  # between two infinite entries of the same sign
+        out = float(sorted_values[min(int(round(p / 100.0 * (len(sorted_values) - 1))), len(sorted_values) - 1)])
+    return out
+
+
+@dataclass(frozen=True)
+class ToleranceMiss:
+    """The probability of missing one bound of an orbit tolerance, or the whole tolerance
+    (``quantity`` ``"any"``): ``misses`` of ``n`` samples, the estimate ``misses / n`` and its
+    exact two-sided Clopper-Pearson ``interval`` and one-sided ``upper`` bound at ``confidence``
+    (``statistics.exceedance_probability``)."""
+
+    quantity: str
+    rule: str  # e.g. "min 600 km", "max_deviation 0.05 deg"; "any" for the whole tolerance
+    n: int
+    misses: int
+    estimate: float
+    interval: tuple[float, float]
+    upper: float
+    confidence: float
+
+    def to_dict(self) -> dict:
+        return {"rule": self.rule, "n": self.n, "misses": self.misses, "probability": self.estimate,
+                "interval": list(self.interval), "upper": self.upper}
+
+
+def _rule_text(name: str, kind: str, value: float) -> str:
+    unit, shown, factor, _ = QUANTITIES[name]
+    return f"{kind} {value * factor:.6g}" + (f" {shown.replace('2_s2', '^2/s^2')}" if shown else "")
+
+
+def violations(columns: dict, tolerance) -> dict[str, np.ndarray]:
+    """Per quantity of ``tolerance`` (``dispersions.OrbitTolerance``), whether each sample
+    misses it (n,) bool: a value outside min/max, a deviation past max_deviation, or the
+    quantity undefined (an escape orbit misses every perigee and apogee bound)."""
+    out = {}
+    status = columns["status"]
+    escape = columns["c3"] > 0.0
+    for name, bounds in tolerance.bounds.items():
+        value = columns[name]
+        miss = ~np.isfinite(value)
+        with np.errstate(invalid="ignore"):
+            if bounds.minimum is not None:
+                miss |= value < bounds.minimum
+            if bounds.maximum is not None:
+                miss |= value > bounds.maximum
+            if bounds.max_deviation is not None:
+                dev = columns[name + DEVIATION]
+                miss |= ~np.isfinite(dev) | (np.abs(dev) > bounds.max_deviation)
+        if name in ("perigee_altitude", "apogee_altitude"):
+            miss |= escape
+        out[name] = miss | (status == FAILED)
+    return out
+
+
+def tolerance_misses(columns: dict, tolerance, confidence: float, rejected: str = "exclude") -> list[ToleranceMiss]:
+    """The probability of missing each quantity's bounds and the whole tolerance (last, quantity
+    ``"any"``): failed samples miss; rejected ones are left out (``rejected="exclude"``) or miss
+    (``"exceed"``), as in sigma's tail statistics."""
+    status = columns["status"]
+    use = (status == OK) | (status == FAILED) | ((status == REJECTED) & (rejected == "exceed"))
+    per = violations(columns, tolerance)
+    out = []
+    anything = np.zeros(len(status), bool)
+    for name, miss in per.items():
+        miss = miss | (status == REJECTED)
+        anything |= miss
+        out.append(_miss(name, tolerance.bounds[name].describe(name), miss[use], confidence))
+    out.append(_miss("any", "any bound", anything[use], confidence))
+    return out
+
+
+def _miss(name, rule, miss: np.ndarray, confidence: float) -> ToleranceMiss:
+    e = exceedance_probability(miss.astype(float), 0.5, confidence)
+    return ToleranceMiss(name, rule, e.n, e.exceedances, e.estimate, e.interval, e.upper, confidence)
+
+
+@dataclass(frozen=True)
+class OrbitStatistics:
+    """The orbit at burnout over a trajectory run's samples: ``quantities`` by name
+    (``QuantityStatistics``), the undisturbed orbit's values [SI] and, with a
+    ``monte_carlo.orbit_tolerance``, the probability of missing it (``tolerance``: one
+    ``ToleranceMiss`` a quantity, then the whole tolerance's)."""
+
+    probability: float
+    confidence: float
+    quantities: dict
+    undisturbed: dict
+    tolerance: tuple = ()
+
+    @property
+    def miss(self) -> ToleranceMiss | None:
+        """The probability of missing any bound of the tolerance (None without one)."""
+        return self.tolerance[-1] if self.tolerance else None
+
+    def to_dict(self) -> dict:
+        out = {"probability_percent": 100.0 * self.probability,
+               "confidence_percent": 100.0 * self.confidence}
+        for name, q in self.quantities.items():
+            out[json_key(name)] = q.to_dict()
+        out["undisturbed"] = {json_key(k): None if v is None or not math.isfinite(v) else v * QUANTITIES[k][2]
+                              for k, v in self.undisturbed.items()}
+        if self.tolerance:
+            out["tolerance"] = {"quantities": {m.quantity: m.to_dict() for m in self.tolerance[:-1]},
+                                **self.tolerance[-1].to_dict()}
+        return out
+
+
+def orbit_statistics(columns: dict, probability: float, confidence: float, tolerance=None,
+                     rejected: str = "exclude") -> OrbitStatistics | None:
+    """The ``OrbitStatistics`` of a trajectory run's columns (None without orbit columns or
+    samples)."""
+    if not columns or "perigee_altitude" not in columns:
+        return None
+    status = columns["status"]
+    quantities = {name: quantity_statistics(statistic_values(columns, name), status, name, probability,
+                                            confidence) for name in QUANTITIES}
+    undisturbed = {}
+    ok = np.flatnonzero((status == OK) & np.isfinite(columns["perigee_altitude"]))
+    for name in QUANTITIES:
+        if len(ok):
+            v = columns[name][ok[0]] - columns[name + DEVIATION][ok[0]]
+            undisturbed[name] = float(_wrap_full(v) if QUANTITIES[name][3] else v)
+        else:
+            undisturbed[name] = None
+    misses = tuple(tolerance_misses(columns, tolerance, confidence, rejected)) if tolerance is not None else ()
+    return OrbitStatistics(probability, confidence, quantities, undisturbed, misses)
+
+
+def text_rows(orbit: OrbitStatistics) -> list[tuple[str, str]]:
+    """A few lines of the orbit statistics with units, for the command line."""
+    q = orbit.quantities
+    lo, hi = q["perigee_altitude"].lower_percentile, q["perigee_altitude"].upper_percentile
+
+    def interval(name, fmt=".5g"):
+        s = q[name]
+        unit, shown, factor, _ = QUANTITIES[name]
+        shown = shown.replace("2_s2", "^2/s^2")
+
+        def v(x):
+            if x is None:
+                return "none"
+            return ("-inf" if x < 0 else "inf") if math.isinf(x) else f"{x * factor:{fmt}}"
+        mean = "none" if s.mean is None else f"{s.mean * factor:{fmt}}"
+        std = "none" if s.std is None else f"{s.std * factor:.3g}"
+        return (f"mean {mean} +- {std} {shown}".rstrip() + f", [{v(s.lower)}, {v(s.upper)}] "
+                f"(bounds {v(s.lower_bound)}, {v(s.upper_bound)})")
+    rows = [(f"orbit ({lo:.4g} % to {hi:.4g} %)", f"bounds at {100 * orbit.confidence:.4g} % confidence"),
+            ("  perigee altitude", interval("perigee_altitude")),
+            ("  apogee altitude", interval("apogee_altitude")),
+            ("  inclination", interval("inclination", ".6g")),
+            ("  eccentricity", interval("eccentricity", ".4g"))]
+    for m in orbit.tolerance:
+        label = "  P(miss tolerance)" if m.quantity == "any" else f"  P(miss {m.quantity} {m.rule})"
+        rows.append((label, f"{m.estimate:.4g} ({m.misses} of {m.n}), {100 * m.confidence:.4g} % interval "
+                            f"[{m.interval[0]:.3g}, {m.interval[1]:.3g}]"))
+    return rows
+
+
+__all__ = ["OrbitStatistics", "QUANTITIES", "QuantityStatistics", "ToleranceMiss", "column_units",
+           "json_key", "orbit_columns", "orbit_statistics", "tolerance_misses", "violations"]

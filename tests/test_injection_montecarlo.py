@@ -1,0 +1,153 @@
+"""The Monte Carlo of a problem with a trajectory section (issue 18): every sample's burn flown
+in its orbit, its orbit in the store, the orbit's statistics and the probability of missing an
+orbit tolerance (spinopt.montecarlo.orbit).
+
+Oracles, named in each test: ``spinopt.simulate`` of each sample's disturbances on the same
+problem (an independent path: one recorded burn, its own orbit); the invariant that with nothing
+dispersed but the spin every sample's orbit is the simulate orbit; order statistics computed
+here from the sorted column with scipy.stats.binom; the count of violating samples and the
+Clopper-Pearson interval from scipy.stats.beta; a resumed run against the uninterrupted one.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import yaml
+from scipy import stats as sps
+
+import spinopt
+from spinopt.errors import ProblemError
+from spinopt.models.sixdof_schedule import _bucket, steps_for_burn
+from spinopt.montecarlo import monte_carlo
+from spinopt.montecarlo.orbit import DEVIATION, QUANTITIES
+from spinopt.montecarlo.sampling import FAILED, OK
+from spinopt.options import SIXDOF_METHOD
+from spinopt.problem import problem_from_dict
+from spinopt.vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances
+
+DISTURBANCES = {
+    "thrust_misalignment": {"distribution": "rayleigh", "scale": "0.05 deg"},
+    "thrust_offset": {"distribution": "uniform", "low": "0 mm", "high": "1 mm"},
+    "initial_pitch_rate": {"distribution": "rayleigh", "scale": "0.3 deg/s"},
+    "spin_rate": {"distribution": "normal", "std": "2 %"},
+}
+SAMPLES = 160
+
+
+@pytest.fixture(scope="module")
+def base(problems_dir):
+    with open(problems_dir / "scout_injection_monte_carlo.yaml") as f:
+        return yaml.safe_load(f)
+
+
+def injection_problem(base, dispersions=None, monte_carlo=None, path="test.yaml"):
+    data = dict(base)
+    if dispersions is not None:
+        data["dispersions"] = dispersions
+    data["monte_carlo"] = {**base["monte_carlo"], "samples": SAMPLES, **(monte_carlo or {})}
+    return problem_from_dict(data, path)
+
+
+@pytest.fixture(scope="module")
+def disturbed(base):
+    """The misalignments and the spin dispersed, the nominal vehicle (simulate flies it)."""
+    return injection_problem(base, DISTURBANCES)
+
+
+@pytest.fixture(scope="module")
+def run(disturbed):
+    return monte_carlo(disturbed, sensitivity=False, control_variate=False)
+
+
+def _simulated(problem, r, i):
+    """``simulate`` of sample ``i``'s disturbances at its spin, at the step count the batched
+    6-DOF took for it (its bucketed ``steps_for_burn``)."""
+    d = Disturbances(**{n: Disturbance(float(r[n][i]), float(r[f"{n}_azimuth"][i])) for n in DISTURBANCE_NAMES})
+    spin = float(r["spin_rate"][i])
+    n = _bucket(int(steps_for_burn(problem.vehicle, np.array([d.params(spin)]), method=SIXDOF_METHOD)[0]))
+    return spinopt.simulate(problem.with_disturbances(d), spin, steps=n)
+
+
+def test_each_sample_orbit_equals_simulate(disturbed, run):
+    """Independent path: ``spinopt.simulate`` of four samples' disturbances (one recorded burn
+    each, its orbit from ``orbital_elements``) gives the stored orbit and its deviation to 1e-9
+    relative, and sigma to 1e-9."""
+    assert run.success and run.orbit is not None
+    for i in (0, 1, 57, SAMPLES - 1):
+        traj = _simulated(disturbed, run, i)
+        e, d = traj.orbit, traj.orbit_deviation
+        for name in QUANTITIES:
+            assert run[name][i] == pytest.approx(getattr(e, name), rel=1e-9, abs=1e-12), name
+            assert run[name + DEVIATION][i] == pytest.approx(getattr(d, name), rel=1e-6, abs=1e-9 * max(
+                1.0, abs(getattr(e, name)))), name
+        assert run.sigma[i] == pytest.approx(traj.sigma_final, rel=1e-9)
+
+
+def test_spin_alone_dispersed_gives_the_simulate_orbit_on_every_sample(base):
+    """Invariant: with every disturbance zero and only the spin dispersed, no moment acts, the
+    body keeps its ignition attitude whatever the spin, so every sample's orbit is the undisturbed
+    simulate orbit (deviations and sigma 0 to rounding)."""
+    p = injection_problem(base, {"spin_rate": {"distribution": "normal", "std": "2 %"}}, {"samples": 24})
+    p = p.with_disturbances(Disturbances())
+    r = monte_carlo(p, sensitivity=False, control_variate=False)
+    e = spinopt.simulate(p).orbit
+    for name in QUANTITIES:
+        np.testing.assert_allclose(r[name], getattr(e, name), rtol=1e-9, atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(r[name + DEVIATION], 0.0, atol=1e-9 * max(1.0, abs(getattr(e, name))))
+    assert np.all(r.sigma < 1e-12)  # rounding: the two burns integrate the same motion on other steps
+
+
+def test_percentile_interval_is_the_order_statistics_of_the_column(run):
+    """Independent order statistics: from the sorted column, the lower bound is x_(k) with k the
+    largest rank of P(Binomial(n, q_lo) >= k) >= c, the upper one x_(k) with k the smallest of
+    P(Binomial(n, q_hi) <= k - 1) >= c, by scipy.stats.binom; q = (1 -+ p)/2. At 160 samples
+    no order statistic bounds 0.135 % (None); at p = 0.9, c = 0.9 both exist."""
+    stats = run.orbit.quantities["perigee_altitude"]
+    assert stats.lower_bound is None and stats.upper_bound is None
+    r = monte_carlo(run.problem, sensitivity=False, control_variate=False, probability=0.9, confidence=0.9)
+    n = SAMPLES
+    for name in ("perigee_altitude", "apogee_altitude", "inclination", "eccentricity"):
+        x = np.sort(r[name][r.ok])
+        q_lo, q_hi = 0.05, 0.95
+        k_lo = max(k for k in range(1, n + 1) if sps.binom.sf(k - 1, n, q_lo) >= 0.9)
+        k_hi = min(k for k in range(1, n + 1) if sps.binom.cdf(k - 1, n, q_hi) >= 0.9)
+        s = r.orbit.quantities[name]
+        assert s.lower_bound == x[k_lo - 1] and s.upper_bound == x[k_hi - 1], name
+        assert s.lower == pytest.approx(np.percentile(x, 5.0), rel=1e-12)
+        assert s.upper == pytest.approx(np.percentile(x, 95.0), rel=1e-12)
+        assert s.mean == pytest.approx(np.mean(x), rel=1e-12)
+        assert s.std == pytest.approx(np.std(x, ddof=1), rel=1e-12)
+
+
+def test_linear_model_with_a_trajectory_is_refused(disturbed):
+    """The linear model's gain table has no position deviation: refused, naming the key."""
+    with pytest.raises(ProblemError) as info:
+        monte_carlo(disturbed, model="linear")
+    assert "monte_carlo.model" in str(info.value) and "sixdof" in str(info.value)
+
+
+def test_screen_is_off_and_said(run):
+    """The screened tail is about sigma: with a trajectory the 6-DOF runs every sample, and
+    info says why."""
+    assert run.info.screen == "off" and "orbit" in run.info.screen_fallback
+    assert run.info.sixdof_samples == SAMPLES
+
+
+def test_resumed_trajectory_run_equals_the_uninterrupted_one(disturbed, run, tmp_path):
+    """A run stopped after one chunk and resumed from its Parquet store gives every column of the
+    uninterrupted run bit for bit (orbit columns included), and the manifest names their units."""
+    out = tmp_path / "run"
+    first = monte_carlo(disturbed, sensitivity=False, control_variate=False, chunk_size=64,
+                        out_dir=out, max_chunks=1)
+    assert str(first.status) == "partial"
+    again = monte_carlo(disturbed, sensitivity=False, control_variate=False, chunk_size=64,
+                        out_dir=out, resume=True)
+    assert again.info.chunks_resumed == 1
+    for k, v in run.columns.items():
+        assert np.array_equal(again[k], v, equal_nan=True), k
+    manifest = json.loads((out / "_manifest.json").read_text())
+    assert manifest["columns"]["perigee_altitude"].startswith("m ")
+    assert manifest["columns"]["inclination_deviation"].startswith("rad ")
+    assert again.orbit.to_dict() == run.orbit.to_dict()
