@@ -46,3 +46,7 @@ monte_carlo:
   model: sixdof                         # note: the 6-DOF flies every sample in its orbit (the screen is off with a trajectory)
   percentile: 99.73 %                   # note: the 3-sigma level; the orbit's interval is 0.135 % to 99.865 %
   confidence: 90 %
+  orbit_tolerance:                      # note: the orbit the payload must reach; the run reports the probability of missing it
+    perigee_altitude: {min: 680 km}
+    apogee_altitude: {max: 1900 km}
+    inclination: {max_deviation: 0.02 deg}   # note: |i - the undisturbed 28.5 deg|

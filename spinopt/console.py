@@ -196,6 +196,10 @@ def montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
             rows.append((f"P(sigma > {deg(s.tolerance):.4g} deg)",
                          f"{e.estimate:.4g} ({e.exceedances} samples), {format_percent(100 * s.confidence)} % interval "
                          f"[{e.interval[0]:.3g}, {e.interval[1]:.3g}]"))
+    if getattr(result, "orbit", None) is not None:  # a trajectory run: the orbit at burnout
+        from .montecarlo.orbit import text_rows
+
+        rows += text_rows(result.orbit)
     if result.sensitivity is not None and result.sensitivity.shares:
         sens = result.sensitivity
         what = ("share of E[sigma^2], linear model" if sens.method == "linear_shares" else

@@ -318,6 +318,8 @@ class MonteCarloSpec:
     chunk_size: int | None = None  # default per model: DEFAULT_CHUNK_SIZE
     screen: str = "on"  # model sixdof: the screened tail (SCREEN_CHOICES), or off: the 6-DOF on every sample
     rejected: str = "exclude"  # rejected samples in the tail statistics (REJECTED_CHOICES)
+    # bounds on the orbit at burnout (a trajectory problem): trajectory_spec.OrbitTolerance
+    orbit_tolerance: object = None
 
     @property
     def percentile(self) -> float:
@@ -571,11 +573,17 @@ def read_dispersions(raw, reader, *, disturbance_dimensions: dict, small_angle: 
     return _DispersionReader(reader, disturbance_dimensions, small_angle, max_misalignment).read(raw)
 
 
-def read_monte_carlo(raw, reader) -> MonteCarloSpec:
-    """The ``monte_carlo`` mapping as ``MonteCarloSpec``."""
-    keys = ("samples", "seed", "model", "percentile", "confidence", "chunk_size", "screen", "rejected", "note")
+def read_monte_carlo(raw, reader, trajectory=None) -> MonteCarloSpec:
+    """The ``monte_carlo`` mapping as ``MonteCarloSpec``; ``trajectory`` (the problem's
+    ``TrajectorySpec``) is what an ``orbit_tolerance`` needs."""
+    keys = ("samples", "seed", "model", "percentile", "confidence", "chunk_size", "screen", "rejected",
+            "orbit_tolerance", "note")
     m = reader.mapping(raw, "monte_carlo", keys)
     out = {}
+    if m.get("orbit_tolerance") is not None:
+        from .trajectory_spec import read_orbit_tolerance
+
+        out["orbit_tolerance"] = read_orbit_tolerance(m["orbit_tolerance"], reader, trajectory)
     for k, minimum in (("samples", 1), ("seed", 0), ("chunk_size", 1)):
         if k in m:
             out[k] = whole_number(m[k], minimum, path=reader.path, key=f"monte_carlo.{k}")

@@ -283,7 +283,7 @@ class _Reader(VehicleForms):
                                         small_angle=SMALL_ANGLE_DISTURBANCES,
                                         max_misalignment=MAX_MISALIGNMENT)
                        if data.get("dispersions") is not None else None)
-        monte_carlo = (read_monte_carlo(data["monte_carlo"], self)
+        monte_carlo = (read_monte_carlo(data["monte_carlo"], self, trajectory)
                        if data.get("monte_carlo") is not None else None)
         warnings += self.check_dispersions(vehicle, dispersions, monte_carlo, None if aim else design)
         return Problem(

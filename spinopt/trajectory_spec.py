@@ -267,3 +267,94 @@ def read_aim(raw: dict, reader, trajectory: TrajectorySpec | None) -> AimSpec:
     if not isinstance(verify, bool):
         reader.fail("design.verify", f"must be true or false; got {echo(verify)}")
     return AimSpec(target=target, verify=verify)
+
+
+# ----------------------------------------------------------------------------------------------
+# monte_carlo.orbit_tolerance: bounds on the orbit at burnout (spinopt.montecarlo.orbit)
+
+# quantity -> its dimension (units.DIMENSIONS; None: a plain number) and the display unit
+ORBIT_TOLERANCE_QUANTITIES = {
+    "perigee_altitude": ("length", "km"), "apogee_altitude": ("length", "km"),
+    "semi_major_axis": ("length", "km"), "inclination": ("angle", "deg"), "raan": ("angle", "deg"),
+    "argument_of_perigee": ("angle", "deg"), "flight_path_angle": ("angle", "deg"),
+    "eccentricity": (None, ""),
+}
+ORBIT_BOUND_KEYS = ("min", "max", "max_deviation", "note")
+
+
+@dataclass(frozen=True)
+class OrbitBounds:
+    """The bounds on one orbit quantity [SI]: ``minimum`` <= value <= ``maximum``, and
+    |value - the undisturbed value| <= ``max_deviation``; None where not given."""
+
+    minimum: float | None = None
+    maximum: float | None = None
+    max_deviation: float | None = None
+
+    def describe(self, name: str) -> str:
+        """The bounds in the display unit, e.g. ``min 600 km, max_deviation 0.05 deg``."""
+        dimension, unit = ORBIT_TOLERANCE_QUANTITIES[name]
+        parts = []
+        for label, value in (("min", self.minimum), ("max", self.maximum), ("max_deviation", self.max_deviation)):
+            if value is not None:
+                parts.append(f"{label} " + (format_quantity(value, unit) if dimension else f"{value:.6g}"))
+        return ", ".join(parts)
+
+
+@dataclass(frozen=True)
+class OrbitTolerance:
+    """``monte_carlo.orbit_tolerance``: ``bounds`` by quantity (``ORBIT_TOLERANCE_QUANTITIES``).
+    A sample misses it when any bound fails (``montecarlo.orbit.violations``)."""
+
+    bounds: dict = field(default_factory=dict)
+
+    def __hash__(self):
+        return hash(tuple(sorted(self.bounds.items())))
+
+
+def read_orbit_tolerance(raw, reader, trajectory, key: str = "monte_carlo.orbit_tolerance") -> OrbitTolerance:
+    """``monte_carlo.orbit_tolerance`` as an ``OrbitTolerance`` [SI], every rule checked with the
+    problem reader (file, key, rule, value with its unit, fix)."""
+    if trajectory is None:
+        reader.fail(key, "needs a trajectory section: the orbit at burnout exists only for a burn "
+                    "in the field of a body; add trajectory (problems/README.md), or remove "
+                    "orbit_tolerance")
+    known = tuple(ORBIT_TOLERANCE_QUANTITIES)
+    t = reader.mapping(raw, key, known + ("note",))
+    bounds = {}
+    for name in known:
+        if t.get(name) is None:
+            continue
+        k = f"{key}.{name}"
+        b = reader.mapping(t[name], k, ORBIT_BOUND_KEYS)
+        dimension, unit = ORBIT_TOLERANCE_QUANTITIES[name]
+
+        def value(label):
+            if b.get(label) is None:
+                return None
+            if dimension is None:
+                v = b[label]
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    reader.fail(f"{k}.{label}", f"must be a plain number (the eccentricity has no "
+                                f"unit), e.g. 0.05; got {echo(v)}")
+                return float(v)
+            return reader.q(b[label], dimension, f"{k}.{label}")
+
+        def shown(v):
+            return format_quantity(v, unit) if dimension else f"{v:.6g}"
+        lo, hi, dev = value("min"), value("max"), value("max_deviation")
+        if lo is None and hi is None and dev is None:
+            reader.fail(k, f"gives no bound: give min, max or max_deviation, e.g. {name}: "
+                        + ("{min: 600 km}" if dimension == "length" else "{max_deviation: 0.05 deg}"
+                           if dimension else "{max: 0.06}"))
+        if lo is not None and hi is not None and lo > hi:
+            reader.fail(k, f"min {shown(lo)} is above max {shown(hi)}: no orbit meets it; swap them "
+                        "or widen the range")
+        if dev is not None and dev < 0.0:
+            reader.fail(f"{k}.max_deviation", f"{shown(dev)} is negative: it bounds |value - the "
+                        "undisturbed value|; give a positive deviation")
+        bounds[name] = OrbitBounds(lo, hi, dev)
+    if not bounds:
+        reader.fail(key, f"is empty: give a bound on one of {', '.join(known)}, e.g. "
+                    "{perigee_altitude: {min: 600 km}}")
+    return OrbitTolerance(bounds)

@@ -151,3 +151,64 @@ def test_resumed_trajectory_run_equals_the_uninterrupted_one(disturbed, run, tmp
     assert manifest["columns"]["perigee_altitude"].startswith("m ")
     assert manifest["columns"]["inclination_deviation"].startswith("rad ")
     assert again.orbit.to_dict() == run.orbit.to_dict()
+
+
+TOLERANCE = {"perigee_altitude": {"min": "690 km"}, "apogee_altitude": {"max": "1700 km"},
+             "inclination": {"max_deviation": "0.004 deg"}}
+
+
+def test_orbit_tolerance_miss_probability_is_the_count_and_clopper_pearson(base, run):
+    """Independent count: a sample misses when its perigee is below 690 km, its apogee above
+    1700 km or |i - i_undisturbed| above 0.004 deg (counted here from the columns); the estimate
+    is misses / n exactly, the interval the Clopper-Pearson one from scipy.stats.beta at 90 %."""
+    p = injection_problem(base, DISTURBANCES, {"orbit_tolerance": TOLERANCE})
+    r = monte_carlo(p, sensitivity=False, control_variate=False)
+    ok = r.ok
+    assert np.array_equal(r["perigee_altitude"], run["perigee_altitude"], equal_nan=True)
+    per = {"perigee_altitude": r["perigee_altitude"] < 690e3, "apogee_altitude": r["apogee_altitude"] > 1700e3,
+           "inclination": np.abs(r["inclination_deviation"]) > 0.004 * math.pi / 180}
+    c = 0.9
+    for m in r.orbit.tolerance:
+        miss = (np.logical_or.reduce(list(per.values())) if m.quantity == "any" else per[m.quantity])[ok]
+        k, n = int(miss.sum()), int(ok.sum())
+        assert (m.misses, m.n) == (k, n) and m.estimate == k / n
+        lo = 0.0 if k == 0 else sps.beta.ppf((1 - c) / 2, k, n - k + 1)
+        hi = 1.0 if k == n else sps.beta.ppf((1 + c) / 2, k + 1, n - k)
+        assert m.interval == pytest.approx((lo, hi), rel=1e-9)
+    assert 0 < r.orbit.miss.misses < SAMPLES  # the bounds are chosen to bite
+    d = r.to_dict()["orbit"]["tolerance"]
+    assert d["misses"] == r.orbit.miss.misses and set(d["quantities"]) == set(TOLERANCE)
+
+
+@pytest.mark.parametrize("tolerance, key, words", [
+    ({"perigee": {"min": "600 km"}}, "monte_carlo.orbit_tolerance.perigee", ["unknown key", "perigee_altitude"]),
+    ({"perigee_altitude": {"min": "700 km", "max": "600 km"}}, "monte_carlo.orbit_tolerance.perigee_altitude",
+     ["min 700 km is above max 600 km", "swap"]),
+    ({"perigee_altitude": {"min": "600 deg"}}, "monte_carlo.orbit_tolerance.perigee_altitude.min", ["length"]),
+    ({"inclination": {"max_deviation": "0.05 km"}}, "monte_carlo.orbit_tolerance.inclination.max_deviation",
+     ["angle"]),
+    ({"inclination": {"max_deviation": "-0.05 deg"}}, "monte_carlo.orbit_tolerance.inclination.max_deviation",
+     ["negative", "positive"]),
+    ({"eccentricity": {"max": "0.1 m"}}, "monte_carlo.orbit_tolerance.eccentricity.max", ["plain number"]),
+    ({"inclination": {}}, "monte_carlo.orbit_tolerance.inclination", ["no bound", "max_deviation"]),
+    ({}, "monte_carlo.orbit_tolerance", ["empty"]),
+])
+def test_bad_orbit_tolerance_is_refused_with_file_key_rule_and_fix(base, tolerance, key, words):
+    """Each bad orbit_tolerance is a ProblemError naming the file, the key, the rule and the fix."""
+    with pytest.raises(ProblemError) as info:
+        injection_problem(base, DISTURBANCES, {"orbit_tolerance": tolerance}, path="mine.yaml")
+    text = str(info.value)
+    assert "mine.yaml" in text and key in text, text
+    for w in words:
+        assert w in text, text
+
+
+def test_orbit_tolerance_without_a_trajectory_is_refused(base):
+    """orbit_tolerance needs the orbit: without a trajectory section it names the key and the fix."""
+    data = {k: v for k, v in base.items() if k != "trajectory"}
+    data["vehicle"] = {**base["vehicle"], "initial_speed": "4850 m/s"}
+    data["monte_carlo"] = {**base["monte_carlo"], "orbit_tolerance": {"perigee_altitude": {"min": "600 km"}}}
+    with pytest.raises(ProblemError) as info:
+        problem_from_dict(data, "flat.yaml")
+    text = str(info.value)
+    assert "flat.yaml" in text and "monte_carlo.orbit_tolerance" in text and "trajectory" in text

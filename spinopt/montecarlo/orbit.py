@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..models.orbit import orbital_elements
+from ..text import format_percent
 from .sampling import FAILED, OK, REJECTED
 from .statistics import bound_order_statistic, exceedance_probability
 
@@ -213,7 +214,7 @@ class ToleranceMiss:
     (``statistics.exceedance_probability``)."""
 
     quantity: str
-    rule: str  # e.g. "min 600 km", "max_deviation 0.05 deg"; "any" for the whole tolerance
+    rule: str  # e.g. "min 600 km", "max_deviation 0.05 deg"; "any bound" for the whole tolerance
     n: int
     misses: int
     estimate: float
@@ -224,11 +225,6 @@ class ToleranceMiss:
     def to_dict(self) -> dict:
         return {"rule": self.rule, "n": self.n, "misses": self.misses, "probability": self.estimate,
                 "interval": list(self.interval), "upper": self.upper}
-
-
-def _rule_text(name: str, kind: str, value: float) -> str:
-    unit, shown, factor, _ = QUANTITIES[name]
-    return f"{kind} {value * factor:.6g}" + (f" {shown.replace('2_s2', '^2/s^2')}" if shown else "")
 
 
 def violations(columns: dict, tolerance) -> dict[str, np.ndarray]:
@@ -347,15 +343,17 @@ def text_rows(orbit: OrbitStatistics) -> list[tuple[str, str]]:
         std = "none" if s.std is None else f"{s.std * factor:.3g}"
         return (f"mean {mean} +- {std} {shown}".rstrip() + f", [{v(s.lower)}, {v(s.upper)}] "
                 f"(bounds {v(s.lower_bound)}, {v(s.upper_bound)})")
-    rows = [(f"orbit ({lo:.4g} % to {hi:.4g} %)", f"bounds at {100 * orbit.confidence:.4g} % confidence"),
+    rows = [(f"orbit ({format_percent(lo)} to {format_percent(hi)} %)",
+             f"mean +- std, percentile interval (its bounds at {format_percent(100 * orbit.confidence)} % confidence)"),
             ("  perigee altitude", interval("perigee_altitude")),
             ("  apogee altitude", interval("apogee_altitude")),
             ("  inclination", interval("inclination", ".6g")),
             ("  eccentricity", interval("eccentricity", ".4g"))]
     for m in orbit.tolerance:
-        label = "  P(miss tolerance)" if m.quantity == "any" else f"  P(miss {m.quantity} {m.rule})"
-        rows.append((label, f"{m.estimate:.4g} ({m.misses} of {m.n}), {100 * m.confidence:.4g} % interval "
-                            f"[{m.interval[0]:.3g}, {m.interval[1]:.3g}]"))
+        label = "P(miss tolerance)" if m.quantity == "any" else f"  miss {m.quantity}"
+        rows.append((label, ("" if m.quantity == "any" else f"{m.rule}: ")
+                     + f"{m.estimate:.4g} ({m.misses} of {m.n}), {format_percent(100 * m.confidence)} % interval "
+                       f"[{m.interval[0]:.3g}, {m.interval[1]:.3g}]"))
     return rows
 
 
