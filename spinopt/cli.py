@@ -22,7 +22,7 @@ import textwrap
 
 from . import __version__, options, status
 from .console import (check_output_paths, error_object, finite, montecarlo_rows, print_json, print_rows,
-                      print_warnings, say, solve_rows, write_csv, write_plot)
+                      print_warnings, say, solve_rows, write_csv, write_plot, orbit_plot_path)
 from .errors import Interrupted, ProblemError, SpinoptError
 from .progress import Progress
 from .text import format_duration, format_percent, printable
@@ -336,7 +336,10 @@ def cmd_montecarlo(args) -> int:
                              sensitivity=not args.no_sensitivity, screen=args.screen,
                              rejected=args.rejected, progress=progress,
                              backend=args.backend)
-    return _finish(result, args, lambda plot: _print_rows(montecarlo_rows(problem, result, args.out), plot))
+    def rows(plot):
+        extra = [("orbit plot", orbit_plot_path(plot))] if plot and result.orbit is not None else []
+        _print_rows(montecarlo_rows(problem, result, args.out) + extra, plot)
+    return _finish(result, args, rows)
 
 
 def _montecarlo_plan(args, problem, prob: float, conf: float) -> int:

@@ -65,6 +65,15 @@ def check_output_paths(args) -> None:
         output_file(args.csv, "--csv")
 
 
+def orbit_plot_path(path) -> str:
+    """Where ``--plot PATH`` writes a trajectory Monte Carlo's orbit figure: ``PATH`` with
+    ``_orbit`` before its suffix (``mc.png`` -> ``mc_orbit.png``)."""
+    from pathlib import Path
+
+    p = Path(path)
+    return str(p.with_name(f"{p.stem}_orbit{p.suffix}"))
+
+
 def write_plot(result, path) -> SpinoptError | None:
     """``result.plot(path)``, or the error that stopped it (a disk that filled, a directory removed
     since the check): the caller prints the result first and then this, and exits 2."""
@@ -72,6 +81,8 @@ def write_plot(result, path) -> SpinoptError | None:
         return None
     try:
         result.plot(path)
+        if getattr(result, "orbit", None) is not None:  # a trajectory Monte Carlo: a second figure
+            result.plot_orbit(orbit_plot_path(path))
     except (OSError, ValueError, RuntimeError) as exc:
         why = getattr(exc, "strerror", None) or str(exc).splitlines()[0][:300]
         return SpinoptError(f"could not write the plot ({why}); the result above is complete: "

@@ -476,6 +476,78 @@ def plot_monte_carlo(result, path=None, *, ax=None) -> Figure:
     return _finish(fig, path, own)
 
 
+def plot_orbit_dispersion(result, path=None, *, ax=None) -> Figure:
+    """Two panels of a trajectory Monte Carlo (``MonteCarloResult.orbit``): the perigee against
+    the apogee altitude of every ok sample, with the undisturbed orbit and the box of
+    ``monte_carlo.orbit_tolerance``'s perigee and apogee bounds when given; the histogram of the
+    inclination with its percentile interval and the tolerance's inclination bounds. Into ``ax``
+    when given (one Axes: the scatter alone; two: both panels). Escape orbits (no apogee) are
+    left out of the scatter and counted in its title."""
+    if getattr(result, "orbit", None) is None:
+        from .errors import SpinoptError
+
+        raise SpinoptError("plot_orbit draws the orbit at burnout of a trajectory run: this run has "
+                           "no trajectory section", argument="result")
+    own = ax is None
+    if own:
+        fig = Figure(figsize=(11, 4.5))
+        axes, full = _new(fig, fig.subplots(1, 2)).spinopt_axes, True
+    else:
+        fig, axes, full = _given_axes(ax, ("perigee-apogee", "inclination"), (2,), "plot_orbit_dispersion")
+    ok = result.ok
+    per, apo = result["perigee_altitude"][ok] / 1e3, result["apogee_altitude"][ok] / 1e3
+    bound = np.isfinite(apo)
+    orbit = result.orbit
+    tol = {} if result.problem is None or result.problem.monte_carlo is None or \
+        result.problem.monte_carlo.orbit_tolerance is None else result.problem.monte_carlo.orbit_tolerance.bounds
+    a = axes[0] if full else axes
+    a.plot(apo[bound], per[bound], ".", ms=2, color="tab:blue", alpha=0.5, rasterized=True, label="samples")
+    u = orbit.undisturbed
+    if u.get("apogee_altitude") is not None:
+        a.plot([u["apogee_altitude"] / 1e3], [u["perigee_altitude"] / 1e3], "k+", ms=10, label="undisturbed")
+    box = [(tol.get(n).minimum if tol.get(n) else None, tol.get(n).maximum if tol.get(n) else None)
+           for n in ("apogee_altitude", "perigee_altitude")]
+    for (lo, hi), line in zip(box, (a.axvline, a.axhline)):
+        for v in (lo, hi):
+            if v is not None:
+                line(v / 1e3, color="tab:red", ls="--", lw=1.0)
+    if any(v is not None for pair in box for v in pair):
+        a.plot([], [], color="tab:red", ls="--", lw=1.0, label="orbit tolerance")
+    a.set_xlabel("apogee altitude [km]")
+    a.set_ylabel("perigee altitude [km]")
+    a.legend(fontsize=7)
+    a.grid(True, alpha=0.3)
+    escape = int(np.count_nonzero(~bound))
+    _title(a, f"perigee against apogee, {int(bound.sum())} samples" + (f" ({escape} escape)" if escape else ""))
+    if not full:
+        return _finish(fig, path, own)
+    a = axes[1]
+    inc = np.degrees(result["inclination"][ok])
+    inc = inc[np.isfinite(inc)]
+    if inc.size:
+        a.hist(inc, bins=min(80, max(10, int(np.sqrt(inc.size)))), color="0.6", edgecolor="0.4", lw=0.3)
+    q = orbit.quantities["inclination"]
+    for v, label in ((q.lower, f"{q.lower_percentile:.4g} % percentile"), (q.upper, f"{q.upper_percentile:.4g} % percentile")):
+        if v is not None and np.isfinite(v):
+            a.axvline(np.degrees(v), color="k", ls=":", lw=1.0, label=label)
+    t = tol.get("inclination")
+    if t is not None:
+        lines = [t.minimum, t.maximum]
+        if t.max_deviation is not None and u.get("inclination") is not None:
+            lines += [u["inclination"] - t.max_deviation, u["inclination"] + t.max_deviation]
+        for k, v in enumerate(v for v in lines if v is not None):
+            a.axvline(np.degrees(v), color="tab:red", ls="--", lw=1.0, label="orbit tolerance" if k == 0 else None)
+    a.set_xlabel("inclination [deg]")
+    a.set_ylabel("samples")
+    a.legend(fontsize=7)
+    a.grid(True, alpha=0.3)
+    _title(a, "inclination at burnout")
+    if own:
+        _title(fig, f"{_name(result)}: the orbit at burnout, {result.samples} samples, seed {result.seed}",
+               suptitle=True)
+    return _finish(fig, path, own)
+
+
 def plot_probabilistic_design(design, path=None, *, ax=None) -> Figure:
     """A probabilistic design: the surrogate's upper confidence bound of the percentile of sigma
     against spin (or against the common dispersion scale, for a budget) on the fixed samples,

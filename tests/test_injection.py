@@ -362,11 +362,12 @@ def test_undisturbed_burn_converges(injection):
     assert v[:, 1] == pytest.approx(mid[3:], rel=1e-9)
 
 
-@pytest.mark.parametrize("command", [["montecarlo"], ["solve"]])
+@pytest.mark.parametrize("command", [["solve"]])
 def test_commands_that_do_not_fly_the_orbit_refuse_it(problems_dir, tmp_path, capsys, command):
-    """Oracle: the rule (nothing silently ignored): the Monte Carlo and the pointing designs do
-    not fly the orbit yet (find: aim and the export do), so a trajectory section is refused with
-    the file, the key and the fix, exit 2, rather than run in flat space."""
+    """Oracle: the rule (nothing silently ignored): the pointing designs do not fly the orbit yet
+    (find: aim, the export and the Monte Carlo do: tests/test_injection_montecarlo.py), so a
+    trajectory section is refused with the file, the key and the fix, exit 2, rather than run in
+    flat space."""
     from spinopt.cli import main
 
     args = [a.replace("OUT", str(tmp_path / "out")) for a in command]

@@ -212,3 +212,56 @@ def test_orbit_tolerance_without_a_trajectory_is_refused(base):
         problem_from_dict(data, "flat.yaml")
     text = str(info.value)
     assert "flat.yaml" in text and "monte_carlo.orbit_tolerance" in text and "trajectory" in text
+
+
+def test_escape_orbits_store_nan_apogee_and_miss_apogee_bounds(base):
+    """Invariant of an escape burn (ignition at 9000 m/s, burnout far past the escape speed at
+    700 km, 10.4 km/s): every sample has C3 > 0, its apogee stored as NaN (only for an escape
+    orbit), its perigee finite; the apogee's upper bound counts it as above every bound apogee
+    (inf), and every sample misses an apogee bound."""
+    data = dict(base)
+    data["trajectory"] = {**base["trajectory"], "ignition": {**base["trajectory"]["ignition"], "speed": "9000 m/s"}}
+    data["monte_carlo"] = {**base["monte_carlo"], "samples": 12, "percentile": "50 %", "confidence": "50 %",
+        "orbit_tolerance": {"apogee_altitude": {"max": "1e6 km"}}}
+    data["dispersions"] = DISTURBANCES
+    r = monte_carlo(problem_from_dict(data, "escape.yaml"), sensitivity=False, control_variate=False)
+    assert np.all(r["c3"] > 0) and np.all(np.isnan(r["apogee_altitude"]))
+    assert np.all(np.isfinite(r["perigee_altitude"]))
+    apo = r.orbit.quantities["apogee_altitude"]
+    assert apo.n == 0 and apo.undefined == 12 and apo.upper_bound == math.inf
+    assert r.to_dict()["orbit"]["apogee_altitude_km"]["upper_bound_km"] == "inf"
+    assert r.orbit.miss.misses == 12
+
+
+def test_result_columns_json_text_and_plots(base, tmp_path, capsys):
+    """The documented contract: to_pandas has the orbit columns with their units, ``spinopt
+    montecarlo --json`` an ``orbit`` object with units in its key names and the two-sided
+    percentiles (1 -+ p)/2, the text a few lines with units, ``--plot`` a second figure of the
+    orbit; plot_orbit draws into the caller's Axes and returns them."""
+    from matplotlib.figure import Figure
+
+    from spinopt.cli import main
+
+    data = dict(base, dispersions=DISTURBANCES)
+    data["monte_carlo"] = {**base["monte_carlo"], "samples": 40}
+    path = tmp_path / "inj.yaml"
+    path.write_text(yaml.safe_dump(data))
+    png = tmp_path / "mc.png"
+    assert main(["montecarlo", str(path), "--json", "--plot", str(png)]) == 0
+    out = json.loads(capsys.readouterr().out)["orbit"]
+    assert {"perigee_altitude_km", "apogee_altitude_km", "inclination_deg", "eccentricity", "semi_major_axis_km",
+            "raan_deg", "argument_of_perigee_deg", "flight_path_angle_deg", "c3_km2_s2", "tolerance"} <= set(out)
+    assert out["perigee_altitude_km"]["lower_percentile"] == pytest.approx(0.135)
+    assert out["perigee_altitude_km"]["upper_percentile"] == pytest.approx(99.865)
+    assert {"mean_km", "std_km", "lower_km", "upper_km", "lower_bound_km", "upper_bound_km"} <= set(out["perigee_altitude_km"])
+    assert png.stat().st_size > 0 and (tmp_path / "mc_orbit.png").stat().st_size > 0
+    assert main(["montecarlo", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "perigee altitude" in text and " km" in text and "P(miss tolerance)" in text
+    r = monte_carlo(spinopt.load_problem(path), sensitivity=False, control_variate=False)
+    df = r.to_pandas()
+    assert "perigee_altitude" in df and "inclination_deviation" in df
+    assert df.attrs["units"]["perigee_altitude"].startswith("m ")
+    fig = Figure()
+    axes = fig.subplots(1, 2)
+    assert r.plot_orbit(ax=axes) is axes and len(axes[0].collections) + len(axes[0].lines) > 0

@@ -397,3 +397,12 @@ class MonteCarloResult(Outcome):
 
         return axes_of(plot_monte_carlo(self, path, ax=ax), ax)
 
+    def plot_orbit(self, path=None, *, ax=None):
+        """A trajectory run's orbit at burnout: perigee against apogee altitude (scatter, with the
+        tolerance box when ``monte_carlo.orbit_tolerance`` bounds them) and the inclination
+        histogram (``spinopt.plots.plot_orbit_dispersion``), drawn into ``ax`` (two Axes, or one for
+        the scatter alone) or a new ``Figure``; written to ``path`` when given. Returns the Axes."""
+        from ..plots import axes_of, plot_orbit_dispersion
+
+        return axes_of(plot_orbit_dispersion(self, path, ax=ax), ax)
+
