@@ -217,6 +217,9 @@ def montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
                 f"Sobol' total-order index, {sens.runs} {sens.model} runs")
         ranked = sorted(sens.shares.items(), key=lambda kv: -kv[1])
         rows.append(("sensitivity", f"{what}: " + ", ".join(f"{k} {v:.3g}" for k, v in ranked)))
+        for q, idx in (getattr(sens, "orbit", None) or {}).items():  # a trajectory run
+            top = sorted(idx["total_order"].items(), key=lambda kv: -kv[1])[:4]
+            rows.append((f"  {q.replace('_', ' ')}", "total order " + ", ".join(f"{k} {v:.3g}" for k, v in top)))
     if result.surrogate is not None:
         c = result.surrogate
         diff = ("n/a" if c.relative_difference_max is None else

@@ -265,3 +265,22 @@ def test_result_columns_json_text_and_plots(base, tmp_path, capsys):
     fig = Figure()
     axes = fig.subplots(1, 2)
     assert r.plot_orbit(ax=axes) is axes and len(axes[0].collections) + len(axes[0].lines) > 0
+
+
+def test_orbit_sobol_indices_without_disturbances_belong_to_the_thrust(base):
+    """Invariant (physics): with every disturbance zero no moment acts and the body keeps its
+    ignition attitude whatever its spin, so with the spin and the thrust dispersed the orbit
+    depends on the thrust alone: the spin rate's Sobol' indices (first and total order) on the
+    Saltelli runs are 0 to rounding (its A_B runs are its A runs, bit for bit but for the step
+    count), the thrust's 1 within the estimator's noise at 64 rows, for the perigee and apogee."""
+    p = injection_problem(base, {"spin_rate": {"distribution": "normal", "std": "2 %"},
+                                 "thrust": {"distribution": "normal", "std": "1 %"}}, {"samples": 8})
+    r = monte_carlo(p.with_disturbances(Disturbances()), sensitivity_rows=64, control_variate=False)
+    orbit = r.sensitivity.orbit
+    assert set(orbit) == {"perigee_altitude", "apogee_altitude", "inclination"}
+    for q in ("perigee_altitude", "apogee_altitude"):
+        for order in ("first_order", "total_order"):
+            assert orbit[q][order]["spin_rate"] == pytest.approx(0.0, abs=1e-6), (q, order)
+            assert orbit[q][order]["thrust"] == pytest.approx(1.0, abs=0.1), (q, order)
+    detail = r.to_dict()["sensitivity_detail"]["orbit"]
+    assert detail["apogee_altitude"]["total_order"]["spin_rate"] == pytest.approx(0.0, abs=1e-6)

@@ -159,11 +159,16 @@ def sobol(problem: Problem, evaluator: ChunkEvaluator, n: int, seed: int, progre
     u[:, cols] = points
     runs = len(points)
     sigma = np.full(runs, np.nan)
+    # a trajectory run: the orbit quantities of the same burns (ORBIT_SENSITIVITY)
+    orbit = {q: np.full(runs, np.nan) for q in ORBIT_SENSITIVITY} if getattr(evaluator, "orbit", False) else {}
     done = 0
 
     def record(chunk):
         nonlocal done
-        sigma[chunk.columns["sample"]] = np.where(chunk.columns["status"] == OK, chunk.columns["sigma"], np.nan)
+        good = chunk.columns["status"] == OK
+        sigma[chunk.columns["sample"]] = np.where(good, chunk.columns["sigma"], np.nan)
+        for q, values in orbit.items():
+            values[chunk.columns["sample"]] = np.where(good, chunk.columns[q], np.nan)
         done += chunk.stop - chunk.start
         if progress is not None:
             progress(done, runs)
@@ -197,9 +202,36 @@ def sobol(problem: Problem, evaluator: ChunkEvaluator, n: int, seed: int, progre
                         f"{100 * confidence:g} % bootstrap intervals: " +
                         ", ".join(f"{g} {first[g]:.3g} [{first_iv[g][0]:.3g}, {first_iv[g][1]:.3g}]"
                                   for g in negative))
+    orbit_indices = _orbit_indices(design, orbit, names, confidence, seed, warnings) if orbit else None
     return Sensitivity("sobol", evaluator.model, total, first, total, n=n, runs=runs,
                        seconds=time.perf_counter() - t0, warnings=tuple(warnings), confidence=confidence,
-                       first_order_interval=first_iv, total_order_interval=total_iv)
+                       first_order_interval=first_iv, total_order_interval=total_iv, orbit=orbit_indices)
+
+
+# The orbit quantities whose Sobol' indices a trajectory run gives (on the burns sigma's took)
+ORBIT_SENSITIVITY = ("perigee_altitude", "apogee_altitude", "inclination")
+
+
+def _orbit_indices(design, orbit: dict, names, confidence: float, seed: int, warnings: list) -> dict:
+    """Grouped Sobol' indices of each orbit quantity on the Saltelli runs sigma's came from:
+    ``{quantity: {"first_order": {group: S}, "total_order": {...}, "first_order_interval": ...,
+    "total_order_interval": ...}}``; a quantity undefined on some run (an escape orbit's apogee)
+    has none, and says so."""
+    out = {}
+    for q, values in orbit.items():
+        bad = int(np.count_nonzero(~np.isfinite(values)))
+        if bad:
+            warnings.append(f"no Sobol' indices of {q}: it is undefined on {bad} of the {len(values)} runs "
+                            "(an escape orbit has no apogee)")
+            continue
+        f_a, f_b, f_ab = design.split(values)
+        idx = sobol_group_indices(f_a, f_b, f_ab, names=names, confidence=confidence,
+                                  n_resamples=SOBOL_RESAMPLES, seed=seed)
+        out[q] = {"first_order": dict(zip(names, map(float, idx.first_order))),
+                  "total_order": dict(zip(names, map(float, idx.total_order))),
+                  "first_order_interval": {g: [float(a), float(b)] for g, (a, b) in zip(names, idx.first_order_interval)},
+                  "total_order_interval": {g: [float(a), float(b)] for g, (a, b) in zip(names, idx.total_order_interval)}}
+    return out
 
 
 # ----------------------------------------------------------------------------------------------

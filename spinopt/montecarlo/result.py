@@ -121,9 +121,15 @@ class Sensitivity:
     first_order_interval: dict[str, list[float]] | None = None
     total_order_interval: dict[str, list[float]] | None = None
     lost: int = 0  # runs of the design a cluster lost (then no indices)
+    # a trajectory run: the Sobol' indices of orbit quantities on the same runs, by quantity
+    # (``analysis.ORBIT_SENSITIVITY``: first_order, total_order and their intervals)
+    orbit: dict | None = None
 
     def to_dict(self) -> dict:
-        return json_plain(asdict(self))
+        out = asdict(self)
+        if out["orbit"] is None:  # without a trajectory, the record of before
+            del out["orbit"]
+        return json_plain(out)
 
 
 @dataclass(frozen=True)

@@ -105,6 +105,11 @@ class RowsEvaluator:
     def threads(self) -> int:
         return self.base.threads
 
+    @property
+    def orbit(self) -> bool:
+        """Whether the base flies the burns in their orbit (its chunks carry the orbit columns)."""
+        return getattr(self.base, "orbit", False)
+
     @threads.setter
     def threads(self, value: int) -> None:
         # the Dask runner sets the threads of its copy (one a worker): on a copy of the base, so
