@@ -159,14 +159,16 @@ TOLERANCE = {"perigee_altitude": {"min": "690 km"}, "apogee_altitude": {"max": "
 
 def test_orbit_tolerance_miss_probability_is_the_count_and_clopper_pearson(base, run):
     """Independent count: a sample misses when its perigee is below 690 km, its apogee above
-    1700 km or |i - i_undisturbed| above 0.004 deg (counted here from the columns); the estimate
-    is misses / n exactly, the interval the Clopper-Pearson one from scipy.stats.beta at 90 %."""
+    1700 km or |i - i_undisturbed| above 0.004 deg (counted here from the columns, i_undisturbed
+    from ``simulate`` without disturbances); the estimate is misses / n exactly, the interval the
+    Clopper-Pearson one from scipy.stats.beta at 90 %."""
     p = injection_problem(base, DISTURBANCES, {"orbit_tolerance": TOLERANCE})
     r = monte_carlo(p, sensitivity=False, control_variate=False)
     ok = r.ok
     assert np.array_equal(r["perigee_altitude"], run["perigee_altitude"], equal_nan=True)
+    i0 = spinopt.simulate(p.with_disturbances(Disturbances())).orbit.inclination
     per = {"perigee_altitude": r["perigee_altitude"] < 690e3, "apogee_altitude": r["apogee_altitude"] > 1700e3,
-           "inclination": np.abs(r["inclination_deviation"]) > 0.004 * math.pi / 180}
+           "inclination": np.abs(r["inclination"] - i0) > 0.004 * math.pi / 180}
     c = 0.9
     for m in r.orbit.tolerance:
         miss = (np.logical_or.reduce(list(per.values())) if m.quantity == "any" else per[m.quantity])[ok]

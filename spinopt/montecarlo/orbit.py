@@ -19,6 +19,11 @@ bounds stay conservative); an escape orbit's apogee counts as above every bound 
 angles of orientation (RAAN, argument of perigee), wrapped to [0, 360 deg) in the columns, enter
 the statistics as the undisturbed value plus the deviation (wrapped to (-180, 180] deg), so that a
 dispersion across 0 deg is not torn apart.
+
+A ``monte_carlo.orbit_tolerance`` (``trajectory_spec.OrbitTolerance``) bounds where the payload
+ends up: its ``max_deviation`` is from the nominal vehicle's undisturbed orbit (the target the
+ignition state was chosen for), not from each sample's own undisturbed burn, whose vehicle is
+dispersed too (the ``_deviation`` columns, sigma's reference, are from the latter).
 """
 
 from __future__ import annotations
@@ -227,10 +232,12 @@ class ToleranceMiss:
                 "interval": list(self.interval), "upper": self.upper}
 
 
-def violations(columns: dict, tolerance) -> dict[str, np.ndarray]:
-    """Per quantity of ``tolerance`` (``dispersions.OrbitTolerance``), whether each sample
-    misses it (n,) bool: a value outside min/max, a deviation past max_deviation, or the
-    quantity undefined (an escape orbit misses every perigee and apogee bound)."""
+def violations(columns: dict, tolerance, nominal: dict) -> dict[str, np.ndarray]:
+    """Per quantity of ``tolerance`` (``trajectory_spec.OrbitTolerance``), whether each sample
+    misses it (n,) bool: a value outside min/max, a value farther than max_deviation from the
+    nominal undisturbed orbit's (``nominal`` [SI] by quantity: the undisturbed burn of the
+    nominal vehicle; angles of orientation compared across 0 deg), or the quantity undefined (an
+    escape orbit misses every perigee and apogee bound)."""
     out = {}
     status = columns["status"]
     escape = columns["c3"] > 0.0
@@ -243,7 +250,10 @@ def violations(columns: dict, tolerance) -> dict[str, np.ndarray]:
             if bounds.maximum is not None:
                 miss |= value > bounds.maximum
             if bounds.max_deviation is not None:
-                dev = columns[name + DEVIATION]
+                ref = nominal.get(name)
+                dev = value - (np.nan if ref is None else ref)
+                if QUANTITIES[name][3]:  # an angle of orientation: the difference in (-pi, pi]
+                    dev = np.pi - np.mod(np.pi - dev, 2.0 * np.pi)
                 miss |= ~np.isfinite(dev) | (np.abs(dev) > bounds.max_deviation)
         if name in ("perigee_altitude", "apogee_altitude"):
             miss |= escape
@@ -251,13 +261,14 @@ def violations(columns: dict, tolerance) -> dict[str, np.ndarray]:
     return out
 
 
-def tolerance_misses(columns: dict, tolerance, confidence: float, rejected: str = "exclude") -> list[ToleranceMiss]:
+def tolerance_misses(columns: dict, tolerance, confidence: float, nominal: dict,
+                     rejected: str = "exclude") -> list[ToleranceMiss]:
     """The probability of missing each quantity's bounds and the whole tolerance (last, quantity
     ``"any"``): failed samples miss; rejected ones are left out (``rejected="exclude"``) or miss
     (``"exceed"``), as in sigma's tail statistics."""
     status = columns["status"]
     use = (status == OK) | (status == FAILED) | ((status == REJECTED) & (rejected == "exceed"))
-    per = violations(columns, tolerance)
+    per = violations(columns, tolerance, nominal)
     out = []
     anything = np.zeros(len(status), bool)
     for name, miss in per.items():
@@ -276,7 +287,8 @@ def _miss(name, rule, miss: np.ndarray, confidence: float) -> ToleranceMiss:
 @dataclass(frozen=True)
 class OrbitStatistics:
     """The orbit at burnout over a trajectory run's samples: ``quantities`` by name
-    (``QuantityStatistics``), the undisturbed orbit's values [SI] and, with a
+    (``QuantityStatistics``), ``undisturbed``: the values [SI] of the nominal vehicle's
+    undisturbed orbit (None where it lacks one) and, with a
     ``monte_carlo.orbit_tolerance``, the probability of missing it (``tolerance``: one
     ``ToleranceMiss`` a quantity, then the whole tolerance's)."""
 
@@ -304,25 +316,18 @@ class OrbitStatistics:
         return out
 
 
-def orbit_statistics(columns: dict, probability: float, confidence: float, tolerance=None,
-                     rejected: str = "exclude") -> OrbitStatistics | None:
-    """The ``OrbitStatistics`` of a trajectory run's columns (None without orbit columns or
-    samples)."""
+def orbit_statistics(columns: dict, probability: float, confidence: float, undisturbed,
+                     tolerance=None, rejected: str = "exclude") -> OrbitStatistics | None:
+    """The ``OrbitStatistics`` of a trajectory run's columns (None without orbit columns);
+    ``undisturbed``: the ``OrbitalElements`` of the nominal vehicle's undisturbed burn."""
     if not columns or "perigee_altitude" not in columns:
         return None
     status = columns["status"]
     quantities = {name: quantity_statistics(statistic_values(columns, name), status, name, probability,
                                             confidence) for name in QUANTITIES}
-    undisturbed = {}
-    ok = np.flatnonzero((status == OK) & np.isfinite(columns["perigee_altitude"]))
-    for name in QUANTITIES:
-        if len(ok):
-            v = columns[name][ok[0]] - columns[name + DEVIATION][ok[0]]
-            undisturbed[name] = float(_wrap_full(v) if QUANTITIES[name][3] else v)
-        else:
-            undisturbed[name] = None
-    misses = tuple(tolerance_misses(columns, tolerance, confidence, rejected)) if tolerance is not None else ()
-    return OrbitStatistics(probability, confidence, quantities, undisturbed, misses)
+    nominal = {name: getattr(undisturbed, name) for name in QUANTITIES}
+    misses = tuple(tolerance_misses(columns, tolerance, confidence, nominal, rejected)) if tolerance is not None else ()
+    return OrbitStatistics(probability, confidence, quantities, nominal, misses)
 
 
 def text_rows(orbit: OrbitStatistics) -> list[tuple[str, str]]:

@@ -340,15 +340,19 @@ def _orbit_statistics(problem: Problem, run, columns: dict, warnings: list):
     trajectory; a failed sample's unknown orbit is said in ``warnings``."""
     if problem.trajectory is None or not columns:
         return None
+    from ..models.injection import undisturbed_state
+    from ..models.orbit import orbital_elements
     from .orbit import orbit_statistics
 
+    ref = undisturbed_state(problem)  # the nominal vehicle's undisturbed burn from the ignition
+    undisturbed = orbital_elements(ref[:3], ref[3:6], problem.trajectory.body)
     spec = problem.monte_carlo
     tolerance = None if spec is None else getattr(spec, "orbit_tolerance", None)
     failed = int(np.count_nonzero(columns["status"] == FAILED))
     if failed:
         warnings.append(f"orbit: {failed} failed samples have no orbit: the percentile bounds count them "
                         "beyond every sample at both ends, and an orbit tolerance as missed")
-    return orbit_statistics(columns, run.probability, run.confidence, tolerance, run.rejected)
+    return orbit_statistics(columns, run.probability, run.confidence, undisturbed, tolerance, run.rejected)
 
 
 def _verdict(lost_chunks: dict, lost: int, n: int, present: int, total: int, columns: dict, stats,
