@@ -535,7 +535,11 @@ def _add_montecarlo(sub) -> None:
                                    "upper confidence bound, the probability of exceeding the pointing "
                                    "tolerance and which input drives sigma. Samples a Dask cluster "
                                    "loses are retried on the workers left, else reported lost (exit 4: "
-                                   "--resume with the same --out computes exactly those).",
+                                   "--resume with the same --out computes exactly those). With a "
+                                   "trajectory section every sample's burn flies in its orbit on the "
+                                   "6-DOF (no screen; --model linear refused) and the run also reports "
+                                   "the orbit's dispersion and the probability of missing "
+                                   "monte_carlo.orbit_tolerance.",
                        epilog=status.EXIT_CODES_HELP)
     p.add_argument("problem", metavar="PROBLEM", help="problem file (YAML) with a dispersions section")
     p.add_argument("--samples", type=int, default=None, metavar="N", help="samples (default: monte_carlo.samples)")
@@ -575,7 +579,9 @@ def _add_montecarlo(sub) -> None:
                    help="print the samples Wilks' formula needs for the bound; no simulation")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument("--plot", metavar="FILE.png", help="write the histogram, CDF, gamma-lambda and "
-                                                      "sensitivity plot (" + PLOT_TYPES + ")")
+                                                      "sensitivity plot (" + PLOT_TYPES + "); with a "
+                                                      "trajectory also FILE_orbit.png (perigee against "
+                                                      "apogee, the inclination histogram)")
     _add_allow_implausible(p)
     p.set_defaults(func=cmd_montecarlo)
 
