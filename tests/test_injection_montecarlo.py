@@ -286,3 +286,40 @@ def test_orbit_sobol_indices_without_disturbances_belong_to_the_thrust(base):
             assert orbit[q][order]["thrust"] == pytest.approx(1.0, abs=0.1), (q, order)
     detail = r.to_dict()["sensitivity_detail"]["orbit"]
     assert detail["apogee_altitude"]["total_order"]["spin_rate"] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_orbit_columns_equal_orbital_elements_state_by_state():
+    """Independent path: the columns over whole arrays against ``orbital_elements`` and
+    ``deviation_from`` one state at a time (None as NaN), on an inclined ellipse, a circular and an
+    equatorial orbit (their undefined angles), a retrograde one, an escape (no apogee), and states
+    orbital_elements refuses (rectilinear, not finite): NaN."""
+    from spinopt.models.orbit import orbital_elements
+    from spinopt.montecarlo.orbit import orbit_columns
+
+    mu, r0 = 3.986004418e14, 7.078e6
+    vc = math.sqrt(mu / r0)
+    states = np.array([
+        [r0, 0, 0, 0, 1.05 * vc * math.cos(0.5), 1.05 * vc * math.sin(0.5)],   # inclined ellipse
+        [r0, 0, 0, 0, vc * math.cos(0.3), vc * math.sin(0.3)],                 # circular
+        [0, r0, 0, -1.1 * vc, 0, 0],                                           # equatorial
+        [r0, 0, 1e5, 50.0, -1.02 * vc * math.cos(0.2), 1.02 * vc * math.sin(0.2)],  # retrograde
+        [r0, 1e4, 0, 300.0, 1.5 * vc, 2e3],                                    # escape
+        [r0, 0, 0, 7e3, 0, 0],                                                 # rectilinear
+        [np.nan, 0, 0, 0, vc, 0],                                              # not finite
+    ])
+    refs = np.repeat(states[:1] * [1, 1, 1, 0.999, 0.999, 0.999], len(states), axis=0)
+    cols = orbit_columns(states, refs, "earth")
+    base = orbital_elements(refs[0, :3], refs[0, 3:], "earth")
+    for k, x in enumerate(states[:5]):
+        e = orbital_elements(x[:3], x[3:], "earth")
+        d = e.deviation_from(base)
+        for name in QUANTITIES:
+            for got, want in ((cols[name][k], getattr(e, name)), (cols[name + DEVIATION][k], getattr(d, name))):
+                if want is None:
+                    assert np.isnan(got), (k, name)
+                else:
+                    assert got == pytest.approx(want, rel=1e-13, abs=1e-12 * max(1.0, abs(getattr(base, name) or 1.0))), (k, name)
+    assert np.isnan(cols["apogee_altitude"][4]) and cols["c3"][4] > 0
+    assert np.isnan(cols["raan"][2]) and np.isnan(cols["argument_of_perigee"][1])
+    for k in (5, 6):
+        assert all(np.isnan(cols[c][k]) for c in cols), k

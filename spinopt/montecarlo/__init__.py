@@ -8,7 +8,8 @@ and which input drives sigma. The parts: ``sampling`` (reproducible counter-base
 a manifest, resumable), ``distributed`` (Dask), ``analysis`` (statistics, sensitivity, the
 surrogate check), ``statistics`` and ``sensitivity`` (the pure methods), ``result``, and
 ``SampleSet`` (fixed samples and the linear surrogate on them, for callers that evaluate them many
-times: the probabilistic design).
+times: the probabilistic design), and ``orbit`` (a trajectory run's orbit at burnout: its columns,
+statistics and the probability of missing an orbit tolerance).
 """
 
 from .result import MonteCarloInfo, MonteCarloResult, Sensitivity, SigmaStatistics, SurrogateCheck

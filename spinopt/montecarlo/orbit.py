@@ -33,7 +33,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..models.orbit import orbital_elements
 from ..text import format_percent
 from .sampling import FAILED, OK, REJECTED
 from .statistics import bound_order_statistic, exceedance_probability
@@ -73,25 +72,55 @@ def column_units() -> dict[str, str]:
 def orbit_columns(states: np.ndarray, references: np.ndarray, body: str) -> dict[str, np.ndarray]:
     """The orbit columns of burnout states (n, 6) [m, m/s, inertial] against each sample's
     undisturbed burnout state (n, 6): NaN where a state is not finite or the orbit lacks the
-    quantity (``orbital_elements``' None)."""
+    quantity. ``models.orbit.orbital_elements`` and ``OrbitalElements.deviation_from`` over whole
+    columns: the same formulas (``orbit._element_expressions``) and the same rules for what is
+    undefined (its tolerances: escape and parabolic orbits, circular, equatorial, rectilinear)."""
+    states, references = np.asarray(states, dtype=float), np.asarray(references, dtype=float)
+    elements, undisturbed = _elements(states, body), _elements(references, body)
+    out = {}
+    for name in QUANTITIES:
+        value, ref = elements[name], undisturbed[name]
+        out[name] = value
+        out[name + DEVIATION] = _wrap_half(value - ref) if QUANTITIES[name][3] else value - ref
+    return out
+
+
+def _elements(states: np.ndarray, body: str) -> dict[str, np.ndarray]:
+    """The ``QUANTITIES`` of states (n, 6) as ``orbital_elements`` gives them, NaN for its None
+    (and for a state it refuses: not finite, at the centre, rectilinear)."""
+    from ..models import orbit as _orbit
+
+    b = _orbit.resolve_body(body)
     n = len(states)
-    out = {k: np.full(n, np.nan) for name in QUANTITIES for k in (name, name + DEVIATION)}
-    undisturbed = {}
-    for i in range(n):
-        x, ref = states[i], references[i]
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(ref))):
-            continue
-        key = ref.tobytes()
-        if key not in undisturbed:  # one undisturbed orbit for undispersed scales
-            undisturbed[key] = orbital_elements(ref[:3], ref[3:6], body)
-        elements = orbital_elements(x[:3], x[3:6], body)
-        deviation = elements.deviation_from(undisturbed[key])
-        for name in QUANTITIES:
-            value, dev = getattr(elements, name), getattr(deviation, name)
-            if value is not None:
-                out[name][i] = value
-            if dev is not None:
-                out[name + DEVIATION][i] = dev
+    good = np.all(np.isfinite(states), axis=1)
+    r, v = states[good, :3].T, states[good, 3:6].T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = _orbit._element_expressions(r, v, b.mu, b.equatorial_radius)
+        rn = np.sqrt(np.sum(r * r, axis=0))
+        vn = np.sqrt(np.sum(v * v, axis=0))
+    e, i, h = s["eccentricity"], s["inclination_rad"], s["angular_momentum_m2_s"]
+    valid = (rn > 0.0) & (h > _orbit.RECTILINEAR_TOL * rn * vn)
+    parabolic = np.abs(1.0 - e) < _orbit.PARABOLIC_TOL
+    bound = ~parabolic & ~(s["c3_m2_s2"] > 0.0)
+    circular = e < _orbit.ECCENTRICITY_TOL
+    equatorial = (i < _orbit.INCLINATION_TOL) | (math.pi - i < _orbit.INCLINATION_TOL)
+    nan = np.nan
+    values = {
+        "perigee_altitude": s["perigee_altitude_m"],
+        "apogee_altitude": np.where(bound, s["apogee_radius_m"] - b.equatorial_radius, nan),
+        "inclination": i,
+        "eccentricity": e,
+        "semi_major_axis": np.where(parabolic, nan, s["semi_major_axis_m"]),
+        "raan": np.where(equatorial, nan, _wrap_full(s["raan_rad"])),
+        "argument_of_perigee": np.where(equatorial | circular, nan, _wrap_full(s["argument_of_perigee_rad"])),
+        "flight_path_angle": s["flight_path_angle_rad"],
+        "c3": s["c3_m2_s2"],
+    }
+    out = {}
+    for name in QUANTITIES:
+        column = np.full(n, nan)
+        column[good] = np.where(valid, values[name], nan)
+        out[name] = column
     return out
 
 
@@ -105,8 +134,16 @@ def statistic_values(columns: dict, name: str) -> np.ndarray:
 
 
 def _wrap_full(a: np.ndarray) -> np.ndarray:
-    """Angles to [0, 2 pi) (the undisturbed value, the same for every sample of one ignition)."""
-    return np.mod(a, 2.0 * math.pi)
+    """Angles to [0, 2 pi), as ``models.orbit._wrap_full_turn`` (fmod, then one turn up)."""
+    out = np.fmod(a, 2.0 * math.pi)
+    out = np.where(out < 0.0, out + 2.0 * math.pi, out)
+    return np.where(out >= 2.0 * math.pi, 0.0, out)
+
+
+def _wrap_half(a: np.ndarray) -> np.ndarray:
+    """Angles to (-pi, pi], as ``models.orbit._wrap_half_turn``."""
+    out = _wrap_full(a)
+    return np.where(out > math.pi, out - 2.0 * math.pi, out)
 
 
 @dataclass(frozen=True)
