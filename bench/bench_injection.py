@@ -10,7 +10,7 @@ measured together, rounds interleaved, best of each:
   removed, the ignition speed as vehicle.initial_speed), the 6-DOF on every sample too
   (``screen="off"``: the trajectory run has no screen);
 - the orbit columns alone (``montecarlo.orbit.orbit_columns``, osculating elements of each sample
-  against its undisturbed orbit, a Python loop), on the trajectory run's burnout states.
+  against its undisturbed orbit, over whole columns), on the trajectory run's burnout states.
 
 Both runs without the sensitivity analysis and the control variate (the same in both).
 
@@ -83,7 +83,7 @@ def main(argv=None) -> int:
     rows = [("sigma only, flat space, 6-DOF on every sample", best["flat"], 1.0),
             ("trajectory: burns in their orbit + orbit columns and statistics", best["trajectory"],
              best["trajectory"] / best["flat"]),
-            ("  of which the orbit columns (elements, a Python loop)", per_sample * n,
+            ("  of which the orbit columns (elements over whole columns)", per_sample * n,
              per_sample * n / best["flat"])]
     print(f"{n} samples of {FILE.name} ({int(ok.sum())} ok), best of {args.rounds} interleaved rounds")
     print(f"{'what':<66} {'seconds':>9} {'samples/s':>10} {'ratio':>7}")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,6 +15,9 @@ from ..text import format_percent
 from ..units import RPM
 from .sampling import FAILED, OK, REASONS, REJECTED
 from .statistics import ExceedanceProbability, PercentileBound
+
+if TYPE_CHECKING:
+    from .orbit import OrbitStatistics
 
 
 def _deg(x):
@@ -222,6 +226,9 @@ class MonteCarloResult(Outcome):
     [m/s], ``steps`` (the 6-DOF's, breakpoints included), ``linear_sigma``, ``peak_body_tilt_bound`` (the linear model's bound
     on the peak body tilt, all responses aligned), ``validity_tier`` and ``integration_error``
     (the 6-DOF's estimate of sigma's [rad], ``models.sixdof_error``). ``statistics`` are the sign-off numbers.
+    A problem with a ``trajectory`` section adds each sample's orbit at burnout to the columns
+    (``montecarlo.orbit.QUANTITIES`` and their ``_deviation``, SI) and ``orbit``, its statistics and
+    the probability of missing ``monte_carlo.orbit_tolerance`` (``montecarlo.orbit.OrbitStatistics``).
 
     ``status`` (``spinopt.status.Status``): ``ok`` for a complete run, ``partial`` when samples
     were lost by the cluster (``lost`` of them, not in ``columns``) or the run was stopped early
@@ -251,8 +258,8 @@ class MonteCarloResult(Outcome):
     info: MonteCarloInfo = field(default_factory=MonteCarloInfo)
     problem: Problem | None = None
     lost: int = 0  # samples the cluster lost (status partial): a resume computes exactly these
-    # a trajectory run: the orbit at burnout over the samples (``montecarlo.orbit.OrbitStatistics``)
-    orbit: object = None
+    # a trajectory run: the orbit at burnout over the samples (None without a trajectory)
+    orbit: "OrbitStatistics | None" = None
 
     @property
     def percentile(self) -> float:
