@@ -527,7 +527,8 @@ def plot_orbit_dispersion(result, path=None, *, ax=None) -> Figure:
     if inc.size:
         a.hist(inc, bins=min(80, max(10, int(np.sqrt(inc.size)))), color="0.6", edgecolor="0.4", lw=0.3)
     q = orbit.quantities["inclination"]
-    for v, label in ((q.lower, f"{q.lower_percentile:.4g} % percentile"), (q.upper, f"{q.upper_percentile:.4g} % percentile")):
+    for v, level in ((q.lower, q.lower_percentile), (q.upper, q.upper_percentile)):
+        label = f"{format_percent(level)} % percentile"
         if v is not None and np.isfinite(v):
             a.axvline(np.degrees(v), color="k", ls=":", lw=1.0, label=label)
     t = tol.get("inclination")
