@@ -22,7 +22,7 @@ import textwrap
 
 from . import __version__, options, status
 from .console import (check_output_paths, error_object, finite, montecarlo_rows, print_json, print_rows,
-                      print_warnings, say, solve_rows, write_csv, write_plot)
+                      print_warnings, say, solve_rows, write_csv, write_plot, orbit_plot_path)
 from .errors import Interrupted, ProblemError, SpinoptError
 from .progress import Progress
 from .text import format_duration, format_percent, printable
@@ -336,7 +336,10 @@ def cmd_montecarlo(args) -> int:
                              sensitivity=not args.no_sensitivity, screen=args.screen,
                              rejected=args.rejected, progress=progress,
                              backend=args.backend)
-    return _finish(result, args, lambda plot: _print_rows(montecarlo_rows(problem, result, args.out), plot))
+    def rows(plot):
+        extra = [("orbit plot", orbit_plot_path(plot))] if plot and result.orbit is not None else []
+        _print_rows(montecarlo_rows(problem, result, args.out) + extra, plot)
+    return _finish(result, args, rows)
 
 
 def _montecarlo_plan(args, problem, prob: float, conf: float) -> int:
@@ -532,7 +535,11 @@ def _add_montecarlo(sub) -> None:
                                    "upper confidence bound, the probability of exceeding the pointing "
                                    "tolerance and which input drives sigma. Samples a Dask cluster "
                                    "loses are retried on the workers left, else reported lost (exit 4: "
-                                   "--resume with the same --out computes exactly those).",
+                                   "--resume with the same --out computes exactly those). With a "
+                                   "trajectory section every sample's burn flies in its orbit on the "
+                                   "6-DOF (no screen; --model linear refused) and the run also reports "
+                                   "the orbit's dispersion and the probability of missing "
+                                   "monte_carlo.orbit_tolerance.",
                        epilog=status.EXIT_CODES_HELP)
     p.add_argument("problem", metavar="PROBLEM", help="problem file (YAML) with a dispersions section")
     p.add_argument("--samples", type=int, default=None, metavar="N", help="samples (default: monte_carlo.samples)")
@@ -572,7 +579,9 @@ def _add_montecarlo(sub) -> None:
                    help="print the samples Wilks' formula needs for the bound; no simulation")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument("--plot", metavar="FILE.png", help="write the histogram, CDF, gamma-lambda and "
-                                                      "sensitivity plot (" + PLOT_TYPES + ")")
+                                                      "sensitivity plot (" + PLOT_TYPES + "); with a "
+                                                      "trajectory also FILE_orbit.png (perigee against "
+                                                      "apogee, the inclination histogram)")
     _add_allow_implausible(p)
     p.set_defaults(func=cmd_montecarlo)
 

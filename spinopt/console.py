@@ -65,6 +65,15 @@ def check_output_paths(args) -> None:
         output_file(args.csv, "--csv")
 
 
+def orbit_plot_path(path) -> str:
+    """Where ``--plot PATH`` writes a trajectory Monte Carlo's orbit figure: ``PATH`` with
+    ``_orbit`` before its suffix (``mc.png`` -> ``mc_orbit.png``)."""
+    from pathlib import Path
+
+    p = Path(path)
+    return str(p.with_name(f"{p.stem}_orbit{p.suffix}"))
+
+
 def write_plot(result, path) -> SpinoptError | None:
     """``result.plot(path)``, or the error that stopped it (a disk that filled, a directory removed
     since the check): the caller prints the result first and then this, and exits 2."""
@@ -72,6 +81,8 @@ def write_plot(result, path) -> SpinoptError | None:
         return None
     try:
         result.plot(path)
+        if getattr(result, "orbit", None) is not None:  # a trajectory Monte Carlo: a second figure
+            result.plot_orbit(orbit_plot_path(path))
     except (OSError, ValueError, RuntimeError) as exc:
         why = getattr(exc, "strerror", None) or str(exc).splitlines()[0][:300]
         return SpinoptError(f"could not write the plot ({why}); the result above is complete: "
@@ -196,12 +207,19 @@ def montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
             rows.append((f"P(sigma > {deg(s.tolerance):.4g} deg)",
                          f"{e.estimate:.4g} ({e.exceedances} samples), {format_percent(100 * s.confidence)} % interval "
                          f"[{e.interval[0]:.3g}, {e.interval[1]:.3g}]"))
+    if getattr(result, "orbit", None) is not None:  # a trajectory run: the orbit at burnout
+        from .montecarlo.orbit import text_rows
+
+        rows += text_rows(result.orbit)
     if result.sensitivity is not None and result.sensitivity.shares:
         sens = result.sensitivity
         what = ("share of E[sigma^2], linear model" if sens.method == "linear_shares" else
                 f"Sobol' total-order index, {sens.runs} {sens.model} runs")
         ranked = sorted(sens.shares.items(), key=lambda kv: -kv[1])
         rows.append(("sensitivity", f"{what}: " + ", ".join(f"{k} {v:.3g}" for k, v in ranked)))
+        for q, idx in (getattr(sens, "orbit", None) or {}).items():  # a trajectory run
+            top = sorted(idx["total_order"].items(), key=lambda kv: -kv[1])[:4]
+            rows.append((f"  {q.replace('_', ' ')}", "total order " + ", ".join(f"{k} {v:.3g}" for k, v in top)))
     if result.surrogate is not None:
         c = result.surrogate
         diff = ("n/a" if c.relative_difference_max is None else

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,6 +15,9 @@ from ..text import format_percent
 from ..units import RPM
 from .sampling import FAILED, OK, REASONS, REJECTED
 from .statistics import ExceedanceProbability, PercentileBound
+
+if TYPE_CHECKING:
+    from .orbit import OrbitStatistics
 
 
 def _deg(x):
@@ -121,9 +125,15 @@ class Sensitivity:
     first_order_interval: dict[str, list[float]] | None = None
     total_order_interval: dict[str, list[float]] | None = None
     lost: int = 0  # runs of the design a cluster lost (then no indices)
+    # a trajectory run: the Sobol' indices of orbit quantities on the same runs, by quantity
+    # (``analysis.ORBIT_SENSITIVITY``: first_order, total_order and their intervals)
+    orbit: dict | None = None
 
     def to_dict(self) -> dict:
-        return json_plain(asdict(self))
+        out = asdict(self)
+        if out["orbit"] is None:  # without a trajectory, the record of before
+            del out["orbit"]
+        return json_plain(out)
 
 
 @dataclass(frozen=True)
@@ -216,6 +226,9 @@ class MonteCarloResult(Outcome):
     [m/s], ``steps`` (the 6-DOF's, breakpoints included), ``linear_sigma``, ``peak_body_tilt_bound`` (the linear model's bound
     on the peak body tilt, all responses aligned), ``validity_tier`` and ``integration_error``
     (the 6-DOF's estimate of sigma's [rad], ``models.sixdof_error``). ``statistics`` are the sign-off numbers.
+    A problem with a ``trajectory`` section adds each sample's orbit at burnout to the columns
+    (``montecarlo.orbit.QUANTITIES`` and their ``_deviation``, SI) and ``orbit``, its statistics and
+    the probability of missing ``monte_carlo.orbit_tolerance`` (``montecarlo.orbit.OrbitStatistics``).
 
     ``status`` (``spinopt.status.Status``): ``ok`` for a complete run, ``partial`` when samples
     were lost by the cluster (``lost`` of them, not in ``columns``) or the run was stopped early
@@ -245,6 +258,8 @@ class MonteCarloResult(Outcome):
     info: MonteCarloInfo = field(default_factory=MonteCarloInfo)
     problem: Problem | None = None
     lost: int = 0  # samples the cluster lost (status partial): a resume computes exactly these
+    # a trajectory run: the orbit at burnout over the samples (None without a trajectory)
+    orbit: "OrbitStatistics | None" = None
 
     @property
     def percentile(self) -> float:
@@ -354,6 +369,8 @@ class MonteCarloResult(Outcome):
             out["sensitivity_detail"] = self.sensitivity.to_dict()
         if self.surrogate is not None:
             out["surrogate"] = self.surrogate.to_dict()
+        if self.orbit is not None:
+            out["orbit"] = self.orbit.to_dict()
         out["warnings"] = list(self.warnings)
         out["info"] = json_plain(asdict(self.info))
         return out
@@ -378,7 +395,7 @@ class MonteCarloResult(Outcome):
         manifest uses) and ``df.attrs["reasons"]`` the reason codes. Needs pandas."""
         from .store import column_units
 
-        units = column_units()
+        units = column_units(orbit=self.orbit is not None)
         df = data_frame(self.columns, {k: units.get(k, "1") for k in self.columns},
                         "MonteCarloResult.to_pandas")
         df.attrs["reasons"] = dict(REASONS)
@@ -392,4 +409,13 @@ class MonteCarloResult(Outcome):
         from ..plots import axes_of, plot_monte_carlo
 
         return axes_of(plot_monte_carlo(self, path, ax=ax), ax)
+
+    def plot_orbit(self, path=None, *, ax=None):
+        """A trajectory run's orbit at burnout: perigee against apogee altitude (scatter, with the
+        tolerance box when ``monte_carlo.orbit_tolerance`` bounds them) and the inclination
+        histogram (``spinopt.plots.plot_orbit_dispersion``), drawn into ``ax`` (two Axes, or one for
+        the scatter alone) or a new ``Figure``; written to ``path`` when given. Returns the Axes."""
+        from ..plots import axes_of, plot_orbit_dispersion
+
+        return axes_of(plot_orbit_dispersion(self, path, ax=ax), ax)
 
