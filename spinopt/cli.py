@@ -694,10 +694,7 @@ def main(argv=None) -> int:
     except SpinoptError as exc:
         return _outcome(json_mode, status.BAD_INPUT, exc, _message(exc))
     except KeyboardInterrupt as exc:  # Ctrl-C: the run stopped cleanly; say what is kept, no traceback
-        if sys.stderr.isatty():
-            print(file=sys.stderr)  # off a progress bar's line
-        kept = exc.kept if isinstance(exc, Interrupted) else "nothing of this command is kept"
-        return _outcome(json_mode, status.INTERRUPTED, exc, kept, kept=kept)
+        return _interrupted(json_mode, exc)
     except BrokenPipeError:
         # The reader of our output went away (e.g. `spinopt sweep ... | head -1`): stop quietly.
         devnull = os.open(os.devnull, os.O_WRONLY)
@@ -712,6 +709,9 @@ def main(argv=None) -> int:
                         "run again" + ("" if debug else " (--debug shows where it happened)"),
                         _traceback() if debug else None)
     except Exception as exc:  # a defect in spinopt: exit 3, the traceback only under --debug
+        interrupt = _interrupt_inside(exc)
+        if interrupt is not None:
+            return _interrupted(json_mode, interrupt)
         what = f"{type(exc).__name__}: {printable(str(exc))[:500]}"
         text = _traceback() if debug else None
         if text is not None:
@@ -725,6 +725,26 @@ def main(argv=None) -> int:
     finally:
         if not finished:  # an error or Ctrl-C: stop the builds and remove their files
             _cancel_builds()
+
+
+def _interrupted(json_mode: bool, exc: KeyboardInterrupt) -> int:
+    if sys.stderr.isatty():
+        print(file=sys.stderr)  # off a progress bar's line
+    kept = exc.kept if isinstance(exc, Interrupted) else "nothing of this command is kept"
+    return _outcome(json_mode, status.INTERRUPTED, exc, kept, kept=kept)
+
+
+def _interrupt_inside(exc: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt behind ``exc``, if any: Ctrl-C during a call into CasADi's C++ comes
+    back as "SystemError: <built-in function ...> returned a result with an exception set", the
+    interrupt as its cause. That is the user's Ctrl-C, not a defect."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
 
 
 def _traceback() -> str:

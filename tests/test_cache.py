@@ -256,7 +256,7 @@ def test_ctrl_c_stops_the_builds_and_removes_their_files(tmp_path):
     assert _temporaries(cache), "no build started"
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
-    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, (proc.returncode, err[-3000:])
     assert not _temporaries(cache)
     assert not _wait_gone(cache, 5.0)
     assert not list(cache.glob("*.so"))

@@ -507,3 +507,26 @@ def test_an_os_error_is_bad_input_not_a_defect(problems_dir, capsys, monkeypatch
     out = _one_json(captured.out)
     assert out["status"] == "bad_input" and out["error"]["path"] == "/data/run/x.png"
     assert "/data/run/x.png: No space left on device" in captured.err and "Traceback" not in captured.err
+
+
+def test_ctrl_c_inside_casadi_is_an_interrupt_not_a_defect(problems_dir, capsys, monkeypatch):
+    """Reproducer (the floors stage): Ctrl-C during a call into CasADi's C++ came back as
+    "SystemError: <built-in function Function_mapaccum> returned a result with an exception set"
+    and the command exited 3, an internal error. Oracle: the contract: exit 130, the one
+    interrupted line, no traceback; --json the one object with status interrupted."""
+    import spinopt.simulation
+
+    def interrupted_inside(*args, **kwargs):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise SystemError("<built-in function Function_mapaccum> returned a result with an "
+                              "exception set") from exc
+
+    monkeypatch.setattr(spinopt.simulation, "simulate", interrupted_inside)
+    assert main(["simulate", str(problems_dir / "scout_like.yaml")]) == 130
+    err = capsys.readouterr().err
+    assert "spinopt: interrupted" in err and "internal error" not in err and "Traceback" not in err
+    assert main(["simulate", str(problems_dir / "scout_like.yaml"), "--json"]) == 130
+    assert _one_json(capsys.readouterr().out)["status"] == "interrupted"
+

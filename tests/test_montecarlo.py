@@ -123,6 +123,26 @@ def test_compiled_and_virtual_machine_give_the_same_samples_bit_for_bit(full):
         np.testing.assert_array_equal(native.columns[k], v, err_msg=k)
 
 
+def test_a_sample_s_angles_do_not_depend_on_its_place_in_the_array():
+    """Invariant (reproducer: at the NumPy 1.25 floor, arctan2 and hypot rounded the tail of an
+    array differently from its body, so a screened subset's gamma and lambda differed from the
+    brute force's chunk in the last bit): the angles of any subset of burnout velocities equal the
+    full array's rows bit for bit."""
+    from spinopt.montecarlo.engine import burnout_angles
+
+    rng = np.random.default_rng(2)
+    for n in (1096, 4000, 37):
+        xf = rng.normal(size=(n, 13))  # a burnout state, velocity in columns 3 to 5
+        xf[:, 3] = 8000.0 + rng.normal(size=n)
+        xf[:, 4:6] *= 50.0
+        ref = np.tile([8000.0, 0.0, 0.0], (n, 1))
+        full = burnout_angles(xf[:, 3:6], ref)
+        rows = np.sort(rng.choice(n, n // 3, replace=False))
+        part = burnout_angles(xf[rows][:, 3:6], ref[rows])
+        for k, values in full.items():
+            np.testing.assert_array_equal(part[k], values[rows], err_msg=f"{k}, {n} samples")
+
+
 def test_resume_after_an_interruption_gives_the_uninterrupted_answer(tmp_path, full):
     """Invariant: a run stopped after 2 of 4 chunks and resumed from its Parquet files gives the
     same samples and statistics as one uninterrupted run (in memory)."""

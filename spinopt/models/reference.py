@@ -104,12 +104,29 @@ def burnout_velocity(vehicle: Vehicle, gravity, scales=None) -> tuple:
     return vx + g[0] * t, g[1] * t, g[2] * t
 
 
+# Elements a SIMD register of any width holds, times a margin: see ``elementwise``.
+_WHOLE_VECTORS = 64
+
+
+def elementwise(f, *arrays) -> np.ndarray:
+    """``f(*arrays)`` (a NumPy ufunc such as ``np.arctan2``) with each element's result independent
+    of where it sits in the array. NumPy 1.25's AVX-512 loops round some functions (arctan2, hypot)
+    differently in their vector body and in their scalar tail, so a sample's angles differed in
+    the last bit between a run's chunk and a screened subset of samples (found at the dependency
+    floors). Padded to whole vectors, every element takes the vector body."""
+    arrays = np.broadcast_arrays(*[np.asarray(a, dtype=float) for a in arrays])
+    shape, n = arrays[0].shape, arrays[0].size
+    total = -(-n // _WHOLE_VECTORS) * _WHOLE_VECTORS
+    padded = [np.concatenate([a.ravel(), np.ones(total - n)]) for a in arrays]
+    return f(*padded)[:n].reshape(shape)
+
+
 def angle_between(v, w) -> np.ndarray:
     """Angle between the columns of ``v`` and ``w`` (3, n) [rad], accurate at small angles
     (atan2 of the cross and dot products, not arccos)."""
     v, w = np.asarray(v, dtype=float), np.asarray(w, dtype=float)
     cross = np.cross(v, w, axis=0)
-    return np.arctan2(np.sqrt(np.sum(cross * cross, axis=0)), np.sum(v * w, axis=0))
+    return elementwise(np.arctan2, np.sqrt(np.sum(cross * cross, axis=0)), np.sum(v * w, axis=0))
 
 
 def gravity_turn(vehicle: Vehicle, gravity, t) -> np.ndarray:

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..backend import Backend
-from ..models.reference import angle_between, burnout_velocity
+from ..models.reference import angle_between, burnout_velocity, elementwise
 from ..models.surrogate import GainTable
 from ..models.sixdof import MAX_STEPS, N_STATES, SixDof, sixdof_model, steps_for_burn
 from ..options import SIXDOF_METHOD
@@ -154,8 +154,8 @@ def burnout_angles(velocity: np.ndarray, reference: np.ndarray) -> dict[str, np.
     reference axes) [rad] of burnout velocities (n, 3)."""
     v = np.asarray(velocity, dtype=float)
     return {"sigma": angle_between(v.T, np.asarray(reference, dtype=float).T),
-            "gamma": np.arctan2(v[:, 2], np.hypot(v[:, 0], v[:, 1])),
-            "lambda": np.arctan2(v[:, 1], v[:, 0]),
+            "gamma": elementwise(np.arctan2, v[:, 2], elementwise(np.hypot, v[:, 0], v[:, 1])),
+            "lambda": elementwise(np.arctan2, v[:, 1], v[:, 0]),
             "speed": np.sqrt(np.sum(v * v, axis=1))}
 
 
