@@ -23,7 +23,7 @@ import textwrap
 from . import __version__, options, status
 from .console import (check_output_paths, error_object, finite, montecarlo_rows, print_json, print_rows,
                       print_warnings, say, solve_rows, write_csv, write_plot, orbit_plot_path)
-from .errors import Interrupted, ProblemError, SpinoptError
+from .errors import Interrupted, ProblemError, SpinoptError, interrupt_behind
 from .progress import Progress
 from .text import format_duration, format_percent, printable
 
@@ -709,7 +709,7 @@ def main(argv=None) -> int:
                         "run again" + ("" if debug else " (--debug shows where it happened)"),
                         _traceback() if debug else None)
     except Exception as exc:  # a defect in spinopt: exit 3, the traceback only under --debug
-        interrupt = _interrupt_inside(exc)
+        interrupt = interrupt_behind(exc)  # Ctrl-C inside a CasADi call: not a defect
         if interrupt is not None:
             return _interrupted(json_mode, interrupt)
         what = f"{type(exc).__name__}: {printable(str(exc))[:500]}"
@@ -732,19 +732,6 @@ def _interrupted(json_mode: bool, exc: KeyboardInterrupt) -> int:
         print(file=sys.stderr)  # off a progress bar's line
     kept = exc.kept if isinstance(exc, Interrupted) else "nothing of this command is kept"
     return _outcome(json_mode, status.INTERRUPTED, exc, kept, kept=kept)
-
-
-def _interrupt_inside(exc: BaseException) -> KeyboardInterrupt | None:
-    """The KeyboardInterrupt behind ``exc``, if any: Ctrl-C during a call into CasADi's C++ comes
-    back as "SystemError: <built-in function ...> returned a result with an exception set", the
-    interrupt as its cause. That is the user's Ctrl-C, not a defect."""
-    seen = set()
-    while exc is not None and id(exc) not in seen:
-        if isinstance(exc, KeyboardInterrupt):
-            return exc
-        seen.add(id(exc))
-        exc = exc.__cause__ or exc.__context__
-    return None
 
 
 def _traceback() -> str:

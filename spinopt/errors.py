@@ -78,3 +78,16 @@ class DeferredInterrupt:
             signal.signal(signal.SIGINT, self._previous)
         self.check()  # a Ctrl-C held back to here still stops the command
         return False
+
+
+def interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt behind ``exc``, if any: Ctrl-C during a call into CasADi's C++ comes
+    back as "SystemError: <built-in function ...> returned a result with an exception set", the
+    interrupt as its cause. That is the user's Ctrl-C, not a defect."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
