@@ -109,6 +109,17 @@ def _random_params(rng: np.random.Generator, spin_max: float) -> np.ndarray:
     return p
 
 
+def perturbed_state(rng: np.random.Generator, x0: np.ndarray, position_std: float) -> np.ndarray:
+    """A state near ``x0`` for checking a right-hand side: any attitude (a random unit
+    quaternion), position off by ``position_std`` [m], velocity by 100 m/s, the transverse rates
+    by 0.05 rad/s."""
+    quat = rng.normal(size=4)
+    x0[6:10] = quat / np.linalg.norm(quat)
+    x0[0:6] += rng.normal(scale=[position_std] * 3 + [1e2] * 3)
+    x0[11:13] += rng.normal(scale=0.05, size=2)
+    return x0
+
+
 def _rhs_exportable(problem: Problem, prefix: str) -> Exportable:
     vehicle = problem.vehicle
     base = rhs_function(vehicle, problem.gravity)
@@ -118,11 +129,7 @@ def _rhs_exportable(problem: Problem, prefix: str) -> Exportable:
 
     def sample(rng):
         params = _random_params(rng, 2 * spin)
-        x0 = np.array(initial_state(vehicle, ca.DM(params))).ravel()
-        quat = rng.normal(size=4)
-        x0[6:10] = quat / np.linalg.norm(quat)
-        x0[0:6] += rng.normal(scale=[1e3, 1e3, 1e3, 1e2, 1e2, 1e2])
-        x0[11:13] += rng.normal(scale=0.05, size=2)
+        x0 = perturbed_state(rng, np.array(initial_state(vehicle, ca.DM(params))).ravel(), 1e3)
         return [np.array([rng.uniform(0, vehicle.burn_time)]), x0, params]
 
     return Exportable(

@@ -35,7 +35,8 @@ from ..models.sixdof_orbit import (
 from ..models.sixdof_equations import rhs_function
 from ..problem import Problem
 from ..vehicle import NOMINAL_SCALES
-from .exportables import Exportable, Port, _dense_function, _params_port, _random_params, _state_port, burn_validity
+from .exportables import (Exportable, Port, _dense_function, _params_port, _random_params, _state_port,
+                          burn_validity, perturbed_state)
 
 # The file's ignition quantities and attitude (trajectory.ignition, trajectory.attitude): the
 # input of the ``ignition`` helper
@@ -112,11 +113,7 @@ def orbit_rhs_exportable(problem: Problem, prefix: str) -> Exportable:
 
     def sample(rng):
         params = _random_params(rng, 2 * spin)
-        x0 = np.array(orbit_initial_state(ca.DM(params), None, ca.DM(row))).ravel()
-        quat = rng.normal(size=4)
-        x0[6:10] = quat / np.linalg.norm(quat)
-        x0[0:6] += rng.normal(scale=[1e4, 1e4, 1e4, 1e2, 1e2, 1e2])
-        x0[11:13] += rng.normal(scale=0.05, size=2)
+        x0 = perturbed_state(rng, np.array(orbit_initial_state(ca.DM(params), None, ca.DM(row))).ravel(), 1e4)
         return [np.array([rng.uniform(0, vehicle.burn_time)]), x0, params]
 
     return Exportable(
