@@ -25,3 +25,9 @@ def scout():
 def spherical():
     """problems/spherical_motor.yaml: the Star-24 class motor, I_x/I from 0.82 to 0.32."""
     return load_problem(PROBLEMS_DIR / "spherical_motor.yaml")
+
+
+@pytest.fixture(scope="module")
+def injection(problems_dir):
+    """problems/scout_injection.yaml: the Scout-like stage fired at 700 km, 4850 m/s, east."""
+    return load_problem(problems_dir / "scout_injection.yaml")

@@ -31,11 +31,6 @@ RPM = 2 * math.pi / 60
 
 
 @pytest.fixture(scope="module")
-def injection(problems_dir):
-    return spinopt.load_problem(problems_dir / "scout_injection.yaml")
-
-
-@pytest.fixture(scope="module")
 def burnout(injection):
     """The undisturbed burnout orbit on the compiled 6-DOF (every disturbance zero, at the file's
     spin) as a function of pitch and yaw [rad]: the oracle's own path (OrbitSixDof.batch)."""

@@ -33,11 +33,6 @@ SAME_STEPS_RTOL = 1e-9
 
 
 @pytest.fixture(scope="module")
-def injection(problems_dir):
-    return spinopt.load_problem(problems_dir / "scout_injection.yaml")
-
-
-@pytest.fixture(scope="module")
 def exported(tmp_path_factory, injection):
     out = tmp_path_factory.mktemp("export") / "orbit"
     return export(injection, out, compile=HAS_COMPILER)

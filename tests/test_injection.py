@@ -34,12 +34,6 @@ RPM = 2 * math.pi / 60
 
 
 @pytest.fixture(scope="module")
-def injection(problems_dir):
-    """problems/scout_injection.yaml: the Scout-like stage fired at 700 km, 4850 m/s, east."""
-    return spinopt.load_problem(problems_dir / "scout_injection.yaml")
-
-
-@pytest.fixture(scope="module")
 def sim(injection):
     return orbit_sixdof_model(injection.vehicle, CentralField("earth"), Backend(), "dp5_nonrolling")
 
