@@ -143,7 +143,8 @@ def solve_rows(problem, result) -> list[tuple[str, str]]:
     sig = result.sigma_deg
     rows = [("problem", problem.name),
             ("find", f"{result.find} ({result.combine.replace('_', ' ')}, {result.surrogate} surrogate)"),
-            ("tolerance", f"{result.pointing_tolerance_deg:.6g} deg"),
+            ("tolerance", "none: the orbit tolerance's" if math.isnan(result.pointing_tolerance) else
+             f"{result.pointing_tolerance_deg:.6g} deg" + (" (equivalent)" if getattr(result, "orbit", None) else "")),
             ("success", "yes" if result.success else f"no ({str(result.status).replace('_', ' ')})")]
     if result.spin_rate is not None:
         rows.append(("spin rate", f"{result.spin_rate_rpm:.6g} rpm"))
@@ -157,6 +158,8 @@ def solve_rows(problem, result) -> list[tuple[str, str]]:
     if result.spin_rate is not None:
         rows.append(("corrections", ", ".join(f"{n} {c:.5g}" for n, c in result.corrections.items()
                                                if result.budget.get(n, 0) > 0)))
+    if getattr(result, "orbit", None) is not None:
+        rows += result.orbit.rows()
     s, t = result.solver, result.timings
     rows.append(("iterations", f"{result.iterations} surrogate solves, {s.ipopt_iterations} IPOPT "
                                f"iterations, {s.sixdof_burns} 6-DOF burns"))

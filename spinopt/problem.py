@@ -67,8 +67,8 @@ DEFAULT_PRECISION = 0.01
 MIN_PRECISION, MAX_PRECISION = 0.001, 0.2
 TOP_KEYS = ("name", "source", "description", "note", "vehicle", "disturbances", "spin_rate",
             "gravity", "design", "dispersions", "monte_carlo", "trajectory")
-DESIGN_KEYS = ("find", "pointing_tolerance", "combine", "spin_rate_range", "surrogate", "verify",
-               "budget", "spin_cost", "probability", "confidence", "precision", "note")
+DESIGN_KEYS = ("find", "pointing_tolerance", "orbit_tolerance", "combine", "spin_rate_range", "surrogate",
+               "verify", "budget", "spin_cost", "probability", "confidence", "precision", "note")
 BUDGET_KEYS = ("min", "max", "weight", "fixed", "note")
 SOURCE_NOT_GIVEN = "not given"  # Problem.source when the file has no source:
 # Longest time-varying table: checks and the compiled 6-DOF cost grow with the rows (the hinge sum
@@ -97,7 +97,8 @@ class DesignSpec:
     """What to design (the problem's ``design`` block) [SI]."""
 
     find: str  # one of FIND_CHOICES
-    pointing_tolerance: float  # [rad], on sigma at burnout
+    # [rad], on sigma at burnout; None when an orbit_tolerance stands in its place
+    pointing_tolerance: float | None
     combine: str = "worst_case"  # one of COMBINE_CHOICES
     spin_rate_range: tuple[float, float] = DEFAULT_SPIN_RATE_RANGE  # [rad/s]
     surrogate: str = "linear"  # one of SURROGATE_CHOICES
@@ -111,6 +112,9 @@ class DesignSpec:
     # combine "probability": samples are added until the confidence bound's margin costs less than
     # this fraction of the spin (or of the budget's scale) [fraction]
     precision: float | None = None
+    # bounds on the orbit at burnout (a trajectory problem: trajectory_spec.OrbitTolerance), in
+    # place of or beside pointing_tolerance (spinopt.design.orbit_design)
+    orbit_tolerance: object = None
 
 
 @dataclass(frozen=True)
@@ -639,14 +643,30 @@ class _Reader(VehicleForms):
         if isinstance(raw, dict) and "target" in raw:
             self.fail("design.target", "is used only by find: aim (the orbit the ignition attitude "
                       "aims at); remove it, or set find: aim")
-        d = self.mapping(raw, "design", DESIGN_KEYS, ("find", "pointing_tolerance"))
+        orbit_given = isinstance(raw, dict) and raw.get("orbit_tolerance") is not None
+        d = self.mapping(raw, "design", DESIGN_KEYS, ("find",) if orbit_given else ("find", "pointing_tolerance"))
         find = self.choice(d["find"], FIND_CHOICES, "design.find")
-        tol = self.q(d["pointing_tolerance"], "angle", "design.pointing_tolerance")
-        if tol <= 0:
-            self.fail("design.pointing_tolerance", f"must be positive, got {self.fmt(tol, 'angle')}")
+        tol = None
+        if d.get("pointing_tolerance") is not None or not orbit_given:
+            tol = self.q(d["pointing_tolerance"], "angle", "design.pointing_tolerance")
+            if tol <= 0:
+                self.fail("design.pointing_tolerance", f"must be positive, got {self.fmt(tol, 'angle')}")
         out = {"find": find, "pointing_tolerance": tol}
         if "combine" in d:
             out["combine"] = self.choice(d["combine"], COMBINE_CHOICES, "design.combine")
+        if orbit_given:
+            from .trajectory_spec import read_orbit_tolerance
+
+            if find == "spin_and_budget":
+                self.fail("design.orbit_tolerance", "applies to find: min_spin_rate or budget (the "
+                          "spin and budget together trade the spin against the budget on sigma "
+                          "alone); set find: min_spin_rate or budget, or remove orbit_tolerance")
+            if out.get("combine", "worst_case") == "rss":
+                self.fail("design.orbit_tolerance", "takes combine: worst_case (the worst flight "
+                          "over the azimuths) or probability (a share of the flights); combine: rss "
+                          "has no orbit to bound; change combine or remove orbit_tolerance")
+            out["orbit_tolerance"] = read_orbit_tolerance(d["orbit_tolerance"], self, trajectory,
+                                                          key="design.orbit_tolerance")
         if "surrogate" in d:
             out["surrogate"] = self.choice(d["surrogate"], SURROGATE_CHOICES, "design.surrogate")
         if "verify" in d:

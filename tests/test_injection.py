@@ -356,24 +356,6 @@ def test_undisturbed_burn_converges(injection):
     assert v[:, 1] == pytest.approx(mid[3:], rel=1e-9)
 
 
-@pytest.mark.parametrize("command", [["solve"]])
-def test_commands_that_do_not_fly_the_orbit_refuse_it(problems_dir, tmp_path, capsys, command):
-    """Oracle: the rule (nothing silently ignored): the pointing designs do not fly the orbit yet
-    (find: aim, the export and the Monte Carlo do: tests/test_injection_montecarlo.py), so a
-    trajectory section is refused with the file, the key and the fix, exit 2, rather than run in
-    flat space."""
-    from spinopt.cli import main
-
-    args = [a.replace("OUT", str(tmp_path / "out")) for a in command]
-    path = tmp_path / "scout_injection.yaml"
-    path.write_text((problems_dir / "scout_injection.yaml").read_text() +
-                    "design: {find: min_spin_rate, pointing_tolerance: 0.5 deg}\n")
-    assert main([args[0], str(path), *args[1:]]) == 2
-    err = capsys.readouterr().err
-    assert "scout_injection.yaml: trajectory: " in err and "does not fly the burn in its orbit yet" in err
-    assert "remove the trajectory section" in err
-
-
 def test_ignition_is_a_run_time_input(injection, sim):
     """Invariant: the ignition state and attitude are run-time inputs: one batch takes rows with
     other pitches and speeds (each with its own undisturbed burn) without building a block, and

@@ -284,7 +284,8 @@ def _design_exportable(problem: Problem, prefix: str) -> Exportable:
                               backend=Backend(compile="vm", reason="an exported function is serialized"))
     f = design_function(gains.function, grid, combine, prefix + "design")
     nominal = np.array([getattr(problem.disturbances, n).value for n in DISTURBANCE_NAMES])
-    tol = spec.pointing_tolerance if spec is not None else math.radians(0.5)
+    # an orbit-tolerance design may have no pointing tolerance: the check samples at 0.5 deg then
+    tol = spec.pointing_tolerance if spec is not None and spec.pointing_tolerance is not None else math.radians(0.5)
 
     def sample(rng):
         return [np.array([tol]), nominal * rng.uniform(0.5, 1.0)]

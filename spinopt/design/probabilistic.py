@@ -632,4 +632,23 @@ def solve_probabilistic(problem: Problem, *, verify: bool = True, samples: int |
     return run.run(verify, check_corrections(max_corrections))
 
 
-__all__ = ["ProbabilisticDesign", "StatisticScan", "solve_probabilistic"]
+def probabilistic_designs(problem: Problem, backend: Backend | None = None):
+    """``design_at(tau) -> ProbabilisticDesign``: the linear surrogate's unverified design of
+    ``problem.design`` (``combine: probability``) at the pointing tolerance ``tau`` [rad], on one
+    set of common samples and one cache of their sigma for every ``tau``
+    (``design.orbit_design`` calibrates ``tau`` on the 6-DOF Monte Carlo in orbit)."""
+    run = _ProbabilisticRun(problem, None, None, resolve(backend, where="probabilistic_designs"))
+
+    def design_at(tau: float) -> ProbabilisticDesign:
+        run.tol = run.target = float(tau)
+        run.history, run.warnings = [], list(problem.warnings)
+        run.t_sur, run.start = 0.0, _time.perf_counter()
+        out = run.solve_verified(False, 0, None)
+        if isinstance(out, ProbabilisticDesign):  # infeasible
+            return out
+        x, active, _, _ = out
+        return run.finish(x, active, None, True)
+    return design_at
+
+
+__all__ = ["ProbabilisticDesign", "StatisticScan", "probabilistic_designs", "solve_probabilistic"]

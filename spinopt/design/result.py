@@ -132,6 +132,9 @@ class Design(Outcome):
     scan: DesignScan | None = None
     warnings: list[str] = field(default_factory=list)
     problem: Problem | None = None
+    # a design to design.orbit_tolerance (a trajectory problem): what the 6-DOF in orbit met
+    # (design.orbit_design.OrbitCheck); pointing_tolerance is then its equivalent tolerance
+    orbit: object = None
 
     @property
     def spin_rate_rpm(self) -> float | None:
@@ -183,6 +186,7 @@ class Design(Outcome):
             "warnings": list(self.warnings),
             "source": self.problem.source if self.problem is not None else None,
             "options": self.problem.vehicle.options() if self.problem is not None else None,
+            **({"orbit_tolerance": self.orbit.to_dict()} if self.orbit is not None else {}),
         }
 
     def __repr__(self) -> str:

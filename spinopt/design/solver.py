@@ -262,8 +262,6 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
         ``find: aim`` (another question: an attitude, not a spin or a budget) an
         ``design.aim_result.AimDesign``, with the same statuses (``design.aim.solve_aim``).
     """
-    from ..models.injection import refuse_trajectory
-
     if getattr(problem.design, "find", None) == "aim":  # the ignition attitude: design.aim
         from .aim import solve_aim
 
@@ -273,12 +271,21 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
                                    f"no spin scan; remove {name}", argument=name)
         return solve_aim(problem, verify=verify, surrogate=surrogate, backend=backend, compile=compile,
                          progress=progress)
-    refuse_trajectory(problem, "the design (spinopt solve)")
     spec = problem.design
     if spec is None:
         raise SpinoptError("the problem has no design block; add one, e.g. design: {find: "
                            "min_spin_rate, pointing_tolerance: 0.5 deg} (problems/README.md)",
                            path=problem.path or "problem", argument="design")
+    if problem.trajectory is not None or spec.orbit_tolerance is not None:
+        # the burn in its orbit: the pointing design at an equivalent tolerance, checked there
+        from .orbit_design import solve_orbit_design
+
+        if gains is not None or scan_points is not None:
+            raise SpinoptError("a design flown in its orbit takes the surrogate's own gains and grid; "
+                               "remove gains and scan_points", argument="gains" if gains is not None else "scan_points")
+        return solve_orbit_design(problem, verify=verify, surrogate=surrogate,
+                                  max_corrections=check_corrections(max_corrections),
+                                  backend=resolve(backend, compile, where="solve"), progress=progress)
     verify = spec.verify if verify is None else bool(verify)
     backend = resolve(backend, compile, where="solve")
     if spec.combine == "probability":  # a percentile over the dispersions: design.probabilistic
@@ -320,3 +327,28 @@ def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None
             converged = True
             break
     return run.finish(point, converged, verified)
+
+
+def pointing_designs(problem: Problem, surrogate: str | None = None, backend: Backend | None = None):
+    """``design_at(tau) -> Design``: the surrogate's unverified design of ``problem.design`` at
+    the pointing tolerance ``tau`` [rad], on one gain model and one cache of its scan for every
+    ``tau`` (``design.orbit_design`` calibrates ``tau`` on the 6-DOF in orbit)."""
+    spec = problem.design
+    t0 = _time.perf_counter()
+    check_scan_work(problem, surrogate or spec.surrogate)
+    model = gain_model(problem, surrogate or spec.surrogate, backend=backend)
+    run = _DesignRun(problem, model, False, None, False, _time.perf_counter() - t0, backend)
+    warnings = list(run.warnings)
+
+    def design_at(tau: float) -> Design:
+        run.setup.tol = run.target = float(tau)
+        run.warnings, run.history = list(warnings), []
+        run.t_sur, run.nlp_iters, run.start = 0.0, 0, _time.perf_counter()
+        point = run.surrogate_solve(0)
+        if not point.feasible:
+            return run.infeasible(0)
+        run.history.append(DesignIteration(1, point.spin_rate / RPM, _by_name(point.x), math.degrees(point.sigma),
+                                           math.degrees(run.target), point.nlp.iterations, _by_name(run.corr)))
+        return run.finish(point, True, None)
+    return design_at
+

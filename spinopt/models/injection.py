@@ -333,19 +333,3 @@ def run_in_orbit(module: str, fn, problem, spin, **options):
     Y = np.asarray(res.gains) @ problem.disturbances.amplitudes()
     sigma = _surrogate_sigma(speed * Y, float(np.linalg.norm(vu)), vu)
     return replace(res, sigma=sigma, warnings=tuple(res.warnings) + ((burn.warning,) if burn.warning else ()))
-
-
-def refuse_trajectory(problem, what: str) -> None:
-    """A ProblemError when ``problem`` has a trajectory section and ``what`` (a command or
-    function that does not fly the orbit yet: the pointing designs) would run
-    the burn in flat space instead: refused, never silently flat."""
-    if getattr(problem, "trajectory", None) is None:
-        return
-    from ..errors import ProblemError
-
-    raise ProblemError(
-        f"{what} does not fly the burn in its orbit yet (the orbit-tolerance designs are the next "
-        "part of issue 18): it would ignore this section and run the burn in flat space. Use "
-        "spinopt simulate, sweep, montecarlo or export, which fly it, or "
-        "design: {find: aim} for the ignition attitude, or remove the trajectory section for the "
-        "flat-space burn", path=problem.path, key="trajectory")
