@@ -655,18 +655,10 @@ class _Reader(VehicleForms):
         if "combine" in d:
             out["combine"] = self.choice(d["combine"], COMBINE_CHOICES, "design.combine")
         if orbit_given:
-            from .trajectory_spec import read_orbit_tolerance
+            from .trajectory_spec import read_design_orbit_tolerance
 
-            if find == "spin_and_budget":
-                self.fail("design.orbit_tolerance", "applies to find: min_spin_rate or budget (the "
-                          "spin and budget together trade the spin against the budget on sigma "
-                          "alone); set find: min_spin_rate or budget, or remove orbit_tolerance")
-            if out.get("combine", "worst_case") == "rss":
-                self.fail("design.orbit_tolerance", "takes combine: worst_case (the worst flight "
-                          "over the azimuths) or probability (a share of the flights); combine: rss "
-                          "has no orbit to bound; change combine or remove orbit_tolerance")
-            out["orbit_tolerance"] = read_orbit_tolerance(d["orbit_tolerance"], self, trajectory,
-                                                          key="design.orbit_tolerance")
+            out["orbit_tolerance"] = read_design_orbit_tolerance(d["orbit_tolerance"], self, trajectory,
+                                                                 find, out.get("combine", "worst_case"))
         if "surrogate" in d:
             out["surrogate"] = self.choice(d["surrogate"], SURROGATE_CHOICES, "design.surrogate")
         if "verify" in d:

@@ -358,3 +358,20 @@ def read_orbit_tolerance(raw, reader, trajectory, key: str = "monte_carlo.orbit_
         reader.fail(key, f"is empty: give a bound on one of {', '.join(known)}, e.g. "
                     "{perigee_altitude: {min: 600 km}}")
     return OrbitTolerance(bounds)
+
+
+def read_design_orbit_tolerance(raw, reader, trajectory, find: str, combine: str) -> OrbitTolerance:
+    """``design.orbit_tolerance`` (``spinopt.design.orbit_design``): the form of
+    ``monte_carlo.orbit_tolerance``, for ``find: min_spin_rate`` or ``budget``, worst case or
+    probability."""
+    key = "design.orbit_tolerance"
+    if find == "spin_and_budget":
+        reader.fail(key, "applies to find: min_spin_rate or budget (the spin and budget together "
+                    "trade the spin against the budget on sigma alone); set find: min_spin_rate or "
+                    "budget, or remove orbit_tolerance")
+    if combine == "rss":
+        reader.fail(key, "takes combine: worst_case (the worst flight over the azimuths) or "
+                    "probability (a share of the flights); combine: rss has no orbit to bound; "
+                    "change combine or remove orbit_tolerance")
+    return read_orbit_tolerance(raw, reader, trajectory, key=key)
+
