@@ -188,6 +188,21 @@ def test_an_orbit_tolerance_the_undisturbed_orbit_misses_is_infeasible_at_any_sp
     assert code == 1 and out["status"] == "infeasible"
 
 
+def test_a_spin_range_too_low_for_the_bound_is_infeasible_as_its_top_flown_shows(problems_dir, tmp_path):
+    """Oracle: an independent method. With the range's top at 90 rpm (the answer is near
+    100 rpm) the design is infeasible and says what the 6-DOF uses at the top; the test's own
+    azimuth sweep at 90 rpm finds a perigee below the bound."""
+    path = _with_design(problems_dir, tmp_path, "p.yaml", "design: {find: min_spin_rate, spin_rate_range: "
+                        "[40 rpm, 90 rpm], orbit_tolerance: {perigee_altitude: {min: 680 km}}}\n")
+    problem = load_problem(path)
+    d = solve(problem)
+    assert d.status is Status.INFEASIBLE and d.spin_rate is None
+    assert "at 90 rpm the 6-DOF in orbit uses" in d.message
+    low = np.nanmin(_sweep(problem, 90 * RPM, {"thrust_misalignment": math.radians(0.1)},
+                           np.radians(np.arange(0.0, 360.0, 1.0))[:, None])["perigee_altitude"])
+    assert low < 680e3
+
+
 @pytest.mark.parametrize("design, key, words", [
     ("{find: spin_and_budget, orbit_tolerance: {perigee_altitude: {min: 600 km}}, "
      "budget: {thrust_misalignment: {max: 1 deg}}}", "design.orbit_tolerance", "min_spin_rate or budget"),

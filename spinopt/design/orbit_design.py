@@ -515,7 +515,7 @@ def solve_orbit_design(problem, *, verify: bool | None = None, surrogate: str | 
     design = checks = info = None
     converged = not verify
     t_sur = t_six = 0.0
-    last_ok = None
+    last_ok, retried = None, False
     t0 = _time.perf_counter()
     design_at = _pointing_designs(problem, tau, surrogate, backend)
     t_setup = _time.perf_counter() - t0
@@ -524,12 +524,18 @@ def solve_orbit_design(problem, *, verify: bool | None = None, surrogate: str | 
         t0 = _time.perf_counter()
         design = design_at(tau)
         t_sur += _time.perf_counter() - t0
-        if design.status is Status.INFEASIBLE:
-            bad = tau
-            if good is not None and last_ok is not None:  # the answer lies between: go back up
-                tau = math.sqrt(good * bad)
-                continue
-            return _infeasible(problem, design, reqs, checker, tau, points, start, verify)
+        if design.status is Status.INFEASIBLE:  # tau tighter than the surrogate reaches
+            top = None
+            if verify and spec.find == "min_spin_rate":  # the top of the range on the 6-DOF: the
+                # first tolerance leaves out the position deviation and may be tighter than needed
+                x = np.array([getattr(problem.disturbances, n).value for n in DISTURBANCE_NAMES])
+                top, _, _ = checker.check(spec.spin_rate_range[1], x, reqs, problem)
+                if top <= 1.0 and not retried:  # it is met there: loosen tau toward it, once
+                    retried = True
+                    raised = tau * (AIM / top) ** (1.0 / slope) if top > 0 else 2.0 * tau
+                    tau = min(raised, math.sqrt(tau * bad)) if bad is not None else raised
+                    continue
+            return _infeasible(problem, design, reqs, checker, tau, points, start, verify, top)
         if not verify:
             break
         t0 = _time.perf_counter()
@@ -627,12 +633,15 @@ def _value(check: RequirementCheck) -> str:
     return text
 
 
-def _infeasible(problem, design, reqs, checker, tau, points, start, verify):
+def _infeasible(problem, design, reqs, checker, tau, points, start, verify, top=None):
     spec = problem.design
     what = ("no spin up to the top of design.spin_rate_range" if spec.find == "min_spin_rate"
             else "no budget within its bounds")
+    where = (f"; at {spec.spin_rate_range[1] / RPM:.5g} rpm the 6-DOF in orbit uses {100 * top:.4g} % of it"
+             if top is not None else " (on the 6-DOF in orbit)" if points else
+             " (the first estimate, from the undisturbed burnout)")
     msg = (f"infeasible: {what} meets the orbit tolerance: it needs sigma within {math.degrees(tau):.4g} deg"
-           + (" (on the 6-DOF in orbit)" if points else " (the first estimate from the undisturbed burnout)")
+           + where
            + f"; the pointing design says: {design.message}")
     orbit = OrbitCheck(checker.method if verify else "not verified", math.nan, (), tau, tuple(points))
     timings = DesignTimings(0.0, 0.0, 0.0, 0.0, _time.perf_counter() - start)
