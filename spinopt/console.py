@@ -81,8 +81,15 @@ def write_plot(result, path) -> SpinoptError | None:
         return None
     try:
         result.plot(path)
-        if getattr(result, "orbit", None) is not None:  # a trajectory Monte Carlo: a second figure
-            result.plot_orbit(orbit_plot_path(path))
+        # a second figure, the orbit's dispersion: of a trajectory Monte Carlo, or of the Monte
+        # Carlo that verified an orbit-tolerance design (combine: probability)
+        if hasattr(result, "plot_orbit"):
+            second = result.plot_orbit if result.orbit is not None else None
+        else:
+            mc = getattr(result, "monte_carlo", None)
+            second = mc.plot_orbit if getattr(mc, "orbit", None) is not None else None
+        if second is not None:
+            second(orbit_plot_path(path))
     except (OSError, ValueError, RuntimeError) as exc:
         why = getattr(exc, "strerror", None) or str(exc).splitlines()[0][:300]
         return SpinoptError(f"could not write the plot ({why}); the result above is complete: "

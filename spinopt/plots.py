@@ -255,6 +255,21 @@ def plot_sweep(sweep, path=None, *, title: str | None = None, tolerance_deg: flo
     return _finish(fig, path, own)
 
 
+def _tolerance_label(design) -> str:
+    """The tolerance line's legend: an orbit-tolerance design's is its equivalent on sigma."""
+    if getattr(design, "orbit", None) is not None:
+        return f"equivalent tolerance {design.pointing_tolerance_deg:.4g} deg (the orbit tolerance's, 6-DOF in orbit)"
+    return f"tolerance {design.pointing_tolerance_deg:.4g} deg"
+
+
+def _tolerance_text(design) -> str:
+    """What the design holds, for its title: sigma's bound, or the orbit tolerance's bounds."""
+    orbit = getattr(design, "orbit", None)
+    if orbit is not None and orbit.checks:
+        return ", ".join(c.requirement.describe() for c in orbit.checks)
+    return f"sigma <= {design.pointing_tolerance_deg:.4g} deg"
+
+
 def plot_design(design, path=None, *, ax=None) -> Figure:
     """sigma at burnout against spin for a design: the combined surrogate sigma (with the 6-DOF
     corrections), each disturbance's contribution at its design magnitude, the tolerance line and
@@ -278,8 +293,7 @@ def plot_design(design, path=None, *, ax=None) -> Figure:
                 ax.fill_between(rpm, 0, 1, where=outside, color="tab:orange", alpha=0.15, step="mid",
                                 transform=ax.get_xaxis_transform(),
                                 label="surrogate outside its validity (worst-case tilt)")
-    ax.axhline(design.pointing_tolerance_deg, color="tab:green", ls="-.",
-               label=f"tolerance {design.pointing_tolerance_deg:.4g} deg")
+    ax.axhline(design.pointing_tolerance_deg, color="tab:green", ls="-.", label=_tolerance_label(design))
     if design.spin_rate is not None:
         sig = design.sigma_deg
         ax.plot([design.spin_rate_rpm], [sig["surrogate"]], "o", color="tab:red", ms=7,
@@ -295,7 +309,7 @@ def plot_design(design, path=None, *, ax=None) -> Figure:
     what = {"min_spin_rate": "minimum spin rate", "budget": "misalignment budget",
             "spin_and_budget": "spin rate and budget"}.get(design.find, design.find)
     status = "" if design.success else ", not met"
-    _title(ax, f"{_name(design)}: {what} for sigma <= {design.pointing_tolerance_deg:.4g} deg{status}")
+    _title(ax, f"{_name(design)}: {what} for {_tolerance_text(design)}{status}")
     return _finish(fig, path, own)
 
 
@@ -562,8 +576,7 @@ def plot_probabilistic_design(design, path=None, *, ax=None) -> Figure:
         ax.plot(x, np.degrees(scan.bound), color="k", lw=1.6,
                 label=f"{pct} of sigma, {format_percent(100 * design.confidence)} % upper bound (linear surrogate, "
                       f"{scan.samples} samples, final correction)")
-    ax.axhline(design.pointing_tolerance_deg, color="tab:green", ls="-.",
-               label=f"tolerance {design.pointing_tolerance_deg:.4g} deg")
+    ax.axhline(design.pointing_tolerance_deg, color="tab:green", ls="-.", label=_tolerance_label(design))
     point = design.spin_rate_rpm if design.find == "min_spin_rate" else design.dispersion_scale
     if point is not None and design.sigma:
         sig = design.sigma_deg
@@ -579,6 +592,6 @@ def plot_probabilistic_design(design, path=None, *, ax=None) -> Figure:
     ax.legend(fontsize=8)
     what = "minimum spin rate" if design.find == "min_spin_rate" else "dispersion budget"
     status = "" if design.success else ", not met"
-    _title(ax, f"{_name(design)}: {what} for sigma <= {design.pointing_tolerance_deg:.4g} deg in "
+    _title(ax, f"{_name(design)}: {what} for {_tolerance_text(design)} in "
                f"{format_percent(100 * design.probability)} % of flights ({format_percent(100 * design.confidence)} % confidence){status}")
     return _finish(fig, path, own)

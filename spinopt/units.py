@@ -661,10 +661,14 @@ def si_values(values, dimension: str, argument: str):
 
         magnitude = np.asarray(values.magnitude, dtype=float)
         return np.asarray(_in_si(magnitude, str(values.units), dimension, f"{values.units}", fail), dtype=float)
-    try:
-        return np.asarray(values, dtype=float)  # numbers: SI already (the fast path of a long list)
-    except (TypeError, ValueError):
-        pass
+    # a sequence holding quantities or texts goes item by item: NumPy would try each quantity's
+    # float first (pint 0.23 warns that it strips the unit, before the text fails the array)
+    mixed = isinstance(values, (list, tuple)) and any(_is_quantity(v) or isinstance(v, str) for v in values)
+    if not mixed:
+        try:
+            return np.asarray(values, dtype=float)  # numbers: SI already (the fast path of a long list)
+        except (TypeError, ValueError):
+            pass
     try:
         items = list(values)
     except TypeError:

@@ -5,6 +5,7 @@ own Clopper-Pearson miss probability."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -65,7 +66,7 @@ def test_the_first_equivalent_tolerance_is_the_closed_form_tilt_that_reaches_the
         return h * h / body.mu / (1.0 + e) - body.equatorial_radius
     tau = brentq(lambda t: min(perigee(gamma0 + t), perigee(gamma0 - t)) - 680e3, 1e-6, 0.2, xtol=1e-15)
     undisturbed = orbital_elements(ref[:3], ref[3:], "earth")
-    got, slope = first_tolerance(requirements(problem, undisturbed), ref, "earth", None)
+    got, slope = first_tolerance(requirements(problem, undisturbed), ref, "earth")
     # the directions are swept at 1.9 deg: the in-plane one is among them
     assert got == pytest.approx(tau, rel=1e-6)
     # the slope of log usage against log tau: between the first order (burnout flight-path angle
@@ -145,16 +146,19 @@ def test_a_pointing_design_on_a_trajectory_problem_flies_in_its_orbit(problems_d
 def test_probabilistic_min_spin_shows_the_perigee_bound_by_the_monte_carlo_s_own_miss_probability(
         problems_dir, tmp_path):
     """Oracle: the Monte Carlo's exact (Clopper-Pearson) miss probability, computed by
-    ``montecarlo.orbit.tolerance_misses`` on the same samples: at the answer its one-sided upper
-    bound at 90 % is within the 1 % the design allows (the order statistic and the binomial
-    bound are the same statement), and 10 % below the answer it is not."""
-    text = (problems_dir / "scout_injection_monte_carlo.yaml").read_text().replace("samples: 10000", "samples: 1500")
+    ``montecarlo.orbit.tolerance_misses`` in a run of its own on the answer's samples: at the
+    answer its one-sided upper bound at 90 % is within the 1 % the design allows (the order
+    statistic and the binomial bound are the same statement), and 10 % below the answer it is
+    not. design.precision (5 %) adds samples until the confidence bound's margin costs at most
+    half of it, as in the pointing design."""
+    text = (problems_dir / "scout_injection_monte_carlo.yaml").read_text().replace("samples: 10000", "samples: 500")
     text = text.replace("    apogee_altitude: {max: 1900 km}\n", "")
     path = tmp_path / "p.yaml"
     path.write_text(text + """design:
   find: min_spin_rate
   combine: probability
   probability: 99 %
+  precision: 5 %
   spin_rate_range: [100 rpm, 200 rpm]
   orbit_tolerance: {perigee_altitude: {min: 680 km}, inclination: {max_deviation: 0.02 deg}}
 """)
@@ -162,14 +166,53 @@ def test_probabilistic_min_spin_shows_the_perigee_bound_by_the_monte_carlo_s_own
     d = solve(problem)
     assert d.status is Status.OK, d.message
     assert d.orbit.method == "Monte Carlo"
+    assert len(d.sample_sizes) > 1 and d.samples == d.sample_sizes[-1] > 500
+    assert d.achieved_margin <= 0.5 * 0.05
     from spinopt.montecarlo import monte_carlo
 
     def upper(spin):
-        r = monte_carlo(problem, spin_rate=spin, sensitivity=False, control_variate=False)
+        checked = dataclasses.replace(problem, monte_carlo=dataclasses.replace(
+            problem.monte_carlo, orbit_tolerance=problem.design.orbit_tolerance))
+        r = monte_carlo(checked, samples=d.samples, spin_rate=spin, sensitivity=False, control_variate=False)
         return r.orbit.miss.upper
     assert upper(d.spin_rate) <= 0.01
     assert upper(0.9 * d.spin_rate) > 0.01
     assert d.orbit.misses and d.orbit.misses[-1].upper <= 0.01
+
+
+@pytest.mark.slow
+def test_probabilistic_budget_scales_the_dispersions_to_the_orbit_bound(problems_dir, tmp_path):
+    """Oracle: the Monte Carlo's own miss count in a run of its own with the design's scaled
+    dispersions (``Dispersions.scaled``): within the 10 % a 90 % design allows at 90 %
+    confidence (Clopper-Pearson upper bound), not with them 10 % larger."""
+    text = (problems_dir / "scout_injection_monte_carlo.yaml").read_text().replace("samples: 10000", "samples: 300")
+    text = text.replace("    apogee_altitude: {max: 1900 km}\n", "")
+    path = tmp_path / "p.yaml"
+    path.write_text(text + """design:
+  find: budget
+  combine: probability
+  probability: 90 %
+  precision: 20 %
+  orbit_tolerance: {perigee_altitude: {min: 680 km}}
+  budget:
+    thrust_misalignment: {weight: 1}
+    initial_pitch_rate: {weight: 1}
+""")
+    problem = load_problem(path)
+    d = solve(problem)
+    assert d.status is Status.OK, d.message
+    assert set(d.dispersion_factors) == {"thrust_misalignment", "initial_pitch_rate"}
+    from spinopt.montecarlo import monte_carlo
+
+    def upper(scale):
+        factors = {n: f * scale for n, f in d.dispersion_factors.items()}
+        scaled = dataclasses.replace(problem, dispersions=problem.dispersions.scaled(factors),
+                                     monte_carlo=dataclasses.replace(
+                                         problem.monte_carlo, orbit_tolerance=problem.design.orbit_tolerance))
+        r = monte_carlo(scaled, samples=d.samples, sensitivity=False, control_variate=False)
+        return r.orbit.miss.upper
+    assert upper(1.0) <= 0.1
+    assert upper(1.1) > 0.1
 
 
 def test_an_orbit_tolerance_the_undisturbed_orbit_misses_is_infeasible_at_any_spin(problems_dir, tmp_path, capsys):

@@ -53,10 +53,16 @@ from ..errors import SpinoptError
 from ..status import Status
 from ..units import RPM
 from ..vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances
+# design.precision, applied as the pointing design applies it (design.probabilistic)
+from .probabilistic import (DEFAULT_DESIGN_SAMPLES, MARGIN_SHARE, MARGIN_STEP, MAX_DESIGN_SAMPLES,
+                            SAMPLES_GROWTH, SAMPLES_SAFETY)
 from .result import DesignTimings
 
-# The accepted band of the 6-DOF check's usage where the design is active: [1 - ACTIVE_RTOL, 1],
-# as the pointing design's (design.solver.ACTIVE_RTOL); the calibration aims at its middle
+# The accepted band of the 6-DOF check's usage where the design is active: [1 - ACTIVE_RTOL, 1];
+# the calibration aims at its middle. Tighter than the pointing design's 0.005 on sigma
+# (design.solver.ACTIVE_RTOL): the band is how far above the true minimum the answer may lie, and
+# on the example, at a flat step of sigma's ripple, 0.5 % of the perigee's usage was 1.5 % of the
+# spin; a round costs one surrogate solve and a few hundred burns
 ACTIVE_RTOL = 0.002
 AIM = 1.0 - 0.5 * ACTIVE_RTOL
 # Directions around the burnout velocity of the first sweep, and the two refinements about each
@@ -217,7 +223,10 @@ class OrbitCheck:
             what += f"; equivalent pointing tolerance {math.degrees(self.equivalent_pointing_tolerance):.6g} deg"
         rows = [("orbit tolerance", what)]
         for c in self.checks:
-            rows.append((f"  {c.requirement.describe()}", f"{_value(c)} (usage {c.usage:.4g})"))
+            rows.append((f"  {c.requirement.describe()}", f"{_value(c)} (usage {c.usage:.4g}"
+                         + (", its own bound)" if self.method == "Monte Carlo" else ")")))
+        if self.method == "Monte Carlo" and math.isfinite(self.usage):
+            rows.append(("  every bound at once", f"usage {self.usage:.4g} (the bound of each flight's largest)"))
         if self.misses:
             m = self.misses[-1]
             rows.append(("  P(miss tolerance)", f"{m.estimate:.4g} ({m.misses} of {m.n}), "
@@ -254,17 +263,15 @@ def _flight_columns(states, reference, body: str, sigma) -> dict:
     return cols
 
 
-def first_tolerance(reqs, reference, body: str, cap: float | None) -> tuple[float, float]:
-    """``(tau, slope)``: the tilt whose worst direction uses each requirement up to 1 (the
-    smallest over them, at most ``cap``), and the slope of log usage against log tau there."""
+def first_tolerance(reqs, reference, body: str) -> tuple[float, float]:
+    """``(tau, slope)``: the tilt whose worst direction uses the requirements up to 1 (the
+    pointing tolerance's usage is tau over it), and the slope of log usage against log tau there."""
     psi = np.linspace(0.0, 2.0 * math.pi, 4 * SWEEP_POINTS, endpoint=False)
 
     def usage(tau):
         cols = _flight_columns(tilted_states(reference, tau, psi), reference, body, np.full(len(psi), tau))
         return float(np.max(usages(reqs, cols)))
     lo, hi = TAU_RANGE
-    if cap is not None:
-        hi = min(hi, cap)
     if usage(hi) <= 1.0:
         tau = hi
     else:
@@ -312,8 +319,9 @@ class WorstFlights:
         self.burns += len(rows)
         return out.xf[:, :6], out.sigma, out.reference[0]
 
-    def check(self, spin: float, x: np.ndarray, reqs, problem=None) -> tuple[float, list, dict]:
-        """``(usage, checks, info)`` at spin [rad/s] and magnitudes ``x`` (4,) [SI]."""
+    def check(self, spin: float, x: np.ndarray, reqs, problem=None, factors=None) -> tuple[float, list, dict]:
+        """``(usage, checks, info)`` at spin [rad/s] and magnitudes ``x`` (4,) [SI] (``problem``
+        and ``factors``, the Monte Carlo check's, are not used)."""
         x = np.asarray(x, dtype=float)
         active = np.flatnonzero(x > 0)
         phase = np.zeros(len(DISTURBANCE_NAMES))
@@ -346,7 +354,8 @@ class WorstFlights:
         info = {"sigma": float(np.max(cols["sigma"])),
                 "worst_direction_deg": {r.describe(): math.degrees(float(psi[best[j]]) % (2 * math.pi))
                                         for j, r in enumerate(reqs)}}
-        return max(c.usage for c in checks), checks, info
+        info["usage"] = max(c.usage for c in checks)
+        return info["usage"], checks, info
 
 
 class MonteCarloCheck:
@@ -366,8 +375,44 @@ class MonteCarloCheck:
         self.native = ""
         self.result = None
         self.rounds = 0
+        self.sizes = [samples]
 
-    def check(self, spin: float, x, reqs, problem) -> tuple[float, list, dict]:
+    def margin_cost(self, design, reqs, problem, info) -> float:
+        """What the confidence bound's margin costs at ``design``, as a fraction of its spin (or
+        scale), as ``design.probabilistic`` costs it: the bound's excess over the point estimate
+        of the quantile (each flight's largest usage) over the estimate's change per unit relative
+        change of the spin or scale, by one more 6-DOF Monte Carlo on the same samples
+        ``MARGIN_STEP`` away (inf where flat)."""
+        spec = problem.design
+        factors = getattr(design, "dispersion_factors", None)
+        answer = self.result  # the answer's Monte Carlo stays the one reported
+        if spec.find == "min_spin_rate":
+            _, _, moved = self.check(design.spin_rate * (1 - MARGIN_STEP), None, reqs, problem, factors)
+        else:
+            bigger = {n: f * (1 + MARGIN_STEP) for n, f in (factors or {}).items()}
+            _, _, moved = self.check(design.spin_rate, None, reqs, problem, bigger)
+        self.result = answer
+        slope = (moved["estimate"] - info["estimate"]) / MARGIN_STEP
+        excess = info["usage"] - info["estimate"]
+        if not (slope > 0 and math.isfinite(excess)):
+            return math.inf
+        return max(excess, 0.0) / slope
+
+    def grow(self, cost: float, precision: float) -> bool:
+        """More samples for a margin that costs ``cost`` (``design.probabilistic``'s rule); False
+        at its ``MAX_DESIGN_SAMPLES``. Sample ``i`` is the same in any run of the seed."""
+        if self.samples >= MAX_DESIGN_SAMPLES:
+            return False
+        lo, hi = SAMPLES_GROWTH
+        wanted = MARGIN_SHARE * precision
+        factor = min(hi, max(lo, SAMPLES_SAFETY * (cost / wanted) ** 2)) if math.isfinite(cost) else hi
+        self.samples = min(MAX_DESIGN_SAMPLES, math.ceil(self.samples * factor))
+        self.sizes.append(self.samples)
+        return True
+
+    def check(self, spin: float, x, reqs, problem, factors: dict | None = None) -> tuple[float, list, dict]:
+        """``(usage, checks, info)`` at spin [rad/s], the budget's dispersion ``factors`` (name ->
+        factor on its magnitude distribution) applied; ``x`` (the RMS magnitudes) is not used."""
         from ..dispersions import MonteCarloSpec
         from ..montecarlo import FAILED, OK, REJECTED, monte_carlo
         from ..montecarlo.statistics import bound_order_statistic
@@ -376,6 +421,8 @@ class MonteCarloCheck:
         spec = problem.design
         mc = problem.monte_carlo or MonteCarloSpec()
         checked = replace(problem, monte_carlo=replace(mc, orbit_tolerance=spec.orbit_tolerance))
+        if factors:
+            checked = replace(checked, dispersions=problem.dispersions.scaled(factors))
         result = monte_carlo(checked, samples=self.samples, seed=self.seed, model="sixdof",
                              probability=spec.probability, confidence=spec.confidence, spin_rate=spin,
                              sensitivity=False, control_variate=False, backend=self.backend,
@@ -402,10 +449,16 @@ class MonteCarloCheck:
         for j, r in enumerate(reqs):
             k = np.argsort(u[:, j], kind="stable")[order.k - 1]
             checks.append(RequirementCheck(r, float(cols[r.quantity][k]), float(u[k, j])))
-        worst = np.sort(np.max(u, axis=1))[order.k - 1]
+        # the statement is about each flight meeting every bound: the order statistic of each
+        # sample's largest usage (at least each bound's own, above)
+        worst = float(np.partition(np.max(u, axis=1), order.k - 1)[order.k - 1])
         misses = result.orbit.tolerance if result.orbit is not None else ()
-        return float(worst), checks, {"sigma": result.statistics.percentile_upper_bound
-                                      if result.statistics is not None else math.nan, "misses": misses}
+        with np.errstate(invalid="ignore"):
+            estimate = float(np.percentile(np.max(u, axis=1), 100.0 * spec.probability))
+        return worst, checks, {"usage": worst, "misses": misses,
+                               "estimate": math.inf if math.isnan(estimate) else estimate,
+                               "sigma": result.statistics.percentile_upper_bound
+                               if result.statistics is not None else math.nan}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -501,17 +554,15 @@ def solve_orbit_design(problem, *, verify: bool | None = None, surrogate: str | 
                       orbit=OrbitCheck("undisturbed orbit", math.inf, (), math.nan),
                       timings=DesignTimings(total_seconds=_time.perf_counter() - start))
     tick = adapt(progress) or (lambda *_: None)
-    tau, slope = first_tolerance(reqs, reference, body, spec.pointing_tolerance * 4.0
-                                 if spec.pointing_tolerance is not None else None)
+    tau, slope = first_tolerance(reqs, reference, body)
     mc = problem.monte_carlo
     if spec.combine == "probability":
-        samples = mc.samples if mc is not None else _default_samples()
+        samples = mc.samples if mc is not None else DEFAULT_DESIGN_SAMPLES
         seed = mc.seed if mc is not None else 0
         checker = MonteCarloCheck(problem, backend, samples, seed, progress)
     else:
         checker = WorstFlights(problem, backend)
     points: list[tuple[float, float]] = []
-    good = bad = None
     design = checks = info = None
     converged = not verify
     t_sur = t_six = 0.0
@@ -519,75 +570,87 @@ def solve_orbit_design(problem, *, verify: bool | None = None, surrogate: str | 
     t0 = _time.perf_counter()
     design_at = _pointing_designs(problem, tau, surrogate, backend)
     t_setup = _time.perf_counter() - t0
-    for it in range(max_corrections + 1):
-        tick(it, max_corrections + 1, "pointing design and 6-DOF check in orbit")
-        t0 = _time.perf_counter()
-        design = design_at(tau)
-        t_sur += _time.perf_counter() - t0
-        if design.status is Status.INFEASIBLE:  # tau tighter than the surrogate reaches
-            top = None
-            if verify and spec.find == "min_spin_rate":  # the top of the range on the 6-DOF: the
-                # first tolerance leaves out the position deviation and may be tighter than needed
-                x = np.array([getattr(problem.disturbances, n).value for n in DISTURBANCE_NAMES])
-                top, _, _ = checker.check(spec.spin_rate_range[1], x, reqs, problem)
-                if top <= 1.0 and not retried:  # it is met there: loosen tau toward it, once
-                    retried = True
-                    raised = tau * (AIM / top) ** (1.0 / slope) if top > 0 else 2.0 * tau
-                    tau = min(raised, math.sqrt(tau * bad)) if bad is not None else raised
-                    continue
-            return _infeasible(problem, design, reqs, checker, tau, points, start, verify, top)
-        if not verify:
+    margin = None
+    while True:  # the calibration on one sample size (the worst case: once)
+        good = bad = None
+        converged = not verify
+        for it in range(max_corrections + 1):
+            tick(it, max_corrections + 1, "pointing design and 6-DOF check in orbit")
+            t0 = _time.perf_counter()
+            design = design_at(tau)
+            t_sur += _time.perf_counter() - t0
+            if design.status is Status.INFEASIBLE:  # tau tighter than the surrogate reaches
+                top = None
+                if verify and spec.find == "min_spin_rate":  # the top of the range on the 6-DOF: the
+                    # first tolerance leaves out the position deviation and may be tighter than needed
+                    x = np.array([getattr(problem.disturbances, n).value for n in DISTURBANCE_NAMES])
+                    top, _, _ = checker.check(spec.spin_rate_range[1], x, reqs, problem)
+                    if top <= 1.0 and not retried:  # it is met there: loosen tau toward it, once
+                        retried = True
+                        raised = tau * (AIM / top) ** (1.0 / slope) if top > 0 else 2.0 * tau
+                        tau = min(raised, math.sqrt(tau * bad)) if bad is not None else raised
+                        continue
+                return _infeasible(problem, design, reqs, checker, tau, points, start, verify, top)
+            if not verify:
+                break
+            t0 = _time.perf_counter()
+            x = np.array([design.budget[n] for n in DISTURBANCE_NAMES])
+            usage, checks, info = checker.check(design.spin_rate, x, reqs, problem,
+                                                getattr(design, "dispersion_factors", None))
+            t_six += _time.perf_counter() - t0
+            points.append((tau, usage))
+            if usage <= 1.0:
+                good, last_ok = tau, (design, checks, info, usage)
+                if not design.active or usage >= 1.0 - ACTIVE_RTOL:
+                    converged = True
+                    break
+            else:
+                bad = tau
+            tau = _next_tau(points, slope, good, bad)
+        if not (isinstance(checker, MonteCarloCheck) and converged and design.active):
             break
         t0 = _time.perf_counter()
-        x = np.array([design.budget[n] for n in DISTURBANCE_NAMES])
-        usage, checks, info = checker.check(design.spin_rate, x, reqs, problem)
+        margin = checker.margin_cost(design, reqs, problem, info)
         t_six += _time.perf_counter() - t0
-        points.append((tau, usage))
-        if usage <= 1.0:
-            good, last_ok = tau, (design, checks, info, usage)
-            if not design.active or usage >= 1.0 - ACTIVE_RTOL:
-                converged = True
-                break
-        else:
-            bad = tau
-        tau = _next_tau(points, slope, good, bad)
+        if margin <= MARGIN_SHARE * spec.precision:
+            break
+        if not checker.grow(margin, spec.precision):
+            design.warnings.append(
+                f"the confidence bound's margin costs {100 * margin:.3g} % of the answer, more than half "
+                f"the {100 * spec.precision:g} % of design.precision, at the {checker.samples} samples a "
+                "design may take: the answer is conservative by about that much")
+            break
+        last_ok = None
     if verify and not converged and last_ok is not None:  # report the last design that met it
         design, checks, info, _ = last_ok
     return _finish(problem, design, reqs, checker, checks, info, points, converged, verify, start,
-                   (t_setup, t_sur, t_six))
-
-
-def _default_samples() -> int:
-    from .probabilistic import DEFAULT_DESIGN_SAMPLES
-
-    return DEFAULT_DESIGN_SAMPLES
+                   (t_setup, t_sur, t_six), margin)
 
 
 def _orbit_check(checker, reqs, checks, info, points, spec) -> OrbitCheck:
     tau = points[-1][0] if points else math.nan
-    usage = max(c.usage for c in checks) if checks else math.nan
+    usage = (info or {}).get("usage", max((c.usage for c in checks or ()), default=math.nan))
     prob = spec.probability if spec.combine == "probability" else None
     conf = spec.confidence if spec.combine == "probability" else None
     return OrbitCheck(checker.method, usage, tuple(checks or ()), tau, tuple(points),
                       tuple((info or {}).get("misses", ())), prob, conf)
 
 
-def _finish(problem, design, reqs, checker, checks, info, points, converged, verify, start, seconds):
+def _finish(problem, design, reqs, checker, checks, info, points, converged, verify, start, seconds,
+            margin=None):
     spec = problem.design
     t_setup, t_sur, t_six = seconds
     tau = design.pointing_tolerance
     if verify:
         orbit = replace(_orbit_check(checker, reqs, checks, info, points, spec), equivalent_pointing_tolerance=tau)
-        worst = max(checks, key=lambda c: c.usage)
         where = ("its worst flight over the azimuths" if checker.method == "worst flight" else
                  f"the bound of {100 * spec.probability:.4g} % of flights at {100 * spec.confidence:.4g} % "
                  f"confidence ({checker.samples} samples)")
         head = (f"minimum spin {design.spin_rate / RPM:.5g} rpm" if spec.find == "min_spin_rate" else
                 f"the budget at {problem.spin_rate / RPM:.5g} rpm")
-        msg = (f"{head}: on the 6-DOF in orbit {where} uses {100 * orbit.usage:.4g} % of the tolerance, "
-               f"the most by {worst.requirement.describe()}"
-               + f" ({_value(worst)})"
-               + f"; equivalent pointing tolerance {math.degrees(tau):.5g} deg")
+        each = "; ".join(f"{c.requirement.describe()} {100 * c.usage:.4g} % ({_value(c)})" for c in checks)
+        msg = (f"{head}: on the 6-DOF in orbit {where} uses {100 * orbit.usage:.4g} % of the tolerance "
+               f"({each}); equivalent pointing tolerance {math.degrees(tau):.5g} deg")
         if spec.combine == "probability" and orbit.misses:
             m = orbit.misses[-1]
             msg += (f"; P(miss) {m.estimate:.3g}, {100 * m.confidence:.4g} % interval "
@@ -607,13 +670,16 @@ def _finish(problem, design, reqs, checker, checks, info, points, converged, ver
                f"tolerance {math.degrees(tau):.5g} deg of the undisturbed burnout state; " + design.message)
         status, sigma = design.status, dict(design.sigma)
     warnings = [w for w in design.warnings]
-    if spec.combine == "probability" and verify:
-        warnings.append("design.precision is not applied to an orbit-tolerance design: the samples stay "
-                        f"{checker.samples} (monte_carlo.samples); more samples move the answer toward the "
-                        "true requirement, as in the pointing design")
     timings = DesignTimings(t_sur, t_setup, t_six, 0.0, _time.perf_counter() - start)
     solver = replace(design.solver, sixdof_burns=checker.burns, nlp_solves=len(points) or 1)
-    extra = {"monte_carlo": checker.result} if spec.combine == "probability" and verify else {}
+    extra = {}
+    if spec.combine == "probability" and verify:
+        extra = {"monte_carlo": checker.result, "samples": checker.samples, "achieved_margin": margin,
+                 "sample_sizes": tuple(checker.sizes)}
+        if margin is not None:
+            msg += (f"; the confidence bound's margin costs {100 * margin:.2g} % of the "
+                    + ("spin" if spec.find == "min_spin_rate" else "scale")
+                    + f" (design.precision {100 * spec.precision:g} %)")
     return replace(design, status=status, message=msg, problem=problem, orbit=orbit, sigma=sigma,
                    warnings=warnings, timings=timings, solver=solver, iterations=len(points) or 1, **extra)
 
