@@ -142,6 +142,21 @@ def test_a_pointing_design_on_a_trajectory_problem_flies_in_its_orbit(problems_d
     assert d.orbit.checks[-1].requirement.quantity == "sigma"
 
 
+def _dispersed(problems_dir, tmp_path, samples: int, design: str):
+    """scout_injection_monte_carlo.yaml on ``samples`` samples, without its apogee bound, with
+    ``design``."""
+    text = (problems_dir / "scout_injection_monte_carlo.yaml").read_text().replace("samples: 10000", f"samples: {samples}")
+    path = tmp_path / "p.yaml"
+    path.write_text(text.replace("    apogee_altitude: {max: 1900 km}\n", "") + design)
+    return load_problem(path)
+
+
+def _to_design_tolerance(problem):
+    """The problem whose Monte Carlo counts misses of the design's orbit tolerance."""
+    return dataclasses.replace(problem, monte_carlo=dataclasses.replace(
+        problem.monte_carlo, orbit_tolerance=problem.design.orbit_tolerance))
+
+
 @pytest.mark.slow
 def test_probabilistic_min_spin_shows_the_perigee_bound_by_the_monte_carlo_s_own_miss_probability(
         problems_dir, tmp_path):
@@ -151,10 +166,7 @@ def test_probabilistic_min_spin_shows_the_perigee_bound_by_the_monte_carlo_s_own
     statistic and the binomial bound are the same statement), and 10 % below the answer it is
     not. design.precision (5 %) adds samples until the confidence bound's margin costs at most
     half of it, as in the pointing design."""
-    text = (problems_dir / "scout_injection_monte_carlo.yaml").read_text().replace("samples: 10000", "samples: 500")
-    text = text.replace("    apogee_altitude: {max: 1900 km}\n", "")
-    path = tmp_path / "p.yaml"
-    path.write_text(text + """design:
+    problem = _dispersed(problems_dir, tmp_path, 500, """design:
   find: min_spin_rate
   combine: probability
   probability: 99 %
@@ -162,7 +174,6 @@ def test_probabilistic_min_spin_shows_the_perigee_bound_by_the_monte_carlo_s_own
   spin_rate_range: [100 rpm, 200 rpm]
   orbit_tolerance: {perigee_altitude: {min: 680 km}, inclination: {max_deviation: 0.02 deg}}
 """)
-    problem = load_problem(path)
     d = solve(problem)
     assert d.status is Status.OK, d.message
     assert d.orbit.method == "Monte Carlo"
@@ -171,9 +182,8 @@ def test_probabilistic_min_spin_shows_the_perigee_bound_by_the_monte_carlo_s_own
     from spinopt.montecarlo import monte_carlo
 
     def upper(spin):
-        checked = dataclasses.replace(problem, monte_carlo=dataclasses.replace(
-            problem.monte_carlo, orbit_tolerance=problem.design.orbit_tolerance))
-        r = monte_carlo(checked, samples=d.samples, spin_rate=spin, sensitivity=False, control_variate=False)
+        r = monte_carlo(_to_design_tolerance(problem), samples=d.samples, spin_rate=spin,
+                        sensitivity=False, control_variate=False)
         return r.orbit.miss.upper
     assert upper(d.spin_rate) <= 0.01
     assert upper(0.9 * d.spin_rate) > 0.01
@@ -185,10 +195,7 @@ def test_probabilistic_budget_scales_the_dispersions_to_the_orbit_bound(problems
     """Oracle: the Monte Carlo's own miss count in a run of its own with the design's scaled
     dispersions (``Dispersions.scaled``): within the 10 % a 90 % design allows at 90 %
     confidence (Clopper-Pearson upper bound), not with them 10 % larger."""
-    text = (problems_dir / "scout_injection_monte_carlo.yaml").read_text().replace("samples: 10000", "samples: 300")
-    text = text.replace("    apogee_altitude: {max: 1900 km}\n", "")
-    path = tmp_path / "p.yaml"
-    path.write_text(text + """design:
+    problem = _dispersed(problems_dir, tmp_path, 300, """design:
   find: budget
   combine: probability
   probability: 90 %
@@ -198,7 +205,6 @@ def test_probabilistic_budget_scales_the_dispersions_to_the_orbit_bound(problems
     thrust_misalignment: {weight: 1}
     initial_pitch_rate: {weight: 1}
 """)
-    problem = load_problem(path)
     d = solve(problem)
     assert d.status is Status.OK, d.message
     assert set(d.dispersion_factors) == {"thrust_misalignment", "initial_pitch_rate"}
@@ -206,9 +212,7 @@ def test_probabilistic_budget_scales_the_dispersions_to_the_orbit_bound(problems
 
     def upper(scale):
         factors = {n: f * scale for n, f in d.dispersion_factors.items()}
-        scaled = dataclasses.replace(problem, dispersions=problem.dispersions.scaled(factors),
-                                     monte_carlo=dataclasses.replace(
-                                         problem.monte_carlo, orbit_tolerance=problem.design.orbit_tolerance))
+        scaled = dataclasses.replace(_to_design_tolerance(problem), dispersions=problem.dispersions.scaled(factors))
         r = monte_carlo(scaled, samples=d.samples, sensitivity=False, control_variate=False)
         return r.orbit.miss.upper
     assert upper(1.0) <= 0.1

@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -196,6 +196,10 @@ class OrbitCheck:
     misses: tuple = ()
     probability: float | None = None
     confidence: float | None = None
+    # by bound, the direction its worst flight's burnout velocity deviation points [deg], in the
+    # ignition body axes as the disturbance azimuths: from +y (right of the flight direction)
+    # toward +z (local down at ignition); worst case only
+    directions: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         out = {"method": self.method, "usage": None if not math.isfinite(self.usage) else self.usage,
@@ -203,6 +207,8 @@ class OrbitCheck:
                "requirements": [c.to_dict() for c in self.checks],
                "calibration": [{"pointing_tolerance_deg": math.degrees(t),
                                 "usage": None if not math.isfinite(u) else u} for t, u in self.calibration]}
+        if self.directions:
+            out["worst_direction_deg"] = dict(self.directions)
         if self.probability is not None:
             out.update(probability_percent=100.0 * self.probability, confidence_percent=100.0 * self.confidence)
         if self.misses:
@@ -307,7 +313,7 @@ class WorstFlights:
         self.row = ignition_row(traj)
         self.axes = ignition(traj).attitude_matrix  # ignition body -> inertial
         self.burns = 0
-        self.native = ""
+        self.native = self.model.native  # "compiled" or "virtual machine (why)"
 
     def _fly(self, spin: float, magnitudes: np.ndarray, azimuths: np.ndarray):
         """Burnout states (k, 6), sigma (k,) and the undisturbed burnout state (6,) of flights
@@ -633,7 +639,7 @@ def _orbit_check(checker, reqs, checks, info, points, spec) -> OrbitCheck:
     prob = spec.probability if spec.combine == "probability" else None
     conf = spec.confidence if spec.combine == "probability" else None
     return OrbitCheck(checker.method, usage, tuple(checks or ()), tau, tuple(points),
-                      tuple((info or {}).get("misses", ())), prob, conf)
+                      tuple((info or {}).get("misses", ())), prob, conf, dict((info or {}).get("worst_direction_deg", {})))
 
 
 def _finish(problem, design, reqs, checker, checks, info, points, converged, verify, start, seconds,
@@ -671,7 +677,10 @@ def _finish(problem, design, reqs, checker, checks, info, points, converged, ver
         status, sigma = design.status, dict(design.sigma)
     warnings = [w for w in design.warnings]
     timings = DesignTimings(t_sur, t_setup, t_six, 0.0, _time.perf_counter() - start)
-    solver = replace(design.solver, sixdof_burns=checker.burns, nlp_solves=len(points) or 1)
+    native = dict(design.solver.native)
+    if verify and checker.native:
+        native["sixdof"] = checker.native
+    solver = replace(design.solver, sixdof_burns=checker.burns, nlp_solves=len(points) or 1, native=native)
     extra = {}
     if spec.combine == "probability" and verify:
         extra = {"monte_carlo": checker.result, "samples": checker.samples, "achieved_margin": margin,
