@@ -277,7 +277,7 @@ ORBIT_TOLERANCE_QUANTITIES = {
     "perigee_altitude": ("length", "km"), "apogee_altitude": ("length", "km"),
     "semi_major_axis": ("length", "km"), "inclination": ("angle", "deg"), "raan": ("angle", "deg"),
     "argument_of_perigee": ("angle", "deg"), "flight_path_angle": ("angle", "deg"),
-    "eccentricity": (None, ""),
+    "eccentricity": (None, ""), "c3": ("specific_energy", "km^2/s^2"),
 }
 ORBIT_BOUND_KEYS = ("min", "max", "max_deviation", "note")
 
@@ -345,8 +345,8 @@ def read_orbit_tolerance(raw, reader, trajectory, key: str = "monte_carlo.orbit_
         lo, hi, dev = value("min"), value("max"), value("max_deviation")
         if lo is None and hi is None and dev is None:
             reader.fail(k, f"gives no bound: give min, max or max_deviation, e.g. {name}: "
-                        + ("{min: 600 km}" if dimension == "length" else "{max_deviation: 0.05 deg}"
-                           if dimension else "{max: 0.06}"))
+                        + {"length": "{min: 600 km}", "angle": "{max_deviation: 0.05 deg}",
+                           "specific_energy": "{min: 12.5 km^2/s^2}"}.get(dimension, "{max: 0.06}"))
         if lo is not None and hi is not None and lo > hi:
             reader.fail(k, f"min {shown(lo)} is above max {shown(hi)}: no orbit meets it; swap them "
                         "or widen the range")

@@ -125,6 +125,8 @@ DIMENSIONS: dict[str, tuple[str, str, str]] = {
     "acceleration": ("an acceleration", "9.81 m/s^2", "32.2 ft/s^2"),
     "damping": ("a damping coefficient (torque x time)", "3.8 N*m*s", "2.8 slug*ft^2/s"),
     "torque": ("a torque", "12 N*m", "9 lbf*ft"),
+    # twice the orbit's energy per unit mass: C3 of an escape burn (trajectory_spec's bounds)
+    "specific_energy": ("a specific energy (C3)", "12.5 km^2/s^2", "1.35e8 ft^2/s^2"),
 }
 
 
@@ -156,6 +158,7 @@ DISPLAY_UNITS: dict[str, str] = {
     "acceleration": "m/s^2",
     "damping": "N*m*s",
     "torque": "N*m",
+    "specific_energy": "km^2/s^2",
     "spin_rate": "rpm",
     "thrust": "kN",
     "thrust_misalignment": "deg",

@@ -250,6 +250,26 @@ def test_a_spin_range_too_low_for_the_bound_is_infeasible_as_its_top_flown_shows
     assert low < 680e3
 
 
+def test_an_escape_burn_s_c3_bound_holds_on_an_independent_azimuth_sweep(problems_dir, tmp_path):
+    """Oracle: an independent method. From 9000 m/s the burn escapes (C3 27.9 km^2/s^2); C3 does
+    not move with the tilt alone (the speed is kept), only with the speed the coning loses, so the
+    calibration finds its bracket from far. At the answer the test's own azimuth sweep keeps |dC3|
+    within 0.05 km^2/s^2 and reaches it within the band."""
+    text = (problems_dir / "scout_injection.yaml").read_text()
+    path = tmp_path / "escape.yaml"
+    path.write_text(text.replace("speed: 4850 m/s", "speed: 9000 m/s") +
+                    "design: {find: min_spin_rate, orbit_tolerance: {c3: {max_deviation: 0.05 km^2/s^2}}}\n")
+    problem = load_problem(path)
+    assert problem.design.orbit_tolerance.bounds["c3"].max_deviation == pytest.approx(5e4)
+    d = solve(problem)
+    assert d.status is Status.OK, d.message
+    cols = _sweep(problem, d.spin_rate, {"thrust_misalignment": math.radians(0.1)},
+                  np.radians(np.arange(0.0, 360.0, 2.0))[:, None])
+    assert np.all(cols["c3"] > 0)
+    worst = np.max(np.abs(cols["c3_deviation"]))
+    assert 5e4 * (1 - 2 * ACTIVE_RTOL) <= worst <= 5e4 * (1 + 1e-4)
+
+
 @pytest.mark.parametrize("design, key, words", [
     ("{find: spin_and_budget, orbit_tolerance: {perigee_altitude: {min: 600 km}}, "
      "budget: {thrust_misalignment: {max: 1 deg}}}", "design.orbit_tolerance", "min_spin_rate or budget"),
@@ -258,6 +278,8 @@ def test_a_spin_range_too_low_for_the_bound_is_infeasible_as_its_top_flown_shows
     ("{find: min_spin_rate, orbit_tolerance: {perigee_altitude: {min: 600}}}",
      "design.orbit_tolerance.perigee_altitude.min", "length"),
     ("{find: min_spin_rate}", "design", "pointing_tolerance"),
+    ("{find: min_spin_rate, orbit_tolerance: {c3: {min: 12 km}}}", "design.orbit_tolerance.c3.min",
+     "a specific energy (C3)"),
 ])
 def test_bad_orbit_tolerances_name_the_key_and_the_fix(problems_dir, tmp_path, design, key, words):
     """Oracle: the rules of design.orbit_tolerance, each refused with the file and the key."""
@@ -266,6 +288,17 @@ def test_bad_orbit_tolerances_name_the_key_and_the_fix(problems_dir, tmp_path, d
         load_problem(path)
     text = str(err.value)
     assert "p.yaml" in text and key in text and words in text
+
+
+def test_spin_and_budget_on_a_trajectory_problem_is_refused_at_solve(problems_dir, tmp_path):
+    """Oracle: the rule: spin_and_budget trades spin against budget on sigma alone, so on a
+    trajectory problem solve refuses it, naming the file and the key (the file still loads: simulate
+    and the Monte Carlo fly it)."""
+    path = _with_design(problems_dir, tmp_path, "p.yaml", "design: {find: spin_and_budget, pointing_tolerance: "
+                        "1 deg, budget: {thrust_misalignment: {max: 1 deg}}}\n")
+    with pytest.raises(ProblemError) as err:
+        solve(load_problem(path))
+    assert "p.yaml" in str(err.value) and err.value.key == "design.find" and "min_spin_rate or budget" in str(err.value)
 
 
 def test_an_orbit_tolerance_needs_a_trajectory(problems_dir, tmp_path):

@@ -49,7 +49,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..errors import SpinoptError
+from ..errors import ProblemError, SpinoptError
 from ..status import Status
 from ..units import RPM
 from ..vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances
@@ -76,7 +76,12 @@ TAU_RANGE = (1e-9, 0.3)
 # The secant's slope of log usage against log tau is kept in this range (the apsides at a
 # horizontal injection: 2; the inclination, sigma: 1)
 SLOPE_RANGE = (0.25, 4.0)
-MAX_CALIBRATIONS = 8
+MAX_CALIBRATIONS = 6  # as design.solver.MAX_CORRECTIONS
+# Rounds the calibration may take beyond max_corrections to find its bracket: the first estimate
+# may be far (C3 and the semi-major axis do not move with the tilt alone; a factor MAX_STEP a round)
+BRACKET_ROUNDS = 4
+# The most tau changes in one round of the calibration (a factor either way)
+MAX_STEP = 10.0
 
 
 @dataclass(frozen=True)
@@ -287,8 +292,12 @@ def first_tolerance(reqs, reference, body: str) -> tuple[float, float]:
             a, b = (mid, b) if usage(math.exp(mid)) <= 1.0 else (a, mid)
         tau = math.exp(a)
     u0, u1 = usage(tau), usage(tau * 1.01)
-    slope = math.log(u1 / u0) / math.log(1.01) if u0 > 0 and u1 > 0 else 1.0
-    return tau, float(np.clip(slope if math.isfinite(slope) else 1.0, *SLOPE_RANGE))
+    slope = math.log(u1 / u0) / math.log(1.01) if u0 > 1e-6 and u1 > 1e-6 else math.nan
+    if not (math.isfinite(slope) and slope >= SLOPE_RANGE[0]):
+        # the tilt alone does not move it (C3, the semi-major axis: the speed is kept): what does
+        # is the speed the coning loses, of second order in sigma
+        slope = 2.0
+    return tau, float(np.clip(slope, *SLOPE_RANGE))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -502,8 +511,8 @@ def _next_tau(points: list[tuple[float, float]], slope: float, good: float | Non
                 slope = float(np.clip(s, *SLOPE_RANGE))
     if not (u > 0 and math.isfinite(u)):
         new = tau * 0.5
-    else:
-        new = tau * math.exp((math.log(AIM) - math.log(u)) / slope)
+    else:  # at most a factor MAX_STEP a round: far from the answer the slope says little
+        new = tau * float(np.clip(math.exp((math.log(AIM) - math.log(u)) / slope), 1 / MAX_STEP, MAX_STEP))
     lo = good if good is not None else 0.0
     hi = bad if bad is not None else math.inf
     if not lo < new < hi:
@@ -521,7 +530,7 @@ def solve_orbit_design(problem, *, verify: bool | None = None, surrogate: str | 
     problem, and the status of the whole: ``ok`` (met on the 6-DOF, active within
     ``ACTIVE_RTOL`` where the design is active), ``infeasible`` (the undisturbed orbit misses a
     bound, or no spin in the range or no budget meets it), ``not_verified`` (the calibration did not
-    converge in ``max_corrections`` rounds)."""
+    converge in ``max_corrections`` rounds, plus ``BRACKET_ROUNDS`` to find its bracket))."""
     from ..backend import resolve
     from ..models.injection import undisturbed_state
     from ..models.orbit import orbital_elements
@@ -532,7 +541,7 @@ def solve_orbit_design(problem, *, verify: bool | None = None, surrogate: str | 
     verify = spec.verify if verify is None else bool(verify)
     backend = resolve(backend, where="solve")
     if spec.find == "spin_and_budget":
-        raise SpinoptError("find: spin_and_budget does not fly the burn in its orbit: it trades the spin "
+        raise ProblemError("find: spin_and_budget does not fly the burn in its orbit: it trades the spin "
                            "against the budget on sigma alone; use find: min_spin_rate or budget, or "
                            "remove the trajectory section for the flat-space design",
                            path=problem.path or "problem", key="design.find")
@@ -580,8 +589,9 @@ def solve_orbit_design(problem, *, verify: bool | None = None, surrogate: str | 
     while True:  # the calibration on one sample size (the worst case: once)
         good = bad = None
         converged = not verify
-        for it in range(max_corrections + 1):
-            tick(it, max_corrections + 1, "pointing design and 6-DOF check in orbit")
+        rounds = max_corrections + 1 + BRACKET_ROUNDS
+        for it in range(rounds):
+            tick(it, rounds, "pointing design and 6-DOF check in orbit")
             t0 = _time.perf_counter()
             design = design_at(tau)
             t_sur += _time.perf_counter() - t0
