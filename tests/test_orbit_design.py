@@ -164,27 +164,28 @@ def test_probabilistic_min_spin_shows_the_perigee_bound_by_the_monte_carlo_s_own
     ``montecarlo.orbit.tolerance_misses`` in a run of its own on the answer's samples: at the
     answer its one-sided upper bound at 90 % is within the 1 % the design allows (the order
     statistic and the binomial bound are the same statement), and 10 % below the answer it is
-    not. design.precision (5 %) adds samples until the confidence bound's margin costs at most
+    not. design.precision (4 %) adds samples until the confidence bound's margin costs at most
     half of it, as in the pointing design."""
-    problem = _dispersed(problems_dir, tmp_path, 500, """design:
+    problem = _dispersed(problems_dir, tmp_path, 300, """design:
   find: min_spin_rate
   combine: probability
   probability: 99 %
-  precision: 5 %
+  precision: 4 %
   spin_rate_range: [100 rpm, 200 rpm]
   orbit_tolerance: {perigee_altitude: {min: 680 km}, inclination: {max_deviation: 0.02 deg}}
 """)
     d = solve(problem)
     assert d.status is Status.OK, d.message
     assert d.orbit.method == "Monte Carlo"
-    assert len(d.sample_sizes) > 1 and d.samples == d.sample_sizes[-1] > 500
-    assert d.achieved_margin <= 0.5 * 0.05
+    assert len(d.sample_sizes) > 1 and d.samples == d.sample_sizes[-1] > 300
+    assert d.achieved_margin <= 0.5 * 0.04
     from spinopt.montecarlo import monte_carlo
 
     def upper(spin):
         r = monte_carlo(_to_design_tolerance(problem), samples=d.samples, spin_rate=spin,
                         sensitivity=False, control_variate=False)
         return r.orbit.miss.upper
+    assert d.active and d.spin_rate > 100 * RPM
     assert upper(d.spin_rate) <= 0.01
     assert upper(0.9 * d.spin_rate) > 0.01
     assert d.orbit.misses and d.orbit.misses[-1].upper <= 0.01
@@ -195,7 +196,7 @@ def test_probabilistic_budget_scales_the_dispersions_to_the_orbit_bound(problems
     """Oracle: the Monte Carlo's own miss count in a run of its own with the design's scaled
     dispersions (``Dispersions.scaled``): within the 10 % a 90 % design allows at 90 %
     confidence (Clopper-Pearson upper bound), not with them 10 % larger."""
-    problem = _dispersed(problems_dir, tmp_path, 300, """design:
+    problem = _dispersed(problems_dir, tmp_path, 200, """design:
   find: budget
   combine: probability
   probability: 90 %

@@ -593,7 +593,7 @@ def solve_orbit_design(problem, *, verify: bool | None = None, surrogate: str | 
         for it in range(rounds):
             tick(it, rounds, "pointing design and 6-DOF check in orbit")
             t0 = _time.perf_counter()
-            design = design_at(tau)
+            design = design_at(tau, report=False)  # the report (validity, scan) once, at the answer
             t_sur += _time.perf_counter() - t0
             if design.status is Status.INFEASIBLE:  # tau tighter than the surrogate reaches
                 top = None
@@ -639,6 +639,9 @@ def solve_orbit_design(problem, *, verify: bool | None = None, surrogate: str | 
         last_ok = None
     if verify and not converged and last_ok is not None:  # report the last design that met it
         design, checks, info, _ = last_ok
+    t0 = _time.perf_counter()
+    design = replace(design_at(design.pointing_tolerance), solver=design.solver)  # with its report
+    t_sur += _time.perf_counter() - t0
     return _finish(problem, design, reqs, checker, checks, info, points, converged, verify, start,
                    (t_setup, t_sur, t_six), margin)
 

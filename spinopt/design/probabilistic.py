@@ -523,7 +523,10 @@ class _ProbabilisticRun:
                            iterations=it + 1, solver=self.stats(), timings=self.timings(),
                            statistic_scan=self.scan())
 
-    def finish(self, x: float, active: bool, result: MonteCarloResult | None, converged: bool) -> ProbabilisticDesign:
+    def finish(self, x: float, active: bool, result: MonteCarloResult | None, converged: bool,
+               report: bool = True) -> ProbabilisticDesign:
+        """The design at ``x``; without ``report`` (a calibration round of design.orbit_design)
+        neither the validity share nor the statistic's scan, each a table of the samples."""
         find = self.spec.find
         sur = self.surrogate_stat(x)
         sigma = {"surrogate": sur}
@@ -533,8 +536,8 @@ class _ProbabilisticRun:
             if six is not None:
                 sigma["sixdof"] = six
             self.warnings += [f"6-DOF Monte Carlo: {w}" for w in result.warnings if w not in self.problem.warnings]
-        share = self.validity_share(x)
-        if share > VALIDITY_SHARE:
+        share = self.validity_share(x) if report else None
+        if share is not None and share > VALIDITY_SHARE:
             self.warnings.append(f"the linear surrogate's small-angle limits may not hold on {100 * share:.3g} % "
                                  "of the samples at the answer (validity tier by the peak-tilt bound): the "
                                  "answer rests on the 6-DOF Monte Carlo and its correction")
@@ -543,10 +546,10 @@ class _ProbabilisticRun:
                                  f"({', '.join(self.problem.dispersions.vehicle_names)}) by its scale laws, "
                                  "all but their change of the jet damping, which enters through the 6-DOF "
                                  "verification and its correction")
-        scan = self.scan(x)
+        scan = self.scan(x) if report else None
         robust = Robustness()
         spin = x if find == "min_spin_rate" else self.problem.spin_rate
-        if find == "min_spin_rate" and active:
+        if find == "min_spin_rate" and active and scan is not None:
             found = dips(scan.values, scan.bound, x, self.target)
             robust = Robustness(bracket_rpm=None, dips_rpm=tuple(tuple(d) for d in found),
                                 scan_points=len(self.grid))
@@ -633,13 +636,14 @@ def solve_probabilistic(problem: Problem, *, verify: bool = True, samples: int |
 
 
 def probabilistic_designs(problem: Problem, backend: Backend | None = None):
-    """``design_at(tau) -> ProbabilisticDesign``: the linear surrogate's unverified design of
-    ``problem.design`` (``combine: probability``) at the pointing tolerance ``tau`` [rad], on one
-    set of common samples and one cache of their sigma for every ``tau``
+    """``design_at(tau, report=True) -> ProbabilisticDesign``: the linear surrogate's unverified
+    design of ``problem.design`` (``combine: probability``) at the pointing tolerance ``tau``
+    [rad] (without ``report``, no validity share and no scan), on one set of common samples and
+    one cache of their sigma for every ``tau``
     (``design.orbit_design`` calibrates ``tau`` on the 6-DOF Monte Carlo in orbit)."""
     run = _ProbabilisticRun(problem, None, None, resolve(backend, where="probabilistic_designs"))
 
-    def design_at(tau: float) -> ProbabilisticDesign:
+    def design_at(tau: float, report: bool = True) -> ProbabilisticDesign:
         run.tol = run.target = float(tau)
         run.history, run.warnings = [], list(problem.warnings)
         run.t_sur, run.start = 0.0, _time.perf_counter()
@@ -647,7 +651,7 @@ def probabilistic_designs(problem: Problem, backend: Backend | None = None):
         if isinstance(out, ProbabilisticDesign):  # infeasible
             return out
         x, active, _, _ = out
-        return run.finish(x, active, None, True)
+        return run.finish(x, active, None, True, report)
     return design_at
 
 
