@@ -113,11 +113,16 @@ class Requirement:
             elif self.rule == "max":
                 u = (v - self.nominal) / self.allowance
             else:
-                d = v - self.nominal
-                if _orientation(self.quantity):  # across 0 deg: the difference in (-pi, pi]
-                    d = np.pi - np.mod(np.pi - d, 2.0 * np.pi)
-                u = np.abs(d) / self.allowance
+                u = np.abs(self.deviation(v)) / self.allowance
         return np.where(np.isfinite(u), u, np.inf)
+
+    def deviation(self, values) -> np.ndarray:
+        """``values - nominal`` [SI]; for a RAAN or an argument of perigee across 0 deg, in
+        (-pi, pi] (``montecarlo.orbit``'s wrap)."""
+        from ..montecarlo.orbit import _wrap_half
+
+        d = np.asarray(values, dtype=float) - self.nominal
+        return _wrap_half(d) if _orientation(self.quantity) else d
 
     def describe(self) -> str:
         unit, factor = _shown(self.quantity)
@@ -462,14 +467,15 @@ class MonteCarloCheck:
                                path=problem.path or "problem", argument="monte_carlo.samples")
         checks = []
         for j, r in enumerate(reqs):
-            k = np.argsort(u[:, j], kind="stable")[order.k - 1]
+            k = np.argpartition(u[:, j], order.k - 1)[order.k - 1]
             checks.append(RequirementCheck(r, float(cols[r.quantity][k]), float(u[k, j])))
         # the statement is about each flight meeting every bound: the order statistic of each
         # sample's largest usage (at least each bound's own, above)
-        worst = float(np.partition(np.max(u, axis=1), order.k - 1)[order.k - 1])
+        largest = np.max(u, axis=1)
+        worst = float(np.partition(largest, order.k - 1)[order.k - 1])
         misses = result.orbit.tolerance if result.orbit is not None else ()
         with np.errstate(invalid="ignore"):
-            estimate = float(np.percentile(np.max(u, axis=1), 100.0 * spec.probability))
+            estimate = float(np.percentile(largest, 100.0 * spec.probability))
         return worst, checks, {"usage": worst, "misses": misses,
                                "estimate": math.inf if math.isnan(estimate) else estimate,
                                "sigma": result.statistics.percentile_upper_bound
@@ -593,7 +599,7 @@ def solve_orbit_design(problem, *, verify: bool | None = None, surrogate: str | 
         for it in range(rounds):
             tick(it, rounds, "pointing design and 6-DOF check in orbit")
             t0 = _time.perf_counter()
-            design = design_at(tau, report=False)  # the report (validity, scan) once, at the answer
+            design = design_at(tau, report=False)
             t_sur += _time.perf_counter() - t0
             if design.status is Status.INFEASIBLE:  # tau tighter than the surrogate reaches
                 top = None
@@ -639,9 +645,10 @@ def solve_orbit_design(problem, *, verify: bool | None = None, surrogate: str | 
         last_ok = None
     if verify and not converged and last_ok is not None:  # report the last design that met it
         design, checks, info, _ = last_ok
-    t0 = _time.perf_counter()
-    design = replace(design_at(design.pointing_tolerance), solver=design.solver)  # with its report
-    t_sur += _time.perf_counter() - t0
+    if spec.combine == "probability":  # its report (validity share, scan) once, at the answer
+        t0 = _time.perf_counter()
+        design = replace(design_at(design.pointing_tolerance), solver=design.solver)
+        t_sur += _time.perf_counter() - t0
     return _finish(problem, design, reqs, checker, checks, info, points, converged, verify, start,
                    (t_setup, t_sur, t_six), margin)
 
@@ -714,10 +721,7 @@ def _value(check: RequirementCheck) -> str:
         return "undefined"
     text = f"{check.value * factor:.6g} {unit}".rstrip()
     if r.rule == "max_deviation":
-        d = check.value - r.nominal
-        if _orientation(r.quantity):
-            d = math.pi - (math.pi - d) % (2.0 * math.pi)
-        text += f", deviation {d * factor:+.4g} {unit}".rstrip()
+        text += f", deviation {float(r.deviation(check.value)) * factor:+.4g} {unit}".rstrip()
     return text
 
 

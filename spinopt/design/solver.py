@@ -340,7 +340,7 @@ def pointing_designs(problem: Problem, surrogate: str | None = None, backend: Ba
     run = _DesignRun(problem, model, False, None, False, _time.perf_counter() - t0, backend)
     warnings = list(run.warnings)
 
-    def design_at(tau: float, report: bool = True) -> Design:  # report: the same either way (cheap)
+    def design_at(tau: float, report: bool = True) -> Design:  # its report costs little: always made
         run.setup.tol = run.target = float(tau)
         run.warnings, run.history = list(warnings), []
         run.t_sur, run.nlp_iters, run.start = 0.0, 0, _time.perf_counter()
