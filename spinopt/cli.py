@@ -537,7 +537,7 @@ def _add_montecarlo(sub) -> None:
                                    "loses are retried on the workers left, else reported lost (exit 4: "
                                    "--resume with the same --out computes exactly those). With a "
                                    "trajectory section every sample's burn flies in its orbit on the "
-                                   "6-DOF (no screen; --model linear refused) and the run also reports "
+                                   "6-DOF (no screen; --model linear and r110 refused) and the run also reports "
                                    "the orbit's dispersion and the probability of missing "
                                    "monte_carlo.orbit_tolerance.",
                        epilog=status.EXIT_CODES_HELP)
@@ -545,8 +545,9 @@ def _add_montecarlo(sub) -> None:
     p.add_argument("--samples", type=int, default=None, metavar="N", help="samples (default: monte_carlo.samples)")
     p.add_argument("--seed", type=int, default=None, metavar="S", help="seed (default: monte_carlo.seed)")
     p.add_argument("--model", default=None, choices=options.MONTE_CARLO_MODELS,
-                   help="sixdof (truth) or linear (small-angle surrogate, the vehicle dispersions carried "
-                        "by its scale laws)")
+                   help="sixdof (truth), linear (small-angle surrogate, the vehicle dispersions carried "
+                        "by its scale laws) or r110 (R-110's closed form on every sample, refitted on each "
+                        "sample's vehicle; no screen)")
     p.add_argument("--screen", default=None, choices=options.SCREEN_CHOICES,
                    help="sixdof: on (default, monte_carlo.screen) runs the linear surrogate on every sample "
                         "and the 6-DOF only where the percentile, its bounds, the exceedance count, the "
@@ -567,7 +568,8 @@ def _add_montecarlo(sub) -> None:
                    help="threads in this process (default: the CPUs it may use)")
     p.add_argument("--chunk-size", type=int, default=None, metavar="N",
                    help=f"samples a chunk (default {options.DEFAULT_CHUNK_SIZE['sixdof']} for the 6-DOF, "
-                        f"{options.DEFAULT_CHUNK_SIZE['linear']} for the linear model)")
+                        f"{options.DEFAULT_CHUNK_SIZE['linear']} for the linear model, "
+                        f"{options.DEFAULT_CHUNK_SIZE['r110']} for R-110)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write the samples as Parquet, one file a chunk, and _manifest.json "
                         "(pandas.read_parquet(DIR) reads the samples)")

@@ -50,7 +50,9 @@ DEFAULT_PREFIX = "spinopt_"
 
 # Monte Carlo (spinopt.montecarlo, problem files' dispersions and monte_carlo sections)
 DISTRIBUTIONS = ("normal", "uniform", "rayleigh", "lognormal", "fixed")
-MONTE_CARLO_MODELS = ("sixdof", "linear")
+# linear and r110: a surrogate on every sample (r110: R-110's closed form, refitted on each sample's
+# vehicle where the vehicle is dispersed; docs/montecarlo.md)
+MONTE_CARLO_MODELS = ("sixdof", "linear", "r110")
 # The screened 6-DOF tail (spinopt.montecarlo.screen): on (the default for model sixdof) or off
 # (the 6-DOF on every sample, the brute-force run)
 SCREEN_CHOICES = ("on", "off")
@@ -65,8 +67,9 @@ DEFAULT_PROBABILITY = DEFAULT_PERCENTILE / 100.0
 DEFAULT_CONFIDENCE = 0.9  # fraction
 # Samples a chunk evaluates at once: the unit of the batched 6-DOF, of a Dask task and of a
 # Parquet file; large enough to amortise a call, small enough to stream progress. The linear
-# surrogate costs about 1 us a sample, so its chunks are larger.
-DEFAULT_CHUNK_SIZE = {"sixdof": 2000, "linear": 100_000}
+# surrogate costs about 1 us a sample, so its chunks are larger; R-110 as much on a fixed vehicle,
+# about 3 ms a sample refitted on a dispersed one, so its chunks are sized for that.
+DEFAULT_CHUNK_SIZE = {"sixdof": 2000, "linear": 100_000, "r110": 10_000}
 
 STUDY_POINTS = 57  # spin rates of the study's sweeps (more where the ripple needs them)
 

@@ -23,6 +23,7 @@ from ..models.sixdof import (
     block_function, boundary_times, initial_state, reference_velocity, rhs_function, sigma_of_velocity,
     step_schedule, steps_for,
 )
+from ..models.surrogate import LinearSurrogate
 from ..problem import DEFAULT_SPIN_RATE_RANGE, Problem
 from ..units import RPM
 from ..vehicle import DISTURBANCE_NAMES, DISTURBANCE_SI_UNITS, PARAM_INDEX, PARAM_NAMES, PARAM_UNITS
@@ -241,7 +242,7 @@ def _burn_exportable(problem: Problem, prefix: str, n_steps: int, steps_per_revo
 def _sigma_exportable(problem: Problem, prefix: str, spin_rate: float | None = None) -> Exportable:
     # The linear model's segment grid is built for spins up to max_spin_rate (linear.py).
     max_spin = max(linear.DEFAULT_MAX_SPIN_RATE, spin_rate or 0.0, problem.spin_rate)
-    base = linear.sigma_function(problem.vehicle, max_spin_rate=max_spin)
+    base = LinearSurrogate(problem.vehicle, max_spin_rate=max_spin).sigma_function()  # the surrogate interface
     segments = linear.segment_grid(problem.vehicle, max_spin).n_segments
     p = ca.SX.sym("params", N_PARAMS) if _is_sx(base) else ca.MX.sym("params", N_PARAMS)
     sigma = base(p)
@@ -256,7 +257,7 @@ def _sigma_exportable(problem: Problem, prefix: str, spin_rate: float | None = N
                "gradient of sigma with respect to the spin rate and each disturbance and azimuth")],
         "linear-surrogate sigma at burnout and its gradient",
         lambda rng: [_random_params(rng, max_spin)],
-        extra={"surrogate": "linear", "source_function": "spinopt.linear.sigma_function",
+        extra={"surrogate": "linear", "source_function": "spinopt.models.surrogate.LinearSurrogate.sigma_function",
                "spin_rate_range": [0.0, max_spin], "spin_rate_range_units": "rad/s",
                "validity": "small angles: check the peak body tilt with the 6-DOF (docs/models.md, the "
                            "linear model)", "segments": segments},

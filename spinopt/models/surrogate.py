@@ -1,189 +1,197 @@
-"""One surrogate interface: the linear small-angle model (and R-110's closed form where it applies)
-as the design, the Monte Carlo and the probabilistic design use it.
+"""One surrogate interface: the linear small-angle model and R-110's closed form behind one
+``Surrogate``, and the batched table the Monte Carlo evaluates either on.
 
 Both surrogates are linear in the disturbances (docs/models.md): ``Y(t_b) = sum_i G_i(p) x_i
-e^{i phi_i}`` with per-disturbance gains ``G_i`` against the spin ``p``, so sigma at burnout is
-``|Y|`` measured from the undisturbed velocity (``models.reference``). Two forms serve:
+e^{i phi_i}`` with per-disturbance complex gains ``G_i`` against the spin ``p``, so sigma at burnout
+is ``|Y|`` measured from the undisturbed velocity (``models.reference``). A ``Surrogate`` gives
 
-- ``GainModel``: the gain *magnitudes* ``|G_i|(p)`` as a differentiable CasADi function (the
-  design NLPs, worst case and RSS) and a vectorised NumPy form (the scans). ``linear_gain_model``
-  (native code through the compile cache), ``r110_gain_model`` (R-110's closed form gives no
-  phase, so only magnitudes), ``tabulated_gain_model`` (a table, measured on the 6-DOF or made up
-  in a test); ``gain_model`` builds one once per vehicle and backend.
-- ``GainTable``: the linear model's *complex* gains on a spin grid fine enough for their phase
-  (cubic spline in spin), with each disturbance's peak body tilt for the validity tier: sigma of
-  many samples with random azimuths at once (``sigma``, ``evaluate``), the Monte Carlo's and the
-  probabilistic design's surrogate. Its build is bounded (``SURROGATE_MAX_WORK``).
+- ``complex_gains(spins)``: the gains ``(n, 4)`` complex, vectorised in NumPy;
+- ``gains_function()``: the same as a CasADi function of the spin (``spin_rate -> gains (8,)``,
+  (re, im) per disturbance in ``linear.GAIN_NAMES`` order), differentiable for the NLPs;
+- ``peak_tilts(spins)``: each disturbance's peak body tilt at unit magnitude, the small-angle
+  validity of the surrogate's own motion;
+- ``sigma_function()``: sigma of one parameter vector (``params (9,) -> sigma``), derived from
+  ``gains_function`` (what export writes);
+- ``warnings(active)``: what the surrogate says of its own fit to the vehicle (R-110's fits).
+
+``LinearSurrogate`` and ``R110Surrogate`` implement it (``surrogate_for`` by name). Everything else
+is derived from it: the design's gain magnitudes (``design.gains.GainModel``, from
+``gains_function`` and ``complex_gains``) and ``GainTable``: a surrogate's complex gains on a spin
+grid fine enough for their phase (cubic spline in spin), with each disturbance's peak body tilt for
+the validity tier, giving sigma of many samples with random azimuths at once (``sigma``,
+``evaluate``): the Monte Carlo's (and, on the linear model, the probabilistic design's and the
+6-DOF screen's) surrogate. Its build is bounded (``SURROGATE_MAX_WORK``). A dispersed vehicle is
+carried by the linear model's scale laws (``scaled_direction``); a surrogate without them (R-110,
+whose fits change with the vehicle) is refitted on each sample's scaled vehicle.
 """
 
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
-from typing import Callable
+from functools import cached_property
+from typing import ClassVar, Sequence
 
 import casadi as ca
 import numpy as np
 
-from ..backend import Backend, resolve
+from ..checks import check_choice
 from ..errors import SpinoptError
-from ..native import load_or_compile
+from ..options import R110_FIT_METHODS, R110_INERTIA_RATIOS, SURROGATE_CHOICES
 from ..units import RPM
-from ..vehicle import DISTURBANCE_NAMES, N_SCALES, PARAM_INDEX, PARAM_NAMES, SCALE_NAMES, Profile, Vehicle
-from . import linear, validity
+from ..vehicle import (DISTURBANCE_NAMES, N_SCALES, PARAM_INDEX, PARAM_NAMES, SCALE_NAMES, Profile, Vehicle,
+                       scaled_vehicle)
+from . import linear, r110, validity
+from .complex import Cx, cabs
 from .reference import burnout_velocity, has_gravity, speed_gain, speed_gain_factor, surrogate_sigma
 
 N_DIST = len(DISTURBANCE_NAMES)
 
 # ------------------------------------------------------------------------------------------------
-# Gain magnitudes for the design NLPs
+# The interface
 
-# |G| = sqrt(re^2 + im^2 + GAIN_GUARD^2): smooth where G = 0; negligible against real gains, which
-# are O(1e-2 .. 1e3) in SI units.
-GAIN_GUARD = 1e-12
-# Reference magnitudes for gains from a sigma-only surrogate (R-110): small, so sin(x) ~ x holds
-# to 1e-7, and exact for the linear closed form.
-GAIN_REFERENCE = 1e-3  # [rad, m or rad/s]
-LINEAR_GAIN_FUNCTION = "spinopt_linear_gain_magnitudes"
-# -O0 for the gain function and its Jacobian (two straight-line functions of 8,000 and 20,000
-# statements): gcc builds it in about 2 s where -O1 takes 7 s and -O2 11-14 s (measured on
-# scout_min_spin.yaml, docs/cache.md), and it runs 2.6 times slower than at -O2, still 4 times
-# faster than the virtual machine. Without -mfma every optimisation level (and the virtual
-# machine) rounds alike, so the answers do not depend on it (tests/test_cache.py).
-GAIN_FLAGS = ("-O0", "-fPIC", "-shared")
+
+class Surrogate(ABC):
+    """A surrogate linear in the disturbances, for one vehicle [SI].
+
+    ``name`` is its ``SURROGATE_CHOICES`` entry; ``scale_laws``: whether ``GainTable`` carries a
+    dispersed vehicle by the linear model's scale laws (else it refits each sample's vehicle,
+    ``with_vehicle``).
+    """
+
+    name: ClassVar[str]
+    scale_laws: ClassVar[bool] = False
+    vehicle: Vehicle
+
+    @abstractmethod
+    def complex_gains(self, spins) -> np.ndarray:
+        """``G_i(p)`` (n, 4) complex [rad per SI unit] at ``spins`` [rad/s], ``DISTURBANCE_NAMES`` order."""
+
+    @abstractmethod
+    def gains_function(self) -> ca.Function:
+        """CasADi ``spin_rate [rad/s] -> gains (8,)``: (re, im) of each ``G_i``, ``linear.GAIN_NAMES`` order."""
+
+    @abstractmethod
+    def peak_tilts(self, spins) -> np.ndarray:
+        """Each disturbance's peak body tilt over the burn at unit magnitude (n, 4) [rad per SI unit]."""
+
+    @abstractmethod
+    def with_vehicle(self, vehicle: Vehicle) -> "Surrogate":
+        """The same surrogate, with the same options, for another vehicle."""
+
+    def sample_gains(self, vehicles: Sequence[Vehicle], spins) -> tuple[np.ndarray, np.ndarray]:
+        """Each sample's ``complex_gains`` and ``peak_tilts`` (n, 4) on its own vehicle (the same
+        object for samples that share one) at its own spin [rad/s]."""
+        p = np.asarray(spins, dtype=float)
+        G, peaks = np.empty((len(p), N_DIST), dtype=complex), np.empty((len(p), N_DIST))
+        for k, v in enumerate(vehicles):
+            one = self.with_vehicle(v)
+            G[k], peaks[k] = one.complex_gains(p[k:k + 1])[0], one.peak_tilts(p[k:k + 1])[0]
+        return G, peaks
+
+    def work_per_spin(self, spin_high: float) -> int:
+        """Work units (segment evaluations) one spin's gains cost, up to spin ``spin_high`` [rad/s]."""
+        return 1
+
+    def warnings(self, active: Sequence[str] = DISTURBANCE_NAMES) -> list[str]:
+        """What the surrogate says of its own fit to the vehicle, for disturbances ``active``."""
+        return []
+
+    def sigma_function(self) -> ca.Function:
+        """CasADi ``{name}_sigma(params (9,)) -> sigma`` [rad] at burnout, ``PARAM_NAMES`` order [SI]:
+        ``|sum_i G_i(p) x_i e^{i phi_i}|`` on ``gains_function`` (derivative 0 at zero disturbance)."""
+        params = ca.MX.sym("params", len(PARAM_NAMES))
+        g = self.gains_function()(params[PARAM_INDEX["spin_rate"]])
+        y = Cx(0.0, 0.0)
+        for i, name in enumerate(DISTURBANCE_NAMES):
+            z = Cx.polar(params[PARAM_INDEX[name]], params[PARAM_INDEX[name + "_azimuth"]])
+            y = y + Cx(g[2 * i], g[2 * i + 1]) * z
+        return ca.Function(f"{self.name}_sigma", [params], [cabs(y)], ["params"], ["sigma"])
 
 
 @dataclass(frozen=True)
-class GainModel:
-    """Per-disturbance gain magnitudes ``|G_i|(p)`` of a surrogate.
+class LinearSurrogate(Surrogate):
+    """The linear small-angle model (``spinopt.models.linear``): its gains by segment propagation.
 
-    ``|G_i|`` is sigma at burnout [rad] per SI unit of disturbance ``i`` (rad, m, rad/s), in
-    ``DISTURBANCE_NAMES`` order. ``magnitudes`` is the vectorised NumPy form for scans;
-    ``function`` the CasADi form for NLPs (``spin_rate`` [rad/s] -> ``gain_magnitudes`` (4)).
+    ``max_spin_rate`` [rad/s]: the top of the spins ``gains_function`` covers (None: the model's
+    default, ``linear.DEFAULT_MAX_SPIN_RATE``); ``segments`` per burn as ``linear.gains`` takes it.
     """
 
-    name: str
-    function: ca.Function
-    magnitudes: Callable[[np.ndarray], np.ndarray] | None = None
-    warning: str | None = None  # e.g. no C compiler: the function runs in CasADi's VM
-    native: str | None = None  # "compiled" or "virtual machine (why)"; None: nothing to compile
+    name: ClassVar[str] = "linear"
+    scale_laws: ClassVar[bool] = True
+    vehicle: Vehicle
+    max_spin_rate: float | None = None
+    segments: int = linear.DEFAULT_SEGMENTS
 
-    def __call__(self, spin_rates) -> np.ndarray:
-        """``(n, 4)`` gain magnitudes at ``spin_rates`` [rad/s]."""
-        p = np.atleast_1d(np.asarray(spin_rates, dtype=float))
-        if self.magnitudes is not None:
-            return np.asarray(self.magnitudes(p), dtype=float).reshape(len(p), N_DIST)
-        return np.array(self.function.map(len(p))(p[None, :])).T
+    def complex_gains(self, spins) -> np.ndarray:
+        return np.asarray(linear.gains(self.vehicle, spins, segments=self.segments))
 
-    def scaled(self, factor: float) -> "GainModel":
-        """The same gains times ``factor`` (gravity's ``V / |v_u|`` at burnout, for example)."""
-        if factor == 1.0:
-            return self
-        p = ca.MX.sym("spin_rate")
-        func = ca.Function(self.function.name() + "_scaled", [p], [factor * self.function(p)],
-                           ["spin_rate"], ["gain_magnitudes"])
-        mags = None if self.magnitudes is None else (lambda q: factor * np.asarray(self.magnitudes(q)))
-        return GainModel(self.name, func, mags, self.warning, self.native)
+    def gains_function(self) -> ca.Function:
+        top = {} if self.max_spin_rate is None else {"max_spin_rate": float(self.max_spin_rate)}
+        return linear.gains_function(self.vehicle, segments=self.segments, **top)
 
-    def __repr__(self) -> str:
-        return (f"GainModel({self.name}: |G_i|(spin_rate) [rad per SI unit] for "
-                f"{', '.join(DISTURBANCE_NAMES)}; CasADi function {self.function.name()!r}"
-                + (f"; warning: {self.warning}" if self.warning else "") + ")")
+    def peak_tilts(self, spins) -> np.ndarray:
+        return np.column_stack([linear.peak_tilt_bound(self.vehicle, spins, np.eye(N_DIST)[i], segments=self.segments)
+                                for i in range(N_DIST)])
 
-    def to_dict(self) -> dict:
-        return {"name": self.name, "function": self.function.name(),
-                "vectorised": self.magnitudes is not None, "warning": self.warning, "native": self.native,
-                "units": "rad of sigma per SI unit of each disturbance (rad, m, rad/s)",
-                "order": list(DISTURBANCE_NAMES)}
+    def with_vehicle(self, vehicle: Vehicle) -> "LinearSurrogate":
+        return replace(self, vehicle=vehicle)
+
+    def work_per_spin(self, spin_high: float) -> int:
+        return len(linear.segment_nodes(self.vehicle, spin_high, segments=self.segments)) - 1
 
 
-def _magnitude_function(name: str, components: Callable) -> ca.Function:
-    p = ca.MX.sym("spin_rate")
-    re, im = components(p)
-    mags = ca.sqrt(re * re + im * im + GAIN_GUARD**2)
-    return ca.Function(name, [p], [mags], ["spin_rate"], ["gain_magnitudes"])
+@dataclass(frozen=True)
+class R110Surrogate(Surrogate):
+    """R-110's closed form (``spinopt.models.r110``) with its fit options (``fit``:
+    ``R110_FIT_METHODS``, ``inertia_ratio``: ``R110_INERTIA_RATIOS``); the fitted constants are
+    made once (``fitted``). ``warnings`` are R-110's fit warnings (``r110.fit_warnings``)."""
+
+    name: ClassVar[str] = "r110"
+    vehicle: Vehicle
+    fit: str = "least_squares"
+    inertia_ratio: str = "ignition"
+
+    def __post_init__(self):
+        check_choice(self.fit, R110_FIT_METHODS, "fit")
+        check_choice(self.inertia_ratio, R110_INERTIA_RATIOS, "inertia_ratio")
+
+    @cached_property
+    def fitted(self) -> r110.R110Fit:
+        """R-110's fitted constants for the vehicle (``r110.fit_constants``)."""
+        return r110.fit_constants(self.vehicle, fit=self.fit, inertia_ratio=self.inertia_ratio)
+
+    def complex_gains(self, spins) -> np.ndarray:
+        return r110.gains(self.vehicle, spins, fitted=self.fitted)
+
+    def gains_function(self) -> ca.Function:
+        return r110.gains_function(self.vehicle, fit=self.fit, inertia_ratio=self.inertia_ratio)
+
+    def peak_tilts(self, spins) -> np.ndarray:
+        return r110.unit_peak_tilts(spins, self.fitted)
+
+    def with_vehicle(self, vehicle: Vehicle) -> "R110Surrogate":
+        return R110Surrogate(vehicle, self.fit, self.inertia_ratio)
+
+    def sample_gains(self, vehicles: Sequence[Vehicle], spins) -> tuple[np.ndarray, np.ndarray]:
+        fits: dict[int, r110.R110Fit] = {}
+        for v in vehicles:  # one fit a vehicle; the closed form of all samples at once
+            if id(v) not in fits:
+                fits[id(v)] = self.fitted if v is self.vehicle else self.with_vehicle(v).fitted
+        return r110.sample_gains([fits[id(v)] for v in vehicles], spins)
+
+    def warnings(self, active: Sequence[str] = DISTURBANCE_NAMES) -> list[str]:
+        return r110.fit_warnings(self.fitted, tuple(n for n in r110.MOMENT_SOURCES if n in active))
 
 
-def linear_gain_model(vehicle: Vehicle, max_spin_rate: float | None = None, *,
-                      backend: Backend | None = None, compile=None) -> GainModel:
-    """Gains of the linear small-angle model (``spinopt.models.linear``).
-
-    ``linear.gains_function`` gives the 8 real components in ``linear.GAIN_NAMES`` order, (re, im)
-    per disturbance; ``max_spin_rate`` [rad/s] is the top of the spins it must cover.
-    ``backend`` (``spinopt.Backend``): the magnitude function and its exact Jacobian as native
-    code (cached on disk by ``spinopt.native``, which then skips building the graph), built now
-    or in the background (this run in CasADi's virtual machine meanwhile), or the virtual machine.
-    Compiled, an IPOPT solve in log(spin) takes about 0.05 s on the Scout-like stage; in the
-    virtual machine about 0.4 s. ``compile`` is the deprecated form of ``backend``.
-    """
-    backend = resolve(backend, compile, where="linear_gain_model")
-    opts = {} if max_spin_rate is None else {"max_spin_rate": float(max_spin_rate)}
-
-    def build():
-        f = linear.gains_function(vehicle, **opts)
-        index = {name: k for k, name in enumerate(linear.GAIN_NAMES)}
-        re_idx = [index[f"{n}_re"] for n in DISTURBANCE_NAMES]
-        im_idx = [index[f"{n}_im"] for n in DISTURBANCE_NAMES]
-
-        def components(p):
-            g = f(p)
-            return g[re_idx], g[im_idx]
-
-        func = _magnitude_function(LINEAR_GAIN_FUNCTION, components)
-        return [func, func.jacobian()]
-
-    names = [LINEAR_GAIN_FUNCTION, "jac_" + LINEAR_GAIN_FUNCTION]
-    funcs, got = load_or_compile("spinopt_linear_gains", f"{vehicle!r} {opts}", names, build, backend,
-                                 flags=GAIN_FLAGS)
-    return GainModel("linear", funcs[LINEAR_GAIN_FUNCTION],
-                     lambda p: np.abs(np.asarray(linear.gains(vehicle, p))), got.warning, got.how)
+SURROGATES = {"linear": LinearSurrogate, "r110": R110Surrogate}
 
 
-def r110_gain_model(vehicle: Vehicle, **options) -> GainModel:
-    """|G_i| from R-110's closed form (``spinopt.models.r110``): sigma of each disturbance alone at
-    a small reference magnitude, divided by it (the closed form is linear in the disturbances)."""
-    from . import r110
-
-    f = r110.sigma_function(vehicle, **options)
-    p = ca.MX.sym("spin_rate")
-    out = []
-    for name in DISTURBANCE_NAMES:
-        params = [ca.MX(0.0)] * len(PARAM_NAMES)
-        params[PARAM_INDEX["spin_rate"]] = p
-        params[PARAM_INDEX[name]] = ca.MX(GAIN_REFERENCE)
-        sig = f(ca.vertcat(*params))
-        sig = sig[0] if isinstance(sig, (list, tuple)) else sig
-        out.append(sig / GAIN_REFERENCE)
-    func = ca.Function("spinopt_r110_gain_magnitudes", [p], [ca.vertcat(*out)],
-                       ["spin_rate"], ["gain_magnitudes"])
-    return GainModel("r110", func)
-
-
-def tabulated_gain_model(spin_rates, gains, name: str = "table") -> GainModel:
-    """Gain magnitudes interpolated (cubic B-spline, smooth for the NLP) from a table.
-
-    ``spin_rates`` [rad/s] increasing; ``gains`` ``(n, 4)`` complex or magnitudes. Used to drive
-    the design from gains measured on the 6-DOF, or from an analytic test model.
-    """
-    p = np.asarray(spin_rates, dtype=float)
-    mags = np.abs(np.asarray(gains)).reshape(len(p), N_DIST)
-    interp = ca.interpolant(f"spinopt_{name}_gain_table", "bspline", [p.tolist()], mags.ravel().tolist())
-    s = ca.MX.sym("spin_rate")
-    func = ca.Function(f"spinopt_{name}_gain_magnitudes", [s], [interp(s)], ["spin_rate"],
-                       ["gain_magnitudes"])
-    return GainModel(name, func)
-
-
-# Keyed by content (vehicles and backends are frozen and hashable) and bounded; a GainModel is
-# frozen and its functions are pure, so sharing one between callers is safe.
-@lru_cache(maxsize=8)
-def gain_model(vehicle: Vehicle, surrogate: str, top: float | None, backend: Backend) -> GainModel:
-    """The gain magnitudes of surrogate ``linear`` or ``r110`` for ``vehicle``, covering spins up
-    to ``top`` [rad/s] (None: the linear model's default), built once per process and backend."""
-    if surrogate == "linear":
-        return linear_gain_model(vehicle, top, backend=backend)
-    return r110_gain_model(vehicle)
+def surrogate_for(name: str, vehicle: Vehicle, **options) -> Surrogate:
+    """The surrogate ``name`` (``SURROGATE_CHOICES``) of ``vehicle``, with its ``options``
+    (``LinearSurrogate``'s or ``R110Surrogate``'s fields)."""
+    return SURROGATES[check_choice(name, SURROGATE_CHOICES, "surrogate")](vehicle, **options)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -217,12 +225,12 @@ def _grid(low: float, high: float, period: float, per_period: int) -> np.ndarray
 
 @dataclass
 class GainTable:
-    """The linear model's complex gains over a spin range, for per-sample evaluation [SI].
+    """A surrogate's complex gains over a spin range, for per-sample evaluation [SI].
 
-    Built by ``GainTable.build``; holds arrays only, so it pickles to Dask workers.
-    ``spin_grid`` (m,) [rad/s] and ``gain_grid`` (m, 4) complex [rad per SI unit]: the gains;
-    ``tilt_grid`` (k,) and ``tilt_peaks`` (k, 4) [rad per SI unit]: each disturbance's peak body
-    tilt over the burn at unit magnitude (NaN when built without them).
+    Built by ``GainTable.build``; holds arrays and its ``surrogate`` (a frozen dataclass), so it
+    pickles to Dask workers. ``spin_grid`` (m,) [rad/s] and ``gain_grid`` (m, 4) complex [rad per
+    SI unit]: the gains; ``tilt_grid`` (k,) and ``tilt_peaks`` (k, 4) [rad per SI unit]: each
+    disturbance's peak body tilt over the burn at unit magnitude (NaN when built without them).
     """
 
     vehicle: Vehicle
@@ -235,20 +243,27 @@ class GainTable:
     # one table per inertia-ratio scale in ``ratio_grid`` (one entry, 1, when it is not dispersed)
     ratio_grid: np.ndarray | None = None
     component_grid: np.ndarray | None = None  # (len(ratio_grid), len(spin_grid), 5) complex
+    surrogate: Surrogate | None = None  # None: the linear model of ``vehicle``
+    # a dispersed vehicle on a surrogate without scale laws: each sample refitted (``_evaluate_refit``)
+    refit: bool = False
     _spline: object = field(default=None, repr=False)
     _component_splines: object = field(default=None, repr=False)
 
     @classmethod
-    def build(cls, vehicle: Vehicle, gravity, spin_low: float, spin_high: float, *,
+    def build(cls, source: Surrogate | Vehicle, gravity, spin_low: float, spin_high: float, *,
               tilt: bool = True, path=None, key: str = "spin_rate",
               ratio_range: tuple[float, float] | None = None, threads: int = 1) -> "GainTable":
-        """Gains on ``[spin_low, spin_high]`` [rad/s] (one spin when they are equal); ``tilt``:
-        also the per-disturbance peak tilts (``peak_tilt``, the validity tier). ``ratio_range``
-        (low, high): also the component gains for the scale laws (``scaled_direction``), over
-        inertia-ratio scales ``s_x / s_I`` in that range, with spins then the stretched spins ``p
-        s_t``; ``threads``: the ratio nodes' tables built side by side (NumPy releases the GIL in
-        their array work). A build past ``SURROGATE_MAX_WORK`` raises a SpinoptError naming
-        ``path`` and ``key``."""
+        """Gains of ``source`` (a ``Surrogate``, or a vehicle for its ``LinearSurrogate``) on
+        ``[spin_low, spin_high]`` [rad/s] (one spin when they are equal); ``tilt``: also the
+        per-disturbance peak tilts (``peak_tilt``, the validity tier). ``ratio_range`` (low, high):
+        the vehicle is dispersed; on the linear model the table then also holds the component gains
+        for the scale laws (``scaled_direction``), over inertia-ratio scales ``s_x / s_I`` in that
+        range, with spins then the stretched spins ``p s_t``; on a surrogate without scale laws its
+        samples are refitted (``refit``). ``threads``: the ratio nodes' tables built side by side
+        (NumPy releases the GIL in their array work). A build past ``SURROGATE_MAX_WORK`` raises a
+        SpinoptError naming ``path`` and ``key``."""
+        surrogate = source if isinstance(source, Surrogate) else LinearSurrogate(source)
+        vehicle = surrogate.vehicle
         lo, hi = float(spin_low), float(spin_high)
         ratio = max(vehicle.inertia_ratio_range()[1], 1e-3)
         phase_period = 2.0 * math.pi / (max(1.0, ratio) * vehicle.burn_time)
@@ -257,22 +272,22 @@ class GainTable:
         # (a fuzzed 300000 s burn asked for 2.3e7 spins) is refused at once, not run for hours
         n_gain = _grid_points(lo, hi, phase_period, GAIN_POINTS_PER_PERIOD)
         n_tilt = _grid_points(lo, hi, ripple_period, TILT_POINTS_PER_PERIOD) if tilt else 0
-        ratios = None if ratio_range is None else _ratio_grid(vehicle, hi, *ratio_range)
+        laws = ratio_range is not None and surrogate.scale_laws
+        ratios = _ratio_grid(vehicle, hi, *ratio_range) if laws else None
         n_ratio = 0 if ratios is None else len(ratios)
-        segments = len(linear.segment_nodes(vehicle, hi)) - 1
+        segments = surrogate.work_per_spin(hi)
         work = (n_gain * (1 + n_ratio) + n_tilt) * segments
         if work > SURROGATE_MAX_WORK:
             raise SpinoptError(
-                f"the linear surrogate over spins of {lo / RPM:.4g} to {hi / RPM:.4g} rpm on a "
+                f"the {surrogate.name} surrogate over spins of {lo / RPM:.4g} to {hi / RPM:.4g} rpm on a "
                 f"{vehicle.burn_time:.4g} s burn needs {n_gain + n_tilt} spins of {segments} segments "
                 f"each ({work:.3g} segment evaluations, more than the {SURROGATE_MAX_WORK:.3g} a run "
                 "may take): check burn_time and the spin's units and dispersion, or narrow the "
                 "spin range", path=path, argument=key)
         spins = _grid(lo, hi, phase_period, GAIN_POINTS_PER_PERIOD)
         tilt_spins = _grid(lo, hi, ripple_period, TILT_POINTS_PER_PERIOD) if tilt else np.array([lo])
-        gains = np.asarray(linear.gains(vehicle, spins))
-        peaks = (np.column_stack([linear.peak_tilt_bound(vehicle, tilt_spins, np.eye(N_DIST)[i])
-                                  for i in range(N_DIST)]) if tilt else np.full((1, N_DIST), np.nan))
+        gains = surrogate.complex_gains(spins)
+        peaks = surrogate.peak_tilts(tilt_spins) if tilt else np.full((1, N_DIST), np.nan)
         components = None
         if ratios is not None:
             def table(r):
@@ -286,7 +301,11 @@ class GainTable:
             else:
                 components = np.stack([table(r) for r in ratios])
         return cls(vehicle, tuple(float(g) for g in gravity), spins, gains, tilt_spins, peaks, ratios,
-                   components)
+                   components, surrogate, refit=ratio_range is not None and not laws)
+
+    def __post_init__(self):
+        if self.surrogate is None:
+            self.surrogate = LinearSurrogate(self.vehicle)
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -310,7 +329,7 @@ class GainTable:
         if len(self.spin_grid) == 1:
             out[same] = self.gain_grid[0]
         for i in np.flatnonzero(~same):
-            out[i] = np.asarray(linear.gains(self.vehicle, [float(p[i])]))[0]
+            out[i] = self.surrogate.complex_gains([float(p[i])])[0]
         return out
 
     def peak_tilt(self, spins, magnitudes) -> np.ndarray:
@@ -345,6 +364,8 @@ class GainTable:
     def sigma(self, magnitudes, azimuths, spins, scales=None) -> np.ndarray:
         """sigma at burnout per sample [rad], from the undisturbed velocity (gravity included);
         ``scales`` (n, 7) carried by the scale laws when the table is ``scaled`` (as ``evaluate``)."""
+        if self.refit and scales is not None:
+            return self._evaluate_refit(magnitudes, azimuths, spins, np.asarray(scales, dtype=float))["sigma"]
         if self.scaled and scales is not None:
             sc = np.asarray(scales, dtype=float)
             d = self.scaled_direction(magnitudes, azimuths, spins, sc)
@@ -455,9 +476,12 @@ class GainTable:
         """Per-sample outputs: ``sigma`` (``sigma``), ``gamma``, ``lambda`` and ``speed`` of the
         burnout velocity, ``Y`` (complex), ``peak_body_tilt_bound`` [rad] and the validity
         ``tier`` (``validity``). ``scales`` (n, 7): the samples' vehicle scales, carried by the
-        scale laws (``scaled_direction``) when the table was built for them (``scaled``); a
-        table without them takes the nominal vehicle."""
+        scale laws (``scaled_direction``) when the table was built for them (``scaled``), or by
+        refitting the surrogate on each sample's vehicle (``refit``); a table without them takes
+        the nominal vehicle."""
         spins = np.asarray(spins, dtype=float)
+        if self.refit and scales is not None:
+            return self._evaluate_refit(magnitudes, azimuths, spins, np.asarray(scales, dtype=float))
         if self.scaled and scales is not None:
             return self._evaluate_scaled(magnitudes, azimuths, spins, np.asarray(scales, dtype=float))
         yr, yi = self.direction(magnitudes, azimuths, spins)
@@ -472,6 +496,30 @@ class GainTable:
         tilt, tier = self.validity(spins, magnitudes)
         out.update(Y=yr + 1j * yi, peak_body_tilt_bound=tilt, tier=tier)
         return out
+
+    def _evaluate_refit(self, magnitudes, azimuths, spins, scales) -> dict[str, np.ndarray]:
+        """``evaluate`` of a dispersed vehicle on a surrogate without scale laws (R-110, whose fits
+        change with the vehicle): each sample's surrogate refitted on its own scaled vehicle
+        (``vehicle.scaled_vehicle``, ``Surrogate.sample_gains``), its gains and peak tilts direct at
+        its spin (no spline), samples with equal scales sharing one fit: ``simulate`` on that
+        vehicle, about 2 ms a sample (R-110's fits)."""
+        rows, inverse = np.unique(scales, axis=0, return_inverse=True)
+        vehicles = [self.vehicle if np.all(row == 1.0) else scaled_vehicle(self.vehicle, row) for row in rows]
+        G, peaks = self.surrogate.sample_gains([vehicles[k] for k in inverse.ravel()], spins)
+        yr, yi = _summed(G, magnitudes, azimuths)
+        vu = burnout_velocity(self.vehicle, self.gravity, scales)
+        V = scales[:, SCALE_NAMES.index("initial_speed")] * self.vehicle.initial_speed + speed_gain_factor(
+            scales) * float(speed_gain(self.vehicle, self.vehicle.burn_time)[0])
+        vx, vy, vz = vu[0], vu[1] + V * yr, vu[2] + V * yi
+        horizontal = np.hypot(vx, vy)
+        tilt = np.sum(peaks * np.abs(magnitudes), axis=1)
+        # the nutation phase p int I_x/I dt of the scaled vehicle: the nominal one at p s_t s_x / s_I
+        col = {name: scales[:, i] for i, name in enumerate(SCALE_NAMES)}
+        drift = validity.nutation_phase_drift(
+            self.vehicle, spins * col["burn_time"] * col["roll_inertia"] / col["transverse_inertia"], tilt)
+        return {"gamma": np.arctan2(vz, horizontal), "lambda": np.arctan2(vy, vx),
+                "speed": np.hypot(horizontal, vz), "sigma": self._scaled_sigma({"yr": yr, "yi": yi, "speed": V}, vu),
+                "Y": yr + 1j * yi, "peak_body_tilt_bound": tilt, "tier": validity.tier(tilt, drift).astype(np.int8)}
 
     def _evaluate_scaled(self, magnitudes, azimuths, spins, scales) -> dict[str, np.ndarray]:
         d = self.scaled_direction(magnitudes, azimuths, spins, scales)
@@ -538,5 +586,5 @@ def _with_ratio(vehicle: Vehicle, ratio: float) -> Vehicle:
     return replace(vehicle, roll_inertia=Profile(ix.times, tuple(ratio * x for x in ix.values)))
 
 
-__all__ = ["GAIN_GUARD", "GAIN_REFERENCE", "GainModel", "GainTable", "SURROGATE_MAX_WORK", "gain_model",
-           "linear_gain_model", "r110_gain_model", "tabulated_gain_model"]
+__all__ = ["GainTable", "LinearSurrogate", "R110Surrogate", "SURROGATES", "SURROGATE_MAX_WORK", "Surrogate",
+           "surrogate_for"]

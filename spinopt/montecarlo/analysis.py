@@ -1,5 +1,5 @@
-"""From the samples to the numbers: the sign-off statistics, which input drives sigma, and how the
-linear surrogate does on the 6-DOF's own samples."""
+"""From the samples to the numbers: the sign-off statistics, which input drives sigma, how the
+linear surrogate does on the 6-DOF's own samples, and what a run on R-110 says of itself."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from ..options import REJECTED_CHOICES
 from ..models.reference import has_gravity
 from ..problem import Problem
 from ..vehicle import DISTURBANCE_NAMES
-from ..models.surrogate import GainTable
+from ..models.surrogate import GainTable, R110Surrogate
 from .engine import ChunkEvaluator
 from .result import Sensitivity, SigmaStatistics, SurrogateCheck
 from .sampling import COLUMNS, FAILED, N_COLUMNS, OK, REJECTED, SMALLEST_UNIFORM, Sampler
@@ -101,8 +101,9 @@ def exact_shares_apply(problem: Problem) -> tuple[bool, str]:
 
 
 def linear_shares(problem: Problem, surrogate: GainTable, nominal_spin: float) -> Sensitivity:
-    """Each disturbance's exact share of ``E[sigma^2] = sum_i E_p[|G_i(p)|^2] E[x_i^2]`` (linear
-    model, azimuths uniform; ``sensitivity.linear_sigma_shares``). ``E[x_i^2]`` in closed form
+    """Each disturbance's exact share of ``E[sigma^2] = sum_i E_p[|G_i(p)|^2] E[x_i^2]`` (the
+    table's surrogate, linear or R-110, both linear in the disturbances; azimuths uniform;
+    ``sensitivity.linear_sigma_shares``). ``E[x_i^2]`` in closed form
     (``Distribution.moments``), ``E_p`` by quadrature over the spin factor's quantiles."""
     t0 = time.perf_counter()
     dist = problem.dispersions.spin_rate
@@ -127,7 +128,7 @@ def linear_shares(problem: Problem, surrogate: GainTable, nominal_spin: float) -
     if problem.dispersions.vehicle_names:
         warnings.append("the linear shares are for the nominal vehicle: the vehicle dispersions "
                         f"({', '.join(problem.dispersions.vehicle_names)}) are not in them")
-    return Sensitivity("linear_shares", "linear", dict(zip(shares.names, map(float, shares.shares))),
+    return Sensitivity("linear_shares", surrogate.surrogate.name, dict(zip(shares.names, map(float, shares.shares))),
                        seconds=time.perf_counter() - t0, warnings=tuple(warnings))
 
 
@@ -232,6 +233,22 @@ def _orbit_indices(design, orbit: dict, names, confidence: float, seed: int, war
                   "first_order_interval": {g: [float(a), float(b)] for g, (a, b) in zip(names, idx.first_order_interval)},
                   "total_order_interval": {g: [float(a), float(b)] for g, (a, b) in zip(names, idx.total_order_interval)}}
     return out
+
+
+def r110_warnings(problem: Problem) -> list[str]:
+    """What a run on R-110 says of itself: the closed form on every sample (no 6-DOF screen, no
+    control variate), refitted on each sample's vehicle where the vehicle is dispersed, and its
+    fits' own warnings for the nominal vehicle (``r110.fit_warnings``, of the moment sources the
+    run has: dispersed, or nonzero at nominal)."""
+    d = problem.dispersions
+    active = [n for n in DISTURBANCE_NAMES
+              if d.disturbance(n) is not None or getattr(problem.disturbances, n).value != 0]
+    note = ("model r110: R-110's 1961 closed form (its default fits) on every sample, with no 6-DOF "
+            "screen and no control variate, so the statistics are R-110's, its fit errors included; "
+            "model linear or sixdof with the same seed runs the same samples")
+    if d.vehicle_names:
+        note += f"; the vehicle dispersions ({', '.join(d.vehicle_names)}) refit it on each sample's vehicle"
+    return [note] + R110Surrogate(problem.vehicle).warnings(active)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -31,7 +31,7 @@ from ..text import format_bytes, format_count, format_duration
 BYTES_PER_SAMPLE = 260
 # Work memory of a chunk while it is evaluated, a sample (measured: a 20,000-sample 6-DOF chunk
 # raised the peak by 250 MB, a 1,000,000-sample linear chunk by 240 MB over its 100,000 default)
-CHUNK_BYTES_PER_SAMPLE = {"sixdof": 13_000, "linear": 400}
+CHUNK_BYTES_PER_SAMPLE = {"sixdof": 13_000, "linear": 400, "r110": 400}
 SALTELLI_BYTES_PER_RUN = 200  # the design's uniforms (16 columns) and sigma
 # A screened run's arrays beside the columns, a sample: the surrogate's sigma, status and tier
 # copies, the 6-DOF's sigma and flags, the spin factors, the sources, and the screen's interval and
@@ -47,7 +47,10 @@ FALLBACK_MEMORY = 8e9  # [bytes] assumed where the machine's memory cannot be re
 # Wall time a sample costs, for the estimate: the batched 6-DOF runs about 17,000 samples a second
 # on two threads (README, Monte Carlo), the linear surrogate about 350,000 (1e7 in 29 s with
 # statistics) on one
-SECONDS_PER_SAMPLE = {"sixdof": 2.0 / 17_000, "linear": 3e-6}  # [s] on one thread
+SECONDS_PER_SAMPLE = {"sixdof": 2.0 / 17_000, "linear": 3e-6, "r110": 3e-6}  # [s] on one thread
+# R-110 refitted on each sample's vehicle where the vehicle is dispersed (models.surrogate,
+# GainTable.refit): its fits and peak tilts, 2 to 5 ms a sample measured on scout_monte_carlo.yaml
+REFIT_SECONDS_PER_SAMPLE = 4e-3  # [s] on one thread
 # CasADi starts this many threads for each mapped call; past the cores they only add overhead
 MAX_THREADS = 1024
 # Local Dask worker processes: each loads spinopt and CasADi (about WORKER_BYTES) and past the
@@ -65,12 +68,13 @@ def memory_bound() -> float:
 
 
 def seconds(model: str, samples: int, threads: int, sensitivity_runs: int = 0,
-            linear_samples: int = 0, screened: bool = False) -> float:
+            linear_samples: int = 0, screened: bool = False, refit: bool = False) -> float:
     """Estimated wall time [s] of a run in this process (the 6-DOF's burns spread over the
     threads, up to the cores; the linear surrogate in one, or in ``threads`` for a screened run's
-    surrogate pass). ``screened``: the 6-DOF on its audit and ``SCREENED_SHARE`` of the samples."""
+    surrogate pass). ``screened``: the 6-DOF on its audit and ``SCREENED_SHARE`` of the samples;
+    ``refit``: R-110 refitted on every sample (``REFIT_SECONDS_PER_SAMPLE``)."""
     cores = max(1, min(threads, os.cpu_count() or 1))
-    per = SECONDS_PER_SAMPLE[model] / (cores if model == "sixdof" else 1)
+    per = REFIT_SECONDS_PER_SAMPLE if refit else SECONDS_PER_SAMPLE[model] / (cores if model == "sixdof" else 1)
     if model == "sixdof" and screened:
         from .screen import AUDIT_FRACTION, AUDIT_MIN
 
@@ -82,7 +86,8 @@ def seconds(model: str, samples: int, threads: int, sensitivity_runs: int = 0,
 
 def check_run_size(*, model: str, samples: int, chunk_size: int, threads: int, workers: int | None,
                    local_cluster: bool, sensitivity_runs: int, linear_samples: int,
-                   names: dict[str, tuple[str | None, str]], screened: bool = False) -> float:
+                   names: dict[str, tuple[str | None, str]], screened: bool = False,
+                   refit: bool = False) -> float:
     """Refuse a run past the bounds (module docstring), at once and with the numbers; else its
     estimated wall time [s]. ``names`` maps ``samples``, ``chunk_size``, ``threads`` and
     ``workers`` to (file or None, the key or argument that gave it), for the message."""
@@ -114,7 +119,7 @@ def check_run_size(*, model: str, samples: int, chunk_size: int, threads: int, w
         chunk_bytes += min(LINEAR_CHUNK, samples) * CHUNK_BYTES_PER_SAMPLE["linear"] * max(1, threads)
     work = (chunk_bytes + sensitivity_runs * SALTELLI_BYTES_PER_RUN +
             ((workers or 2) if local_cluster else 0) * WORKER_BYTES)
-    time = seconds(model, samples, threads, sensitivity_runs, linear_samples, screened)
+    time = seconds(model, samples, threads, sensitivity_runs, linear_samples, screened, refit)
     if kept + work > bound:
         fits = max(1, int((bound - work) // per_sample))
         saltelli = sensitivity_runs * SALTELLI_BYTES_PER_RUN
@@ -160,5 +165,6 @@ def run_size(problem, run, scheduler, samples_from_file: bool, chunk_from_file: 
                           threads=run.threads, workers=run.workers,
                           local_cluster=scheduler == "local", sensitivity_runs=runs,
                           linear_samples=linear_samples, screened=run.model == "sixdof" and run.screen == "on",
+                          refit=run.model == "r110" and bool(problem.dispersions.vehicle_names),
                           names={k: name(k) for k in ("samples", "chunk_size", "threads", "workers",
                                                       "sensitivity_rows")})

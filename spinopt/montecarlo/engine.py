@@ -5,16 +5,18 @@
   vehicle and its options, and each process builds it once (compiled code comes from spinopt's
   content-hash cache, ``spinopt.native.load_or_compile``). ``evaluate_sixdof`` is the one
   function that runs burns: everything else in the Monte Carlo goes through it.
-- ``linear_surrogate_for`` builds the surrogate (``models.surrogate.GainTable``) over every spin
-  the samples can take: every sample's linear-model velocity direction ``Y = sum_i G_i(p) x_i
-  e^{i phi_i}`` from the complex gains on a spin grid fine enough for their phase, and a bound on
-  its peak body tilt for the validity tier (``models.validity.tier``).
+- ``surrogate_table`` builds a surrogate's table (``models.surrogate.GainTable``) over every spin
+  the samples can take: every sample's velocity direction ``Y = sum_i G_i(p) x_i e^{i phi_i}``
+  from the complex gains on a spin grid fine enough for their phase, and a bound on its peak body
+  tilt for the validity tier (``models.validity.tier``). ``linear_surrogate_for`` is the linear
+  model's (the screen, the control variate and the ``linear`` run); a run of ``model: r110`` has
+  R-110's (``run_surrogate_for``).
 - ``ChunkEvaluator`` draws a chunk (``sampling``), screens it, runs the model and returns its
   columns: it is what an in-process run and a Dask worker both call, so they agree bit for bit.
 
 The linear surrogate carries the vehicle dispersions by its scale laws (``GainTable.scaled_direction``:
 exact for the linear model without jet damping; with it, the damping profile is the nominal one in
-stretched time).
+stretched time); R-110, whose fits change with the vehicle, is refitted on each sample's vehicle.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import numpy as np
 
 from ..backend import Backend
 from ..models.reference import angle_between, burnout_velocity, elementwise
-from ..models.surrogate import GainTable
+from ..models.surrogate import GainTable, LinearSurrogate, R110Surrogate, Surrogate
 from ..models.sixdof import MAX_STEPS, N_STATES, SixDof, sixdof_model, steps_for_burn
 from ..options import SIXDOF_METHOD
 from ..problem import Problem
@@ -164,12 +166,13 @@ def burnout_angles(velocity: np.ndarray, reference: np.ndarray) -> dict[str, np.
 
 
 def surrogate_table(problem: Problem, spin_range, *, tilt: bool = True, key: str | None = None,
-                    threads: int = 1) -> GainTable:
-    """The surrogate over every spin the samples can take at nominal spins in ``spin_range``
-    (low, high) [rad/s] (the spin factor's extremes at 5 standard deviations,
-    ``Distribution.extremes``). Where the problem disperses the vehicle, the table carries its
-    scales by the scale laws (``GainTable.scaled_direction``): the spins are then stretched by the
-    burn-time factor, and the inertia-ratio scale ``s_x / s_I`` spans its factors' extremes.
+                    threads: int = 1, surrogate: Surrogate | None = None) -> GainTable:
+    """The table of ``surrogate`` (default: the problem's linear model) over every spin the
+    samples can take at nominal spins in ``spin_range`` (low, high) [rad/s] (the spin factor's
+    extremes at 5 standard deviations, ``Distribution.extremes``). Where the problem disperses the
+    vehicle, the linear table carries its scales by the scale laws (``GainTable.scaled_direction``):
+    the spins are then stretched by the burn-time factor, and the inertia-ratio scale ``s_x / s_I``
+    spans its factors' extremes (R-110 refits each sample instead, ``GainTable.refit``).
     ``key``: what a build past the work bound names (default: the spin's dispersion, or the burn
     time without one)."""
     d = problem.dispersions
@@ -187,7 +190,7 @@ def surrogate_table(problem: Problem, spin_range, *, tilt: bool = True, key: str
         ratio_range = (lo_x / hi_i, hi_x / lo_i)
     if key is None:  # one spin without a spin dispersion: then only the burn is long
         key = "vehicle.burn_time" if d.spin_rate is None else "dispersions.spin_rate"
-    return GainTable.build(problem.vehicle, problem.gravity, max(0.0, spin_range[0] * lo_f),
+    return GainTable.build(surrogate or LinearSurrogate(problem.vehicle), problem.gravity, max(0.0, spin_range[0] * lo_f),
                            spin_range[1] * hi_f, tilt=tilt, path=problem.path, ratio_range=ratio_range,
                            threads=threads, key=key)
 
@@ -196,6 +199,17 @@ def linear_surrogate_for(problem: Problem, sampler: Sampler, nominal_spins, thre
     """The surrogate of a run at its nominal spins [rad/s] (``surrogate_table``)."""
     nominal = np.atleast_1d(np.asarray(nominal_spins, dtype=float))
     return surrogate_table(problem, (nominal.min(), nominal.max()), threads=threads)
+
+
+def run_surrogate_for(problem: Problem, model: str, nominal_spins, threads: int = 1) -> GainTable:
+    """The table a run of ``model`` evaluates every sample on: R-110's for ``r110`` (its default
+    fit options, the ones ``simulate --model r110`` takes), the linear model's otherwise (the
+    6-DOF's screen and control variate, or the answer of a ``linear`` run)."""
+    if model != "r110":
+        return linear_surrogate_for(problem, None, nominal_spins, threads)
+    nominal = np.atleast_1d(np.asarray(nominal_spins, dtype=float))
+    return surrogate_table(problem, (nominal.min(), nominal.max()), threads=threads,
+                           surrogate=R110Surrogate(problem.vehicle))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -235,8 +249,9 @@ class ChunkEvaluator:
     """Draws, screens and evaluates chunks of one run; picklable (a Dask worker receives it once).
 
     ``model``: ``sixdof`` (the linear surrogate runs beside it on the same samples, a screen and
-    a control variate) or ``linear``. ``nominal_spin`` [rad/s] is the spin the spin factor
-    multiplies.
+    a control variate), ``linear`` or ``r110`` (the surrogate's table is the answer: R-110's closed
+    form on every sample, its ``linear_sigma`` column NaN). ``nominal_spin`` [rad/s] is the spin the
+    spin factor multiplies.
     """
 
     def __init__(self, problem: Problem, seed: int, model: str, nominal_spin: float, *,
@@ -248,7 +263,7 @@ class ChunkEvaluator:
         self.nominal_spin = float(nominal_spin)
         backend = backend or Backend()
         self.threads = backend.threads if threads is None else int(threads)
-        self.surrogate = surrogate or linear_surrogate_for(problem, self.sampler, nominal_spin, self.threads)
+        self.surrogate = surrogate or run_surrogate_for(problem, model, nominal_spin, self.threads)
         self.sixdof = SixDofEngine.from_problem(problem, backend) if model == "sixdof" else None
 
     def __call__(self, start: int, stop: int) -> Chunk:
@@ -274,10 +289,11 @@ class ChunkEvaluator:
             sub = inputs if len(ok) == n else inputs.take(ok)
             lin = self.surrogate.evaluate(sub.magnitudes, sub.azimuths, sub.spin_rates(self.nominal_spin),
                                           sub.scales)
-            out["linear_sigma"][ok] = lin["sigma"]
+            if self.surrogate.surrogate.name == "linear":
+                out["linear_sigma"][ok] = lin["sigma"]
             out["peak_body_tilt_bound"][ok] = lin["peak_body_tilt_bound"]
             out["validity_tier"][ok] = lin["tier"]
-            if self.model == "linear":
+            if self.model != "sixdof":
                 for k in ("sigma", "gamma", "lambda", "speed"):
                     out[k][ok] = lin[k]
             else:
@@ -381,4 +397,4 @@ def evaluate_or_fail(evaluator: ChunkEvaluator, start: int, stop: int) -> Chunk:
 
 __all__ = ["Chunk", "ChunkEvaluator", "OUTPUT_COLUMNS", "surrogate_table", "SixDofEngine",
            "burnout_angles", "evaluate_or_fail", "evaluate_orbit_sixdof", "evaluate_sixdof", "failed_chunk", "input_columns",
-           "linear_surrogate_for", "undisturbed_velocity"]
+           "linear_surrogate_for", "run_surrogate_for", "undisturbed_velocity"]

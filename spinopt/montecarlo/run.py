@@ -478,15 +478,15 @@ TRAJECTORY_SCREEN_NOTE = ("a trajectory run: the 6-DOF flies every sample in its
 
 
 def _check_trajectory_model(problem: Problem, model: str) -> None:
-    """The linear model is refused on a problem with a trajectory: its gain table gives each
-    sample's burnout velocity direction only, and the orbit needs the position deviation too (the
-    integral of the velocity deviation over the burn, ``models.injection.from_surrogate``), which
-    only a recorded run of the surrogate has."""
-    if model != "linear":
+    """The surrogates (linear, r110) are refused on a problem with a trajectory: their gain tables
+    give each sample's burnout velocity direction only, and the orbit needs the position deviation
+    too (the integral of the velocity deviation over the burn, ``models.injection.from_surrogate``),
+    which only a recorded run of the surrogate has."""
+    if model == "sixdof":
         return
     from ..errors import ProblemError
 
-    raise ProblemError("model linear cannot give the orbit of a Monte Carlo sample: its gain table has "
+    raise ProblemError(f"model {model} cannot give the orbit of a Monte Carlo sample: its gain table has "
                        "each sample's burnout velocity direction, not the position deviation the orbit "
                        "also depends on (docs/injection.md); use model sixdof (--model sixdof), which "
                        "flies every sample in its orbit, or remove the trajectory section for sigma "
@@ -538,14 +538,14 @@ def _sensitivity(problem: Problem, run: _Settings, evaluator: ChunkEvaluator, wa
     """Which input drives sigma: the exact linear shares where they apply, else Sobol' indices on
     the run's scheduler; their warnings are appended to ``warnings``."""
     exact, why = analysis.exact_shares_apply(problem)
-    if run.model == "linear" and exact:
+    if run.model != "sixdof" and exact:  # either surrogate is linear in the disturbances
         sens = analysis.linear_shares(problem, evaluator.surrogate, run.nominal_spin)
     else:
         sens = analysis.sobol(problem, evaluator, run.sensitivity_rows, run.seed, progress=progress,
                               scheduler=scheduler, confidence=run.confidence)
         if sens is None:
             warnings.append("sensitivity: only one input is dispersed, so it drives all of sigma")
-        elif run.model == "linear":
+        elif run.model != "sixdof":
             sens = _with_warning(sens, f"Sobol' indices, not the exact linear shares: {why}")
     if sens is not None:
         warnings += [f"sensitivity: {w}" for w in sens.warnings]
@@ -609,6 +609,8 @@ def _run_warnings(problem: Problem, run, columns: dict, stats) -> list[str]:
     status = columns["status"]
     ok = status == OK
     vehicle = problem.dispersions.vehicle_names
+    if model == "r110":
+        out += analysis.r110_warnings(problem)
     if model == "linear" and vehicle and problem.vehicle.jet_damping != "none":
         out.append(f"model linear: the vehicle dispersions ({', '.join(vehicle)}) are carried by the "
                    "surrogate's scale laws, all but their change of the jet damping (its profile "
@@ -621,10 +623,11 @@ def _run_warnings(problem: Problem, run, columns: dict, stats) -> list[str]:
         share = float(np.count_nonzero(tiers > 0)) / len(tiers)
         if share > VALIDITY_SHARE_WARNING:
             worst = TIERS[int(tiers.max())]
-            text = (f"the linear model's small-angle limits may not hold on {100 * share:.3g} % of the "
+            text = (f"the {'R-110' if model == 'r110' else 'linear'} model's small-angle limits may not "
+                    f"hold on {100 * share:.3g} % of the "
                     f"samples (validity tier up to {worst} by the bound on the peak body tilt, up to "
                     f"{math.degrees(float(np.nanmax(columns['peak_body_tilt_bound'][ok]))):.3g} deg)")
-            out.append(text + (": rely on model sixdof" if model == "linear" else
+            out.append(text + (": rely on model sixdof" if model != "sixdof" else
                                ": the 6-DOF is the answer; the surrogate comparison is indicative there"))
     rejected = int(np.count_nonzero(status == REJECTED))
     if rejected:
