@@ -121,11 +121,14 @@ def test_percentile_interval_is_the_order_statistics_of_the_column(run):
         assert s.std == pytest.approx(np.std(x, ddof=1), rel=1e-12)
 
 
-def test_linear_model_with_a_trajectory_is_refused(disturbed):
-    """The linear model's gain table has no position deviation: refused, naming the key."""
+@pytest.mark.parametrize("model", ["linear", "r110"])
+def test_surrogate_model_with_a_trajectory_is_refused(disturbed, model):
+    """A surrogate's gain table (linear or R-110) has no position deviation: refused, naming the
+    key and the model."""
     with pytest.raises(ProblemError) as info:
-        monte_carlo(disturbed, model="linear")
-    assert "monte_carlo.model" in str(info.value) and "sixdof" in str(info.value)
+        monte_carlo(disturbed, model=model)
+    text = str(info.value)
+    assert "monte_carlo.model" in text and "sixdof" in text and f"model {model}" in text
 
 
 def test_screen_is_off_and_said(run):

@@ -17,7 +17,7 @@ import pytest
 import yaml
 
 from builders import SCOUT_YAML, scout_vehicle
-from spinopt.models import reference
+from spinopt.models import linear, reference
 from spinopt.models.sixdof import reference_velocity
 from spinopt.montecarlo import SampleSet, monte_carlo
 from spinopt.montecarlo.engine import undisturbed_velocity
@@ -139,3 +139,157 @@ def test_scale_laws_against_the_scaled_vehicles_own_gains(inertia):
         Y = np.sum(G * inputs.magnitudes[k] * np.exp(1j * inputs.azimuths[k]))
         err.append(abs(d["yr"][k] + 1j * d["yi"][k] - Y) / abs(Y))
     assert max(err) < (5e-4 if inertia else 1e-5), max(err)
+
+
+# -- the surrogate interface: both implementations, and what is derived from them -------------
+
+SPINS = np.array([20.0, 80.0, 120.0, 157.0, 300.0]) * RPM
+
+
+def _surrogates():
+    from spinopt.models.surrogate import LinearSurrogate, R110Surrogate
+
+    veh = scout_vehicle()
+    return [LinearSurrogate(veh), R110Surrogate(veh), R110Surrogate(veh, fit="ignition", inertia_ratio="mean")]
+
+
+@pytest.mark.parametrize("index", [0, 1, 2], ids=["linear", "r110", "r110-ignition-mean"])
+def test_complex_gains_are_the_models_and_the_casadi_form_agrees(index):
+    """Invariant: ``complex_gains`` is the model's own ``gains`` (the same arithmetic, bit for
+    bit, with its fit options). Independent method: ``gains_function`` is a CasADi graph built
+    separately (the linear model's segment steps symbolically, R-110's closed form on SX pairs),
+    evaluated at the same spins, within 1e-12 of the largest gain."""
+    from spinopt.models import r110
+
+    s = _surrogates()[index]
+    G = s.complex_gains(SPINS)
+    if s.name == "linear":
+        np.testing.assert_array_equal(G, linear.gains(s.vehicle, SPINS))
+    else:
+        np.testing.assert_array_equal(G, r110.gains(s.vehicle, SPINS, fit=s.fit, inertia_ratio=s.inertia_ratio))
+    f = s.gains_function()
+    pairs = np.array([np.array(f(p)).ravel() for p in SPINS])
+    assert np.max(np.abs(pairs[:, 0::2] + 1j * pairs[:, 1::2] - G)) < 1e-12 * np.abs(G).max()
+
+
+@pytest.mark.parametrize("index", [0, 1], ids=["linear", "r110"])
+def test_sigma_function_matches_the_models_own_sigma(index):
+    """Independent method: the interface's ``sigma_function`` (|sum G_i x_i e^{i phi_i}| on the
+    gains function, what export writes) against each model's sigma of the whole parameter vector
+    (``linear.sigma_function`` propagates one forcing column; ``r110.sigma_function`` is the closed
+    form of all disturbances at once), at random parameters."""
+    from spinopt.models import r110
+    from spinopt.vehicle import PARAM_NAMES
+
+    s = _surrogates()[index]
+    own = (linear.sigma_function(s.vehicle) if s.name == "linear" else r110.sigma_function(s.vehicle))
+    mine = s.sigma_function()
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        params = np.array([rng.uniform(20, 300) * RPM if n == "spin_rate" else
+                           rng.uniform(0, 2 * math.pi) if n.endswith("_azimuth") else rng.uniform(0, 1e-3)
+                           for n in PARAM_NAMES])
+        assert float(mine(params)) == pytest.approx(float(own(params)), rel=1e-12)
+
+
+def test_r110_peak_tilts_are_its_sweeps_peak_tilt():
+    """Independent method: R-110's unit peak tilts (``R110Surrogate.peak_tilts``) against
+    ``sweep_r110``'s peak body tilt of each disturbance alone at its nominal value, divided by it
+    (the closed form is linear in the disturbances)."""
+    from spinopt.models import r110
+    from spinopt.models.surrogate import R110Surrogate
+    from spinopt.vehicle import DISTURBANCE_NAMES, Disturbances
+
+    s = R110Surrogate(scout_vehicle())
+    peaks = s.peak_tilts(SPINS)
+    for i, name in enumerate(DISTURBANCE_NAMES):
+        one = Disturbances().only(name, 1e-3)
+        sweep = r110.sweep_r110(s.vehicle, one, SPINS)
+        np.testing.assert_allclose(peaks[:, i] * 1e-3, sweep.peak_body_tilt, rtol=1e-12)
+
+
+def test_gain_models_are_derived_from_the_interface():
+    """Invariant: the design's gain magnitudes of either surrogate are |complex_gains| (the
+    vectorised scan form) and |gains_function| (the NLP form) of the same ``Surrogate``; the two
+    forms agree at sample spins to 1e-12 (independent paths, as above)."""
+    from spinopt.backend import Backend
+    from spinopt.design.gains import linear_gain_model, r110_gain_model
+
+    veh = scout_vehicle()
+    lin, r = _surrogates()[:2]
+    for model, s in ((linear_gain_model(veh, backend=Backend(compile="vm")), lin), (r110_gain_model(veh), r)):
+        mags = model(SPINS)
+        np.testing.assert_array_equal(mags, np.abs(s.complex_gains(SPINS)))
+        nlp = np.array([np.array(model.function(p)).ravel() for p in SPINS])
+        np.testing.assert_allclose(nlp, mags, rtol=1e-12)
+
+
+def test_r110_table_without_vehicle_dispersions_matches_sigma_batch():
+    """Independent method: an r110 Monte Carlo of a fixed vehicle (R-110's gains splined in spin,
+    ``GainTable`` of an ``R110Surrogate``) against ``r110.sigma_batch`` of the same samples'
+    parameter vectors: within 1e-6 of the largest sigma (the spline's error is of the largest gain,
+    as for the linear table; measured 1.2e-9 rad against 0.011 rad)."""
+    from spinopt.models import r110
+
+    p = _stage({"thrust_misalignment": {"distribution": "rayleigh", "scale": "0.05 deg"},
+                "thrust_offset": {"distribution": "uniform", "low": "0 mm", "high": "1 mm"},
+                "initial_pitch_rate": {"distribution": "rayleigh", "scale": "0.3 deg/s"},
+                "spin_rate": {"distribution": "normal", "std": "2 %"}})
+    r = monte_carlo(p, samples=300, seed=2, model="r110", sensitivity=False)
+    assert r.model == "r110" and r.status == "ok" and r.n_ok == 300
+    cols = r.columns
+    from spinopt.vehicle import PARAM_NAMES
+
+    params = np.column_stack([cols[n] for n in PARAM_NAMES])
+    batch = r110.sigma_batch(p.vehicle, params)
+    np.testing.assert_allclose(cols["sigma"], batch, rtol=0, atol=1e-6 * batch.max())
+    assert np.all(np.isnan(cols["linear_sigma"]))  # no linear model beside R-110
+    assert any(w.startswith("model r110: R-110's 1961 closed form") for w in r.warnings)
+
+
+@pytest.fixture(scope="module")
+def example_runs(problems_dir):
+    """The Monte Carlo example on R-110 and on the linear model, the same 400 samples (seed 1)."""
+    import spinopt
+
+    p = spinopt.load_problem(problems_dir / "scout_monte_carlo.yaml")
+    return p, (monte_carlo(p, samples=400, model="r110", sensitivity=False),
+               monte_carlo(p, samples=400, model="linear", sensitivity=False))
+
+
+def test_r110_monte_carlo_of_the_example_is_simulate_on_each_scaled_vehicle(example_runs):
+    """Independent method: each sample of the r110 run on scout_monte_carlo.yaml (every vehicle
+    dispersed, so R-110 is refitted on each sample's vehicle) against ``r110.sigma_batch`` of that
+    sample's vehicle rebuilt by ``scaled_vehicle`` (all samples) and ``simulate_r110`` (the closed
+    form's history of all disturbances at once, ``simulate --model r110``; a few); its fit
+    warnings are R-110's own."""
+    from spinopt.models import r110
+    from spinopt.vehicle import DISTURBANCE_NAMES, PARAM_NAMES, Disturbance, Disturbances
+
+    p, (r, _) = example_runs
+    cols = r.columns
+    scales = np.column_stack([cols[f"{n}_scale"] for n in SCALE_NAMES])
+    params = np.column_stack([cols[n] for n in PARAM_NAMES])
+    batch = np.array([r110.sigma_batch(scaled_vehicle(p.vehicle, scales[k]), params[k:k + 1])[0]
+                      for k in range(len(params))])
+    np.testing.assert_allclose(cols["sigma"], batch, rtol=1e-12)
+    for k in (0, 123, 399):
+        d = Disturbances(**{n: Disturbance(cols[n][k], cols[f"{n}_azimuth"][k]) for n in DISTURBANCE_NAMES})
+        run = r110.simulate_r110(scaled_vehicle(p.vehicle, scales[k]), d, cols["spin_rate"][k], gravity=p.gravity)
+        assert run.sigma_final == pytest.approx(cols["sigma"][k], rel=1e-12)
+    fits = r110.fit_warnings(r110.fit_constants(p.vehicle))
+    assert fits and all(w in r.warnings for w in fits)
+
+
+def test_r110_percentile_is_close_to_the_linear_one_on_the_example(example_runs):
+    """Measured: on the same 400 samples R-110's sigma is 7.7 % below the linear model's at the
+    median (per sample from -41 % to +88 %: its M/I fits are off by up to 12 % over this burn, and
+    each sample's error depends on its mix of disturbances), and its 99.73th percentile estimate
+    6 to 8 % below (2000 samples: 0.851 against 0.916 deg). The bound checks R-110 within 12 % of
+    the linear model at every level, and below it (the fits' sign on this vehicle)."""
+    _, (r, lin) = example_runs
+    for q in (50.0, 90.0, 99.0):
+        ratio = np.percentile(r.columns["sigma"], q) / np.percentile(lin.columns["sigma"], q)
+        assert 0.88 < ratio < 1.0, (q, ratio)
+    ratio = r.statistics.percentile_estimate / lin.statistics.percentile_estimate
+    assert 0.88 < ratio < 1.0, ratio

@@ -436,23 +436,20 @@ def stack_fits(fits) -> R110Fit:
                    weight=stacked(lambda f: f.weight))
 
 
-def sample_gains(fits, spin_rates, chunk: int = 256) -> tuple[np.ndarray, np.ndarray]:
-    """Each sample's gains (n, 4) complex and unit peak tilts (n, 4) [rad per SI unit] on its own
-    fit (``fits``, one per sample, e.g. of its scaled vehicle) at its own spin: ``gains`` and
-    ``unit_peak_tilts`` of every sample at once (``stack_fits``), ``chunk`` samples a pass."""
+def sample_gains(fits, spin_rates, chunk: int = 4096) -> np.ndarray:
+    """Each sample's gains (n, 4) complex [rad per SI unit] on its own fit (``fits``, one per
+    sample, e.g. of its scaled vehicle) at its own spin: ``gains`` of every sample at once
+    (``stack_fits``), ``chunk`` samples a pass."""
     p = check_spin_rates(spin_rates)
     n_dist = len(DISTURBANCE_NAMES)
-    G, peaks = np.empty((len(p), n_dist), dtype=complex), np.empty((len(p), n_dist))
-    shape = np.linspace(0.0, 1.0, PEAK_SAMPLES)[None, :]
+    G = np.empty((len(p), n_dist), dtype=complex)
     for k in range(0, len(p), chunk):
         f = stack_fits(fits[k:k + chunk])
         pp = p[k:k + chunk, None]
         for i in range(n_dist):
             w0, u, m = _amplitudes_numpy(f, pp, np.eye(n_dist)[i], np.zeros(n_dist))
             G[k:k + chunk, i] = closed_form(f, pp, w0, u, m, f.burn_time)[:, 0]
-            X = closed_form(f, pp, w0, u, m, f.burn_time * shape, attitude=True)[1]
-            peaks[k:k + chunk, i] = np.abs(X).max(axis=1)
-    return G, peaks
+    return G
 
 
 def sigma_batch(vehicle: Vehicle, params, *, fit: str = "least_squares",

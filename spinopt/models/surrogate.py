@@ -80,15 +80,11 @@ class Surrogate(ABC):
     def with_vehicle(self, vehicle: Vehicle) -> "Surrogate":
         """The same surrogate, with the same options, for another vehicle."""
 
-    def sample_gains(self, vehicles: Sequence[Vehicle], spins) -> tuple[np.ndarray, np.ndarray]:
-        """Each sample's ``complex_gains`` and ``peak_tilts`` (n, 4) on its own vehicle (the same
-        object for samples that share one) at its own spin [rad/s]."""
+    def sample_gains(self, vehicles: Sequence[Vehicle], spins) -> np.ndarray:
+        """Each sample's ``complex_gains`` (n, 4) on its own vehicle (the same object for samples
+        that share one) at its own spin [rad/s]."""
         p = np.asarray(spins, dtype=float)
-        G, peaks = np.empty((len(p), N_DIST), dtype=complex), np.empty((len(p), N_DIST))
-        for k, v in enumerate(vehicles):
-            one = self.with_vehicle(v)
-            G[k], peaks[k] = one.complex_gains(p[k:k + 1])[0], one.peak_tilts(p[k:k + 1])[0]
-        return G, peaks
+        return np.array([self.with_vehicle(v).complex_gains(p[k:k + 1])[0] for k, v in enumerate(vehicles)])
 
     def work_per_spin(self, spin_high: float) -> int:
         """Work units (segment evaluations) one spin's gains cost, up to spin ``spin_high`` [rad/s]."""
@@ -174,7 +170,7 @@ class R110Surrogate(Surrogate):
     def with_vehicle(self, vehicle: Vehicle) -> "R110Surrogate":
         return R110Surrogate(vehicle, self.fit, self.inertia_ratio)
 
-    def sample_gains(self, vehicles: Sequence[Vehicle], spins) -> tuple[np.ndarray, np.ndarray]:
+    def sample_gains(self, vehicles: Sequence[Vehicle], spins) -> np.ndarray:
         fits: dict[int, r110.R110Fit] = {}
         for v in vehicles:  # one fit a vehicle; the closed form of all samples at once
             if id(v) not in fits:
@@ -500,26 +496,24 @@ class GainTable:
     def _evaluate_refit(self, magnitudes, azimuths, spins, scales) -> dict[str, np.ndarray]:
         """``evaluate`` of a dispersed vehicle on a surrogate without scale laws (R-110, whose fits
         change with the vehicle): each sample's surrogate refitted on its own scaled vehicle
-        (``vehicle.scaled_vehicle``, ``Surrogate.sample_gains``), its gains and peak tilts direct at
-        its spin (no spline), samples with equal scales sharing one fit: ``simulate`` on that
-        vehicle, about 2 ms a sample (R-110's fits)."""
+        (``vehicle.scaled_vehicle``, ``Surrogate.sample_gains``), its gains direct at its spin (no
+        spline), samples with equal scales sharing one fit: sigma is ``simulate``'s on that
+        vehicle, at about 1 ms a sample (R-110's fits). The peak-tilt bound and tier, which only
+        classify validity, are the nominal vehicle's at the sample's spin (``validity``): the
+        closed form's history on every sample would cost 5 times the fits."""
         rows, inverse = np.unique(scales, axis=0, return_inverse=True)
         vehicles = [self.vehicle if np.all(row == 1.0) else scaled_vehicle(self.vehicle, row) for row in rows]
-        G, peaks = self.surrogate.sample_gains([vehicles[k] for k in inverse.ravel()], spins)
+        G = self.surrogate.sample_gains([vehicles[k] for k in inverse.ravel()], spins)
         yr, yi = _summed(G, magnitudes, azimuths)
         vu = burnout_velocity(self.vehicle, self.gravity, scales)
         V = scales[:, SCALE_NAMES.index("initial_speed")] * self.vehicle.initial_speed + speed_gain_factor(
             scales) * float(speed_gain(self.vehicle, self.vehicle.burn_time)[0])
         vx, vy, vz = vu[0], vu[1] + V * yr, vu[2] + V * yi
         horizontal = np.hypot(vx, vy)
-        tilt = np.sum(peaks * np.abs(magnitudes), axis=1)
-        # the nutation phase p int I_x/I dt of the scaled vehicle: the nominal one at p s_t s_x / s_I
-        col = {name: scales[:, i] for i, name in enumerate(SCALE_NAMES)}
-        drift = validity.nutation_phase_drift(
-            self.vehicle, spins * col["burn_time"] * col["roll_inertia"] / col["transverse_inertia"], tilt)
+        tilt, tier = self.validity(spins, magnitudes)
         return {"gamma": np.arctan2(vz, horizontal), "lambda": np.arctan2(vy, vx),
                 "speed": np.hypot(horizontal, vz), "sigma": self._scaled_sigma({"yr": yr, "yi": yi, "speed": V}, vu),
-                "Y": yr + 1j * yi, "peak_body_tilt_bound": tilt, "tier": validity.tier(tilt, drift).astype(np.int8)}
+                "Y": yr + 1j * yi, "peak_body_tilt_bound": tilt, "tier": tier}
 
     def _evaluate_scaled(self, magnitudes, azimuths, spins, scales) -> dict[str, np.ndarray]:
         d = self.scaled_direction(magnitudes, azimuths, spins, scales)

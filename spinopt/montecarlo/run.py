@@ -100,7 +100,8 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
     problem : Problem
         With a ``dispersions`` section; its ``monte_carlo`` section gives the defaults below.
     samples, seed, model, chunk_size : optional
-        Override ``monte_carlo.samples``, ``seed``, ``model`` (``sixdof`` or ``linear``) and
+        Override ``monte_carlo.samples``, ``seed``, ``model`` (``sixdof``, ``linear`` or ``r110``:
+        R-110's closed form on every sample, no screen; docs/montecarlo.md) and
         ``chunk_size``.
     probability : float, optional
         The quantile of sigma to bound, a fraction (0.9973 for the 99.73th percentile; default
