@@ -223,7 +223,7 @@ def montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
         rows += text_rows(result.orbit)
     if result.sensitivity is not None and result.sensitivity.shares:
         sens = result.sensitivity
-        what = ("share of E[sigma^2], linear model" if sens.method == "linear_shares" else
+        what = (f"share of E[sigma^2], {sens.model} model" if sens.method == "linear_shares" else
                 f"Sobol' total-order index, {sens.runs} {sens.model} runs")
         ranked = sorted(sens.shares.items(), key=lambda kv: -kv[1])
         rows.append(("sensitivity", f"{what}: " + ", ".join(f"{k} {v:.3g}" for k, v in ranked)))

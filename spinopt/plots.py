@@ -476,7 +476,7 @@ def plot_monte_carlo(result, path=None, *, ax=None) -> Figure:
             what = f"Sobol' indices of sigma ({sens.model}, {sens.runs} runs)"
         else:
             ax.barh(y, [sens.shares[n] for n in names], color="tab:blue")
-            what = "share of E[sigma^2] (linear model, exact)"
+            what = f"share of E[sigma^2] ({sens.model} model, exact)"
         ax.set_yticks(y, [LABELS.get(n, n.replace("_", " ")) for n in names], fontsize=8)
         ax.set_xlim(left=0)
         ax.grid(True, axis="x", alpha=0.3)

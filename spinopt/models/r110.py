@@ -400,10 +400,8 @@ def gains(vehicle: Vehicle, spin_rates, *, fit: str = "least_squares",
 
 
 def unit_peak_tilts(spin_rates, fitted: R110Fit) -> np.ndarray:
-    """Each disturbance's peak body tilt ``max_t |X_i(t)|`` of the closed form at unit magnitude,
-    (n, 4) [rad per SI unit] in DISTURBANCE_NAMES order, sampled at ``PEAK_SAMPLES`` times (as
-    ``sweep_r110``'s peak tilt): the small-angle validity of R-110's own motion
-    (``models.surrogate.R110Surrogate.peak_tilts``)."""
+    """Each disturbance's peak body tilt ``max_t |X_i(t)|`` at unit magnitude, (n, 4) [rad per SI
+    unit], at ``PEAK_SAMPLES`` times as ``sweep_r110``'s: the validity of R-110's own motion."""
     p = check_spin_rates(spin_rates)
     t = np.linspace(0.0, fitted.burn_time, PEAK_SAMPLES)[None, :]
     n_dist = len(DISTURBANCE_NAMES)
@@ -417,39 +415,19 @@ def unit_peak_tilts(spin_rates, fitted: R110Fit) -> np.ndarray:
 
 
 def stack_fits(fits) -> R110Fit:
-    """Many vehicles' fits as one whose constants are (n, 1) columns, so that the closed form
-    (``closed_form``, elementwise in them) runs every vehicle at once; the fit errors are the
-    worst of them."""
+    """One fit per sample as one fit whose constants are arrays over the samples: ``gains`` of it at
+    the samples' spins (one each) is every sample's closed form at once (elementwise in them)."""
     from dataclasses import replace
 
-    def col(values):
-        return np.array(values, dtype=float)[:, None]
-
     def stacked(fn):
-        return ExponentialFit(col([fn(f).value0 for f in fits]), col([fn(f).rate for f in fits]),
+        return ExponentialFit(np.array([fn(f).value0 for f in fits]), np.array([fn(f).rate for f in fits]),
                               max(fn(f).max_relative_error for f in fits))
 
     scalars = ("burn_time", "inertia_ratio", "damping", "k1", "k2", "kbar", "C1bar", "C2bar", "normalised_c1")
-    return replace(fits[0], **{k: col([getattr(f, k) for f in fits]) for k in scalars},
+    return replace(fits[0], **{k: np.array([getattr(f, k) for f in fits]) for k in scalars},
                    moments={n: stacked(lambda f, n=n: f.moments[n]) for n in MOMENT_SOURCES},
                    thrust_over_momentum=stacked(lambda f: f.thrust_over_momentum),
                    weight=stacked(lambda f: f.weight))
-
-
-def sample_gains(fits, spin_rates, chunk: int = 4096) -> np.ndarray:
-    """Each sample's gains (n, 4) complex [rad per SI unit] on its own fit (``fits``, one per
-    sample, e.g. of its scaled vehicle) at its own spin: ``gains`` of every sample at once
-    (``stack_fits``), ``chunk`` samples a pass."""
-    p = check_spin_rates(spin_rates)
-    n_dist = len(DISTURBANCE_NAMES)
-    G = np.empty((len(p), n_dist), dtype=complex)
-    for k in range(0, len(p), chunk):
-        f = stack_fits(fits[k:k + chunk])
-        pp = p[k:k + chunk, None]
-        for i in range(n_dist):
-            w0, u, m = _amplitudes_numpy(f, pp, np.eye(n_dist)[i], np.zeros(n_dist))
-            G[k:k + chunk, i] = closed_form(f, pp, w0, u, m, f.burn_time)[:, 0]
-    return G
 
 
 def sigma_batch(vehicle: Vehicle, params, *, fit: str = "least_squares",

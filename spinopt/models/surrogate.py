@@ -175,7 +175,7 @@ class R110Surrogate(Surrogate):
         for v in vehicles:  # one fit a vehicle; the closed form of all samples at once
             if id(v) not in fits:
                 fits[id(v)] = self.fitted if v is self.vehicle else self.with_vehicle(v).fitted
-        return r110.sample_gains([fits[id(v)] for v in vehicles], spins)
+        return r110.gains(self.vehicle, spins, fitted=r110.stack_fits([fits[id(v)] for v in vehicles]))
 
     def warnings(self, active: Sequence[str] = DISTURBANCE_NAMES) -> list[str]:
         return r110.fit_warnings(self.fitted, tuple(n for n in r110.MOMENT_SOURCES if n in active))
@@ -498,7 +498,7 @@ class GainTable:
         change with the vehicle): each sample's surrogate refitted on its own scaled vehicle
         (``vehicle.scaled_vehicle``, ``Surrogate.sample_gains``), its gains direct at its spin (no
         spline), samples with equal scales sharing one fit: sigma is ``simulate``'s on that
-        vehicle, at about 1 ms a sample (R-110's fits). The peak-tilt bound and tier, which only
+        vehicle, at a few ms a sample (R-110's fits). The peak-tilt bound and tier, which only
         classify validity, are the nominal vehicle's at the sample's spin (``validity``): the
         closed form's history on every sample would cost 5 times the fits."""
         rows, inverse = np.unique(scales, axis=0, return_inverse=True)

@@ -49,8 +49,8 @@ FALLBACK_MEMORY = 8e9  # [bytes] assumed where the machine's memory cannot be re
 # statistics) on one
 SECONDS_PER_SAMPLE = {"sixdof": 2.0 / 17_000, "linear": 3e-6, "r110": 3e-6}  # [s] on one thread
 # R-110 refitted on each sample's vehicle where the vehicle is dispersed (models.surrogate,
-# GainTable.refit): its fits, about 1.5 ms a sample on scout_monte_carlo.yaml (7 ms with the machine
-# loaded four times over)
+# GainTable.refit): its fits, 1 ms each profiled on scout_monte_carlo.yaml, 7 ms a sample with the
+# machine loaded four times over its cores
 REFIT_SECONDS_PER_SAMPLE = 1.5e-3  # [s] on one thread
 # CasADi starts this many threads for each mapped call; past the cores they only add overhead
 MAX_THREADS = 1024

@@ -190,9 +190,9 @@ def surrogate_table(problem: Problem, spin_range, *, tilt: bool = True, key: str
         ratio_range = (lo_x / hi_i, hi_x / lo_i)
     if key is None:  # one spin without a spin dispersion: then only the burn is long
         key = "vehicle.burn_time" if d.spin_rate is None else "dispersions.spin_rate"
-    return GainTable.build(surrogate or LinearSurrogate(problem.vehicle), problem.gravity, max(0.0, spin_range[0] * lo_f),
-                           spin_range[1] * hi_f, tilt=tilt, path=problem.path, ratio_range=ratio_range,
-                           threads=threads, key=key)
+    return GainTable.build(surrogate or LinearSurrogate(problem.vehicle), problem.gravity,
+                           max(0.0, spin_range[0] * lo_f), spin_range[1] * hi_f, tilt=tilt, path=problem.path,
+                           ratio_range=ratio_range, threads=threads, key=key)
 
 
 def linear_surrogate_for(problem: Problem, sampler: Sampler, nominal_spins, threads: int = 1) -> GainTable:

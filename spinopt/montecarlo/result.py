@@ -105,7 +105,7 @@ class Sensitivity:
     """Which input drives sigma.
 
     ``method``: ``linear_shares`` (each disturbance's exact share of E[sigma^2] under the linear
-    model, ``montecarlo.sensitivity.linear_sigma_shares``) or ``sobol`` (variance-based indices of
+    model, or R-110's in an ``r110`` run, ``montecarlo.sensitivity.linear_sigma_shares``) or ``sobol`` (variance-based indices of
     sigma, a disturbance's magnitude and azimuth grouped, on a separate Saltelli design of
     ``n (groups + 2)`` runs). ``shares``: the linear shares, or the total-order Sobol' indices
     (which sum to more than 1 where inputs interact); ``first_order`` and ``total_order`` for Sobol'.
@@ -223,8 +223,9 @@ class MonteCarloResult(Outcome):
     (each disturbance's magnitude and ``_azimuth``, ``spin_rate`` [rad/s], the vehicle's
     ``<name>_scale`` factors), ``status`` (0 ok, 1 rejected, 2 failed) with its ``reason``
     (``REASONS``), ``sigma``, ``gamma`` and ``lambda`` at burnout (R-110 eq. A14), ``speed``
-    [m/s], ``steps`` (the 6-DOF's, breakpoints included), ``linear_sigma``, ``peak_body_tilt_bound`` (the linear model's bound
-    on the peak body tilt, all responses aligned), ``validity_tier`` and ``integration_error``
+    [m/s], ``steps`` (the 6-DOF's, breakpoints included), ``linear_sigma`` (NaN in an ``r110``
+    run), ``peak_body_tilt_bound`` (the linear model's bound on the peak body tilt, all responses
+    aligned; R-110's own in an ``r110`` run), ``validity_tier`` and ``integration_error``
     (the 6-DOF's estimate of sigma's [rad], ``models.sixdof_error``). ``statistics`` are the sign-off numbers.
     A problem with a ``trajectory`` section adds each sample's orbit at burnout to the columns
     (``montecarlo.orbit.QUANTITIES`` and their ``_deviation``, SI) and ``orbit``, its statistics and
