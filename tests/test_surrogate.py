@@ -231,11 +231,13 @@ def test_r110_table_without_vehicle_dispersions_matches_sigma_batch():
     as for the linear table; measured 1.2e-9 rad against 0.011 rad)."""
     from spinopt.models import r110
 
-    p = _stage({"thrust_misalignment": {"distribution": "rayleigh", "scale": "0.05 deg"},
-                "thrust_offset": {"distribution": "uniform", "low": "0 mm", "high": "1 mm"},
-                "initial_pitch_rate": {"distribution": "rayleigh", "scale": "0.3 deg/s"},
-                "spin_rate": {"distribution": "normal", "std": "2 %"}})
-    r = monte_carlo(p, samples=300, seed=2, model="r110", sensitivity=False)
+    data = dict(yaml.safe_load(SCOUT_YAML), monte_carlo={"model": "r110"},
+                dispersions={"thrust_misalignment": {"distribution": "rayleigh", "scale": "0.05 deg"},
+                             "thrust_offset": {"distribution": "uniform", "low": "0 mm", "high": "1 mm"},
+                             "initial_pitch_rate": {"distribution": "rayleigh", "scale": "0.3 deg/s"},
+                             "spin_rate": {"distribution": "normal", "std": "2 %"}})
+    p = problem_from_dict(data, "stage.yaml")
+    r = monte_carlo(p, samples=300, seed=2, sensitivity=False)  # the file's monte_carlo.model
     assert r.model == "r110" and r.status == "ok" and r.n_ok == 300
     cols = r.columns
     from spinopt.vehicle import PARAM_NAMES
@@ -293,3 +295,18 @@ def test_r110_percentile_is_close_to_the_linear_one_on_the_example(example_runs)
         assert 0.88 < ratio < 1.0, (q, ratio)
     ratio = r.statistics.percentile_estimate / lin.statistics.percentile_estimate
     assert 0.88 < ratio < 1.0, ratio
+
+
+def test_command_line_runs_model_r110(tmp_path, capsys):
+    """The command line's --model offers r110 and its JSON says so, with R-110's own note."""
+    import json
+
+    from spinopt.cli import main
+
+    path = tmp_path / "stage.yaml"
+    path.write_text(SCOUT_YAML + "dispersions:\n  thrust_misalignment: {distribution: rayleigh, scale: 0.05 deg}\n"
+                    "  spin_rate: {distribution: normal, std: 2 %}\n")
+    assert main(["montecarlo", str(path), "--model", "r110", "--samples", "200", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["model"] == "r110" and out["status"] == "ok"
+    assert any(w.startswith("model r110") for w in out["warnings"])

@@ -242,7 +242,8 @@ def _burn_exportable(problem: Problem, prefix: str, n_steps: int, steps_per_revo
 def _sigma_exportable(problem: Problem, prefix: str, spin_rate: float | None = None) -> Exportable:
     # The linear model's segment grid is built for spins up to max_spin_rate (linear.py).
     max_spin = max(linear.DEFAULT_MAX_SPIN_RATE, spin_rate or 0.0, problem.spin_rate)
-    base = LinearSurrogate(problem.vehicle, max_spin_rate=max_spin).sigma_function()  # the surrogate interface
+    # sigma of the gains the design and the Monte Carlo use (the one surrogate interface)
+    base = LinearSurrogate(problem.vehicle, max_spin_rate=max_spin).sigma_function()
     segments = linear.segment_grid(problem.vehicle, max_spin).n_segments
     p = ca.SX.sym("params", N_PARAMS) if _is_sx(base) else ca.MX.sym("params", N_PARAMS)
     sigma = base(p)
