@@ -77,9 +77,6 @@ class Trajectory(Outcome, Peaks):
     time: np.ndarray  # [s]
     outputs: dict[str, np.ndarray]  # sigma, gamma, lambda, roll, pitch, yaw, body_tilt, ...
     sigma_final: float  # [rad]
-    status: Status = Status.OK
-    message: str = "ok"
-    warnings: list[str] = field(default_factory=list)
     info: RunInfo = field(default_factory=RunInfo)
     problem: Problem | None = None
     directions: dict[str, np.ndarray] | None = None
@@ -135,10 +132,7 @@ class Trajectory(Outcome, Peaks):
             "peak_body_tilt_deg": _finite_or_none(math.degrees(self.peak_body_tilt)),
             "peak_angle_of_attack_deg": _finite_or_none(math.degrees(self.peak_angle_of_attack)),
             "speed_at_burnout_m_per_s": _finite_or_none(fin.get("speed", math.nan)),
-            "status": str(self.status),
-            "success": self.success,
-            "message": self.message,
-            "warnings": list(self.warnings),
+            **super().to_dict(),
             "burnout_si": {k: _finite_or_none(v) for k, v in fin.items()},
             "info": self.info.to_dict(),
             "options": self.problem.vehicle.options() if self.problem is not None else None,
@@ -152,8 +146,7 @@ class Trajectory(Outcome, Peaks):
         name = self.problem.name if self.problem is not None else "stage"
         head = (f"Trajectory({self.model}, {name}, {self.spin_rate_rpm:.5g} rpm: sigma at burnout "
                 f"{self.sigma_final_deg:.5g} deg, peak body tilt {math.degrees(self.peak_body_tilt):.3g} deg")
-        tail = "" if self.success else f"; {str(self.status).upper()}: {self.message}"
-        return f"{head}; {len(self.time)} samples, {len(self.warnings)} warnings{tail})"
+        return f"{head}; {len(self.time)} samples, {len(self.warnings)} warnings{self.failure_note()})"
 
     def to_pandas(self):
         """The time histories as a ``pandas.DataFrame``, one row a recorded time [SI, angles in
@@ -192,9 +185,6 @@ class Sweep(Outcome):
 
     spin_rates: np.ndarray  # [rad/s]
     sigma: dict[str, np.ndarray]  # model -> sigma_final [rad]
-    status: Status = Status.OK
-    message: str = "ok"
-    warnings: list[str] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)  # model -> wall time [s]
     problem: Problem | None = None
     gains: np.ndarray | None = None  # (n, 4) complex, linear model only
@@ -224,10 +214,7 @@ class Sweep(Outcome):
         out = {
             "model": ",".join(self.models),
             "spin_rate_rpm": [float(x) for x in self.spin_rate_rpm],
-            "status": str(self.status),
-            "success": self.success,
-            "message": self.message,
-            "warnings": list(self.warnings),
+            **super().to_dict(),
         }
         if len(self.models) == 1:
             out["sigma_deg"] = degrees(self.sigma[self.models[0]])
@@ -250,7 +237,7 @@ class Sweep(Outcome):
         name = self.problem.name if self.problem is not None else "stage"
         rpm = self.spin_rate_rpm
         peaks = ", ".join(f"{m} max {np.nanmax(s):.4g} deg" for m, s in self.sigma_deg.items())
-        tail = "" if self.success else f"; {str(self.status).upper()}: {self.message}"
+        tail = self.failure_note()
         return (f"Sweep({', '.join(self.models)}, {name}: {len(rpm)} spin rates {rpm.min():.4g} to "
                 f"{rpm.max():.4g} rpm; sigma {peaks}; {len(self.warnings)} warnings{tail})")
 
@@ -326,9 +313,9 @@ def simulate(problem: Problem, spin_rate=None, *, model: str = "sixdof",
     ok = bool(np.isfinite(run.sigma_final)) and all(
         np.all(np.isfinite(v)) for v in run.outputs.values())
     return Trajectory(model, p0, run.outputs["time"], dict(run.outputs), run.sigma_final,
-                      Status.OK if ok else Status.FAILED,
-                      "ok" if ok else f"{model}: the burn produced non-finite values",
-                      [*problem.warnings, *run.warnings], run.info, problem, run.directions, run.orbit)
+                      run.info, problem, run.directions, run.orbit, status=Status.OK if ok else Status.FAILED,
+                      message="ok" if ok else f"{model}: the burn produced non-finite values",
+                      warnings=[*problem.warnings, *run.warnings])
 
 
 def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
@@ -411,5 +398,5 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     ok = not bad
     message = "ok" if ok else "non-finite sigma at " + ", ".join(
         f"{n} of {len(spin_rates)} spin rates ({m})" for m, n in bad.items())
-    return Sweep(spin_rates, sigma, Status.OK if ok else Status.FAILED, message, warnings, seconds, problem, gains, peaks, errors, accuracy,
-                 native)
+    return Sweep(spin_rates, sigma, seconds, problem, gains, peaks, errors, accuracy, native,
+                 status=Status.OK if ok else Status.FAILED, message=message, warnings=warnings)

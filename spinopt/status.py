@@ -1,14 +1,20 @@
-"""One status for every result, and the command line's exit code that follows from it.
+"""One status for every result, the result base that carries it, and the command line's exit
+code that follows from it.
 
-Every result type (``Trajectory``, ``Sweep``, ``Design``, ``MonteCarloResult``, ``ExportResult``)
-carries a ``status`` from ``Status``; ``success`` is ``status is Status.OK``. The command line maps
+Every result type (``Trajectory``, ``Sweep``, ``Design``, ``AimDesign``, ``MonteCarloResult``,
+``ExportResult``, ``Study``) derives from ``Outcome``, which holds its ``status`` (a ``Status``),
+``message`` and ``warnings``; ``success`` is ``status is Status.OK``. The command line maps
 a status to its exit code here and nowhere else (``exit_code``), so a script can tell "the answer
 is no" (1) from "the input was wrong" (2), "spinopt broke" (3) and "work was lost, resume it" (4).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from enum import Enum
+from typing import ClassVar
+
+from .errors import SpinoptError
 
 
 class Status(str, Enum):
@@ -63,14 +69,44 @@ def status_of(success: bool, failure: Status = Status.FAILED) -> Status:
     return Status.OK if success else failure
 
 
+@dataclass(eq=False)
 class Outcome:
-    """The part of the result contract every result type shares (a mixin of the dataclasses that
-    carry a ``status`` field): ``success`` is ``status is Status.OK``, kept because scripts read it.
+    """The base of every result type (as scipy's ``OptimizeResult`` is of its solvers'): the
+    ``status``, ``message`` and ``warnings`` every result carries, ``success``, the common part of
+    ``to_dict`` and ``to_pandas``, declared here once.
+
+    The three fields are keyword-only, so a result dataclass keeps its own fields positional in
+    front of them (``Trajectory(model, spin_rate, ...)``) and gives these by name. A result's
+    ``to_dict`` starts from ``super().to_dict()`` (``status`` as its string, ``success``,
+    ``message``, ``warnings``) and adds its own keys; a result that is a table of numbers overrides
+    ``to_pandas``, one that is not says what it has instead in ``NOT_A_TABLE``.
     """
 
-    status: Status
+    status: Status = field(default=Status.OK, kw_only=True)
+    message: str = field(default="ok", kw_only=True)
+    warnings: list[str] = field(default_factory=list, kw_only=True)
+
+    # what ``to_pandas`` names instead when the result is not a table (a subclass says its own)
+    NOT_A_TABLE: ClassVar[str] = "to_dict() gives its numbers as plain data"
 
     @property
     def success(self) -> bool:
         """Whether the result is the answer asked for (``status`` is ``Status.OK``)."""
         return Status(self.status) is Status.OK
+
+    def to_dict(self) -> dict:
+        """The part of the plain data for JSON every result shares: ``status`` (its string),
+        ``success``, ``message`` and ``warnings``; a result adds its own keys to it."""
+        return {"status": str(self.status), "success": self.success, "message": self.message,
+                "warnings": list(self.warnings)}
+
+    def to_pandas(self):
+        """The result's numbers as a ``pandas.DataFrame`` (one row a sample, a time or a spin rate,
+        ``df.attrs["units"]`` the columns' units); refused, naming what it has instead, by a
+        result that is not a table."""
+        raise SpinoptError(f"{type(self).__name__} is not a table, so it has no to_pandas(): "
+                           f"{self.NOT_A_TABLE}", argument="to_pandas")
+
+    def failure_note(self) -> str:
+        """``"; FAILED: why"`` for a repr's tail when the result is not ok, else ``""``."""
+        return "" if self.success else f"; {str(self.status).upper()}: {self.message}"

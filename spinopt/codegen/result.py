@@ -8,7 +8,7 @@ from pathlib import Path
 import casadi as ca
 
 from ..errors import SpinoptError
-from ..status import Outcome, Status
+from ..status import Outcome
 
 
 @dataclass
@@ -24,15 +24,14 @@ class ExportResult(Outcome):
     files: list[Path]
     manifest: dict
     checks: list[dict] = field(default_factory=list)  # one per compiled function
-    status: Status = Status.OK
-    message: str = "ok"
-    warnings: list[str] = field(default_factory=list)
+
+    NOT_A_TABLE = ("it is the files written (files), the functions exported (functions) and their "
+                   "compile checks (checks); to_dict() gives them as plain data")
 
     def to_dict(self) -> dict:
         return {"out_dir": str(self.out_dir), "functions": list(self.functions),
                 "files": [str(f) for f in self.files], "checks": self.checks,
-                "status": str(self.status), "success": self.success, "message": self.message,
-                "warnings": list(self.warnings), "source": self.manifest.get("problem", {}).get("source")}
+                **super().to_dict(), "source": self.manifest.get("problem", {}).get("source")}
 
     def __repr__(self) -> str:
         status = "success" if self.success else f"{str(self.status).upper()}: {self.message}"

@@ -312,8 +312,9 @@ def solve_aim(problem: Problem, *, verify: bool | None = None, surrogate: str | 
     tick(len(starts) + 1, len(starts) + 1, "6-DOF check")
     timings = {"nlp_seconds": nlp_seconds, "sixdof_seconds": sixdof_seconds,
                "total_seconds": _time.perf_counter() - start}
-    return AimDesign(status, message, dict(spec.target), nlp.designed, attitude, elements, burnout, misses,
-                     {k: AIM_TOLERANCE[k] for k in nlp.targets}, check, solver, timings, warnings, problem)
+    return AimDesign(dict(spec.target), nlp.designed, attitude, elements, burnout, misses,
+                     {k: AIM_TOLERANCE[k] for k in nlp.targets}, check, solver, timings, problem=problem,
+                     status=status, message=message, warnings=warnings)
 
 
 def _squared_miss(nlp: AimNlp, x) -> float:

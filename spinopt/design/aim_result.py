@@ -11,7 +11,7 @@ from ..errors import SpinoptError
 from ..models.injection import summary_rows
 from ..models.orbit import OrbitalElements, OrbitDeviation
 from ..problem import Problem
-from ..status import Outcome, Status
+from ..status import Outcome
 from ..text import format_duration
 
 # A target quantity's label, its JSON key (OrbitalElements.to_dict's) and the factor from SI
@@ -81,8 +81,6 @@ class AimDesign(Outcome):
     (the 6-DOF misses the target by more than the tolerance). ``miss``: each target quantity of
     ``orbit`` minus its target [SI]; ``tolerance``: what meeting it means [SI]."""
 
-    status: Status
-    message: str
     target: dict  # quantity -> [SI]
     designed: tuple[str, ...]  # "pitch", "yaw"
     attitude: dict  # "pitch", "yaw" -> [rad]
@@ -93,9 +91,10 @@ class AimDesign(Outcome):
     sixdof: AimCheck | None = None
     solver: AimSolver = field(default_factory=AimSolver)
     timings: dict = field(default_factory=dict)  # nlp_seconds, sixdof_seconds, total_seconds
-    warnings: list[str] = field(default_factory=list)
     problem: Problem | None = None
     find: str = "aim"
+
+    NOT_A_TABLE = "its answer is the attitude (attitude, pitch_deg, yaw_deg) and the orbit (orbit); to_dict() gives them"
 
     @property
     def pitch_deg(self) -> float:
@@ -110,14 +109,13 @@ class AimDesign(Outcome):
         (``OrbitalElements.to_dict``), ``target``, ``miss`` and ``tolerance`` in the orbit's keys
         and units, ``sixdof`` (the check, null without one)."""
         return {
-            "status": str(self.status), "success": self.success, "message": self.message,
+            **super().to_dict(),
             "find": self.find, "target": in_units(self.target), "designed": list(self.designed),
             "attitude": {"pitch_deg": self.pitch_deg, "yaw_deg": self.yaw_deg},
             "orbit": self.orbit.to_dict(), "miss": in_units(self.miss),
             "tolerance": in_units(self.tolerance),
             "sixdof": None if self.sixdof is None else self.sixdof.to_dict(),
             "solver": asdict(self.solver), "timings": dict(self.timings),
-            "warnings": list(self.warnings),
             "source": self.problem.source if self.problem is not None else None,
             "options": self.problem.vehicle.options() if self.problem is not None else None,
         }

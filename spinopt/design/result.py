@@ -11,7 +11,7 @@ import numpy as np
 
 from ..models.results import json_plain
 from ..problem import Problem
-from ..status import Outcome, Status
+from ..status import Outcome
 from ..units import DISPLAY_UNITS, RPM, format_quantity
 from ..vehicle import Disturbance, Disturbances
 
@@ -111,8 +111,6 @@ class Design(Outcome):
     on the full 6-DOF found). ``corrections`` are the 6-DOF to surrogate gain ratios applied.
     """
 
-    status: Status
-    message: str
     find: str
     combine: str
     surrogate: str
@@ -130,7 +128,6 @@ class Design(Outcome):
     timings: DesignTimings = field(default_factory=DesignTimings)
     robustness: Robustness = field(default_factory=Robustness)
     scan: DesignScan | None = None
-    warnings: list[str] = field(default_factory=list)
     problem: Problem | None = None
     # a design to design.orbit_tolerance (a trajectory problem): what the 6-DOF in orbit met
     # (design.orbit_design.OrbitCheck); pointing_tolerance is then its equivalent tolerance
@@ -163,9 +160,7 @@ class Design(Outcome):
             return {k: math.degrees(v) for k, v in d.items()}
 
         return {
-            "status": str(self.status),
-            "success": self.success,
-            "message": self.message,
+            **super().to_dict(),
             "find": self.find,
             "combine": self.combine,
             "surrogate": self.surrogate,
@@ -183,7 +178,6 @@ class Design(Outcome):
             "solver": json_plain(asdict(self.solver)),
             "timings": json_plain(asdict(self.timings)),
             "robustness": json_plain(asdict(self.robustness)),
-            "warnings": list(self.warnings),
             "source": self.problem.source if self.problem is not None else None,
             "options": self.problem.vehicle.options() if self.problem is not None else None,
             **({"orbit_tolerance": self.orbit.to_dict()} if self.orbit is not None else {}),

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..models.results import data_frame, json_plain
 from ..problem import Problem
-from ..status import Outcome, Status
+from ..status import Outcome
 from ..text import format_percent
 from ..units import RPM
 from .sampling import FAILED, OK, REASONS, REJECTED
@@ -242,8 +242,6 @@ class MonteCarloResult(Outcome):
     API; ``percentile`` is the same level in percent (99.73), as the file and ``--json`` write it.
     """
 
-    status: Status
-    message: str
     model: str
     samples: int
     seed: int
@@ -255,7 +253,6 @@ class MonteCarloResult(Outcome):
     sensitivity: Sensitivity | None = None
     surrogate: SurrogateCheck | None = None
     reasons: dict[str, int] = field(default_factory=dict)  # reason text -> samples
-    warnings: list[str] = field(default_factory=list)
     info: MonteCarloInfo = field(default_factory=MonteCarloInfo)
     problem: Problem | None = None
     lost: int = 0  # samples the cluster lost (status partial): a resume computes exactly these
@@ -318,7 +315,7 @@ class MonteCarloResult(Outcome):
         from ..models import sixdof_error
 
         err = self.columns.get("integration_error")
-        ok = self.columns["status"] == OK
+        ok = self.ok  # no columns at all when every chunk was lost
         if err is None or not ok.any():
             return None
         worst = sixdof_error.worst(self.sigma[ok], err[ok])
@@ -333,9 +330,7 @@ class MonteCarloResult(Outcome):
         per-sample arrays, which ``--out`` writes as Parquet)."""
         s = self.statistics
         out = {
-            "success": self.success,
-            "status": str(self.status),
-            "message": self.message,
+            **super().to_dict(),
             "lost": self.lost,
             "samples": self.samples,
             "seed": self.seed,
@@ -372,7 +367,6 @@ class MonteCarloResult(Outcome):
             out["surrogate"] = self.surrogate.to_dict()
         if self.orbit is not None:
             out["orbit"] = self.orbit.to_dict()
-        out["warnings"] = list(self.warnings)
         out["info"] = json_plain(asdict(self.info))
         return out
 
@@ -384,7 +378,7 @@ class MonteCarloResult(Outcome):
             return f"{head}: no statistics; {self.message})"
         bound = ("no bound" if s.percentile_upper_bound is None else
                  f"upper bound {math.degrees(s.percentile_upper_bound):.4g} deg at {format_percent(100 * s.confidence)} %")
-        tail = "" if self.success else f"; {str(self.status).upper()}: {self.message}"
+        tail = self.failure_note()
         return (f"{head}: sigma mean {math.degrees(s.mean):.4g} deg, {format_percent(s.percentile)}th percentile "
                 f"{math.degrees(s.percentile_estimate):.4g} deg ({bound}); {self.n_rejected} rejected, "
                 f"{self.n_failed} failed, {len(self.warnings)} warnings{tail})")

@@ -260,7 +260,7 @@ def _every_sample(problem: Problem, run, evaluator: ChunkEvaluator, store, sched
             sensitivity_runs=sens.runs if sens is not None else 0,
             sixdof_samples=evaluated_sixdof(columns) if run.model == "sixdof" else 0,
             screen_fallback=run.screen_note)
-        return MonteCarloResult(status, message, model=run.model, samples=n, seed=run.seed,
+        return MonteCarloResult(status=status, message=message, model=run.model, samples=n, seed=run.seed,
                                 spin_rate=run.nominal_spin, probability=run.probability,
                                 confidence=run.confidence, columns=columns, statistics=stats,
                                 sensitivity=sens, surrogate=surrogate, reasons=reasons,
@@ -330,7 +330,7 @@ def _screened(problem: Problem, run, evaluator: ChunkEvaluator, store, sched: Sc
         native=evaluator.sixdof.native, method=evaluator.sixdof.method, sampling_scheme=SCHEME,
         out_dir=None if store is None else str(store.directory),
         sensitivity_runs=sens.runs if sens is not None else 0, **state.summary())
-    return MonteCarloResult(status, message, model=run.model, samples=n, seed=run.seed, spin_rate=run.nominal_spin,
+    return MonteCarloResult(status=status, message=message, model=run.model, samples=n, seed=run.seed, spin_rate=run.nominal_spin,
                             probability=run.probability, confidence=run.confidence, columns=columns,
                             statistics=stats, sensitivity=sens, surrogate=surrogate, reasons=reasons,
                             warnings=warnings, info=info, problem=problem, lost=out.lost_samples)

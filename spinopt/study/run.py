@@ -102,9 +102,9 @@ class Study(Outcome):
     seconds: float = 0.0
     report: str = ""
     out_dir: str = ""
-    status: Status = Status.OK
-    message: str = "ok"
-    warnings: list[str] = field(default_factory=list)
+
+    NOT_A_TABLE = ("its numbers are sweeps (sweeps, each a Sweep with its own to_pandas()) and "
+                   "trajectories (attitude, each a Trajectory with its own to_pandas())")
 
     @property
     def figures(self) -> list[str]:
@@ -115,8 +115,7 @@ class Study(Outcome):
         return conclusions(self)
 
     def to_dict(self) -> dict:
-        return {"status": str(self.status), "success": self.success, "message": self.message,
-                "warnings": list(self.warnings), "out": self.out_dir, "figures": self.figures,
+        return {**super().to_dict(), "out": self.out_dir, "figures": self.figures,
                 "seconds": self.seconds,
                 "spin_rate_rpm": [float(x) for x in self.spin_rates / RPM],
                 "conclusions": [{"claim": c, "holds": ok, "evidence": e} for c, ok, e in self.conclusions()]}
