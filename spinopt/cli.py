@@ -25,7 +25,7 @@ from .console import (check_output_paths, error_object, finite, montecarlo_rows,
                       print_warnings, say, solve_rows, write_csv, write_plot, orbit_plot_path)
 from .errors import Interrupted, ProblemError, SpinoptError, interrupt_behind
 from .progress import Progress
-from .text import format_duration, format_percent, printable
+from .text import format_duration, percent, percent_text, printable
 
 # Python argument names (SpinoptError.argument) -> the flag a command-line user typed.
 FLAGS = {
@@ -347,23 +347,22 @@ def _montecarlo_plan(args, problem, prob: float, conf: float) -> int:
     from .montecarlo import plan
     from .montecarlo.statistics import bound_order_statistic
 
-    pct = 100.0 * prob
     wilks = plan(prob, conf)
     spec = problem.monte_carlo
     n = args.samples if args.samples is not None else (spec.samples if spec else options.DEFAULT_SAMPLES)
     from .checks import check_whole_number
 
     n = check_whole_number(n, "samples", 1)
-    order = bound_order_statistic(n, pct, conf)
+    order = bound_order_statistic(n, prob, conf)
     out = {"status": str(status.Status.OK), "message": order.message, "warnings": [],
-           "percentile": pct, "confidence": 100.0 * conf, "probability_percent": pct,
-           "confidence_percent": 100.0 * conf, "samples_needed": wilks.n, "samples": n,
+           "percentile": percent(prob), "confidence": percent(conf), "probability_percent": percent(prob),
+           "confidence_percent": percent(conf), "samples_needed": wilks.n, "samples": n,
            "bound": order.to_dict()}
     if args.json:
         _print_json(out)
     else:
         _print_rows([("problem", problem.name),
-                     ("statistic", f"{format_percent(pct)}th percentile of sigma, one-sided upper bound at {format_percent(100 * conf)} % confidence"),
+                     ("statistic", f"{percent_text(prob)}th percentile of sigma, one-sided upper bound at {percent_text(conf)} % confidence"),
                      ("samples needed", f"{wilks.n} (Wilks: the largest of {wilks.n} samples is the bound)"),
                      (f"with {n} samples", order.message)])
     return 0

@@ -19,7 +19,7 @@ import sys
 
 from .errors import SpinoptError
 from .options import PLOT_FORMATS
-from .text import format_duration, format_percent, json_ready, printable
+from .text import format_duration, json_ready, percent, percent_text, printable
 
 
 def say(text="", file=None) -> None:
@@ -185,11 +185,11 @@ def montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
         used = steps[steps > 0]  # the method that ran (info.method: dp5_nonrolling by default)
         model += f" ({info.method or 'fixed'} method, {used.min()} to {used.max()} steps a burn)"
     if info.screen != "off":
-        margin = ", ".join(f"{100 * m:.3g} %" for m in info.screen_margin.values() if m is not None)
+        margin = ", ".join(f"{percent(m):.3g} %" for m in info.screen_margin.values() if m is not None)
         model += (f"; screened: the 6-DOF on {info.sixdof_samples} samples ({info.audit_samples} audit, "
                   f"{info.screened_samples} near the tail statistics or the tolerance, {info.validity_samples} "
                   f"outside the surrogate's validity), margins {margin or 'none'}, largest surrogate "
-                  f"error {100 * (info.surrogate_error_max or 0.0):.3g} %"
+                  f"error {percent(info.surrogate_error_max or 0.0):.3g} %"
                   + (f"; every sample ran: {info.screen_fallback}" if info.screen_fallback else ""))
     rows = [("problem", problem.name), ("model", model),
             ("samples", f"{result.samples} drawn (seed {result.seed}): {result.n_ok} ok, "
@@ -208,14 +208,14 @@ def montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
             rows.append(("sigma at burnout", f"mean {deg(s.mean):.4g} deg, std {deg(s.std):.4g} deg, "
                                              f"median {deg(s.median):.4g} deg, max {deg(s.max):.4g} deg"))
         bound = ("no bound: " + s.bound.upper_order.message if s.percentile_upper_bound is None else
-                 f"at most {deg(s.percentile_upper_bound):.4g} deg with {format_percent(100 * s.confidence)} % confidence "
+                 f"at most {deg(s.percentile_upper_bound):.4g} deg with {percent_text(s.confidence)} % confidence "
                  f"(sample {s.bound.upper_order.rank_from_top} from the top)")
-        rows.append((f"{format_percent(s.percentile)}th percentile", f"{deg(s.percentile_estimate):.4g} deg; {bound}"))
+        rows.append((f"{percent_text(s.probability)}th percentile", f"{deg(s.percentile_estimate):.4g} deg; {bound}"))
         rows.append(("samples needed", f"{s.samples_needed} for any bound (Wilks)"))
         if s.exceedance is not None:
             e = s.exceedance
             rows.append((f"P(sigma > {deg(s.tolerance):.4g} deg)",
-                         f"{e.estimate:.4g} ({e.exceedances} samples), {format_percent(100 * s.confidence)} % interval "
+                         f"{e.estimate:.4g} ({e.exceedances} samples), {percent_text(s.confidence)} % interval "
                          f"[{e.interval[0]:.3g}, {e.interval[1]:.3g}]"))
     if getattr(result, "orbit", None) is not None:  # a trajectory run: the orbit at burnout
         from .montecarlo.orbit import text_rows
@@ -233,9 +233,9 @@ def montecarlo_rows(problem, result, out_dir) -> list[tuple[str, str]]:
     if result.surrogate is not None:
         c = result.surrogate
         diff = ("n/a" if c.relative_difference_max is None else
-                f"median {100 * c.relative_difference_median:.3g} %, max {100 * c.relative_difference_max:.3g} %")
+                f"median {percent(c.relative_difference_median):.3g} %, max {percent(c.relative_difference_max):.3g} %")
         rows.append(("linear vs 6-DOF", f"{diff} inside its validity; outside it on "
-                                        f"{100 * c.outside_validity:.3g} % of the samples"
+                                        f"{percent(c.outside_validity):.3g} % of the samples"
                      + ("; the linear model takes the nominal vehicle, so this includes the "
                         "vehicle dispersions" if c.nominal_vehicle else "")))
         if c.control_variate_mean is not None:

@@ -32,6 +32,7 @@ import numpy as np
 from .errors import ProblemError
 from .options import (DEFAULT_CONFIDENCE, DEFAULT_PROBABILITY, DEFAULT_SAMPLES,
                       DEFAULT_SEED, DISTRIBUTIONS, MONTE_CARLO_MODELS, REJECTED_CHOICES, SCREEN_CHOICES)
+from .text import from_percent, percent
 from .units import echo, format_number
 from .vehicle import DISTURBANCE_NAMES, SCALE_NAMES
 
@@ -323,8 +324,12 @@ class MonteCarloSpec:
 
     @property
     def percentile(self) -> float:
-        """The same level in percent, as the file writes it [%]."""
-        return 100.0 * self.probability
+        """Deprecated: the level in percent, as the file writes it; read ``probability`` (a fraction)."""
+        import warnings
+
+        warnings.warn("MonteCarloSpec.percentile in percent is deprecated: read .probability, a fraction",
+                      DeprecationWarning, stacklevel=2)
+        return percent(self.probability)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -355,7 +360,7 @@ def parse_percent(raw, *, path: str | None = None, key: str | None = None) -> fl
             fail(f'{echo(raw)}: write this in percent (of the nominal, for a spread), e.g. "2 %"; '
                  "a unit is not allowed here")
         fail(f'{echo(raw)} is not a percentage: write one decimal number then %, e.g. "2 %" or "99.73 %"')
-    value = float(m.group(1)) / 100.0
+    value = from_percent(float(m.group(1)))
     if not math.isfinite(value):
         fail(f"{echo(raw)} is not a finite number; write e.g. \"2 %\"")
     return value + 0.0
@@ -614,6 +619,6 @@ def whole_number(raw, minimum: int, *, path=None, key=None) -> int:
 def check_probability(value: float, *, path=None, key=None) -> float:
     """A fraction strictly between 0 and 1 (0 % and 100 % are not statements about a tail)."""
     if not 0.0 < value < 1.0:
-        raise ProblemError(f"must be strictly between 0 % and 100 %; got {format_number(100 * value)} %",
+        raise ProblemError(f"must be strictly between 0 % and 100 %; got {format_number(percent(value))} %",
                            path=path, key=key)
     return value

@@ -8,6 +8,8 @@ its set (``checks.check_choice``), and the error lists the choices.
 
 from dataclasses import dataclass
 
+from .text import from_percent
+
 MODEL_NAMES = ("sixdof", "linear", "r110")  # spinopt.models.MODELS
 INTEGRATORS = ("rk", "cvodes")  # 6-DOF: fixed-step Runge-Kutta tied to the spin, or adaptive CVODES
 # The 6-DOF's fixed-step methods (models.sixdof): classical RK4 in body variables, and
@@ -63,7 +65,7 @@ DEFAULT_SEED = 0
 DEFAULT_PERCENTILE = 99.73  # [%], the 3-sigma level of a normal
 # The same level as a fraction, the Python API's convention; written as the file's "99.73 %" is
 # read (float("99.73") / 100), so that 100 * DEFAULT_PROBABILITY is DEFAULT_PERCENTILE exactly.
-DEFAULT_PROBABILITY = DEFAULT_PERCENTILE / 100.0
+DEFAULT_PROBABILITY = from_percent(DEFAULT_PERCENTILE)
 DEFAULT_CONFIDENCE = 0.9  # fraction
 # Samples a chunk evaluates at once: the unit of the batched 6-DOF, of a Dask task and of a
 # Parquet file; large enough to amortise a call, small enough to stream progress. The linear

@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 from .models import MODELS
 from .models.linear import combine
 from .models.validity import SMALL_ANGLE_LIMIT, outside_validity
-from .text import format_percent
+from .text import percent, percent_text
 from .units import RPM
 from .vehicle import DISTURBANCE_LABELS
 
@@ -243,7 +243,7 @@ def plot_sweep(sweep, path=None, *, title: str | None = None, tolerance_deg: flo
         truth = sweep.sigma["sixdof"]
         with np.errstate(divide="ignore", invalid="ignore"):
             for m in surrogates:
-                err_ax.plot(rpm, 100 * (sweep.sigma[m] / truth - 1), **MODEL_STYLES.get(m, {}),
+                err_ax.plot(rpm, percent(sweep.sigma[m] / truth - 1), **MODEL_STYLES.get(m, {}),
                             label=f"{_label(m)} - 6-DOF")
         err_ax.axhline(0.0, color="k", lw=0.8)
         err_ax.set_ylabel("error vs 6-DOF [%]")
@@ -389,10 +389,10 @@ def _statistic_lines(ax, stats, *, vertical: bool = True) -> None:
         line(math.degrees(stats.tolerance), color="tab:green", ls="-.",
              label=f"tolerance {math.degrees(stats.tolerance):.4g} deg")
     line(math.degrees(stats.percentile_estimate), color="tab:red", ls="--",
-         label=f"{format_percent(stats.percentile)}th percentile {math.degrees(stats.percentile_estimate):.4g} deg")
+         label=f"{percent_text(stats.probability)}th percentile {math.degrees(stats.percentile_estimate):.4g} deg")
     if stats.percentile_upper_bound is not None:
         line(math.degrees(stats.percentile_upper_bound), color="tab:red", ls=":",
-             label=f"its {format_percent(100 * stats.confidence)} % upper bound "
+             label=f"its {percent_text(stats.confidence)} % upper bound "
                    f"{math.degrees(stats.percentile_upper_bound):.4g} deg")
 
 
@@ -441,7 +441,7 @@ def plot_monte_carlo(result, path=None, *, ax=None) -> Figure:
         ax.plot(xs, np.arange(1, xs.size + 1) / xs.size, color="k", lw=1.2, drawstyle="steps-post")
     if stats is not None:
         _statistic_lines(ax, stats)
-        ax.axhline(stats.percentile / 100.0, color="0.5", lw=0.8)
+        ax.axhline(stats.probability, color="0.5", lw=0.8)
     ax.set_xlabel("sigma at burnout [deg]")
     ax.set_ylabel("fraction of samples at or below")
     ax.grid(True, alpha=0.3)
@@ -541,8 +541,8 @@ def plot_orbit_dispersion(result, path=None, *, ax=None) -> Figure:
     if inc.size:
         a.hist(inc, bins=min(80, max(10, int(np.sqrt(inc.size)))), color="0.6", edgecolor="0.4", lw=0.3)
     q = orbit.quantities["inclination"]
-    for v, level in ((q.lower, q.lower_percentile), (q.upper, q.upper_percentile)):
-        label = f"{format_percent(level)} % percentile"
+    for v, level in ((q.lower, q.lower_probability), (q.upper, q.upper_probability)):
+        label = f"{percent_text(level)} % percentile"
         if v is not None and np.isfinite(v):
             a.axvline(np.degrees(v), color="k", ls=":", lw=1.0, label=label)
     t = tol.get("inclination")
@@ -569,12 +569,12 @@ def plot_probabilistic_design(design, path=None, *, ax=None) -> Figure:
     the tolerance, and the answer with its 6-DOF check. Into ``ax`` when given."""
     fig, ax, own = _single(ax, (8.5, 5.8), "plot_probabilistic_design")
     scan = design.statistic_scan
-    pct = f"{format_percent(100 * design.probability)}th percentile"
+    pct = f"{percent_text(design.probability)}th percentile"
     if scan is not None:
         x = np.asarray(scan.values)
         x = x / RPM if design.find == "min_spin_rate" else x
         ax.plot(x, np.degrees(scan.bound), color="k", lw=1.6,
-                label=f"{pct} of sigma, {format_percent(100 * design.confidence)} % upper bound (linear surrogate, "
+                label=f"{pct} of sigma, {percent_text(design.confidence)} % upper bound (linear surrogate, "
                       f"{scan.samples} samples, final correction)")
     ax.axhline(design.pointing_tolerance_deg, color="tab:green", ls="-.", label=_tolerance_label(design))
     point = design.spin_rate_rpm if design.find == "min_spin_rate" else design.dispersion_scale
@@ -593,5 +593,5 @@ def plot_probabilistic_design(design, path=None, *, ax=None) -> Figure:
     what = "minimum spin rate" if design.find == "min_spin_rate" else "dispersion budget"
     status = "" if design.success else ", not met"
     _title(ax, f"{_name(design)}: {what} for {_tolerance_text(design)} in "
-               f"{format_percent(100 * design.probability)} % of flights ({format_percent(100 * design.confidence)} % confidence){status}")
+               f"{percent_text(design.probability)} % of flights ({percent_text(design.confidence)} % confidence){status}")
     return _finish(fig, path, own)

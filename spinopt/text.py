@@ -5,7 +5,8 @@ would otherwise recolour the terminal or retitle its window), so every printer o
 and every echoed value in a message goes through it. ``format_duration`` writes a time the way a
 person says it (``9.0 s``, ``140 ms``, ``2 min 5 s``), ``format_bytes`` a size (``2.3 GB``).
 ``json_ready`` makes result data plain JSON (the one sanitiser of every ``to_dict`` and of the
-command line's ``--json``). Standard library only: the command line's progress display imports
+command line's ``--json``). ``percent`` and ``from_percent`` are the one conversion between the
+API's fractions and the percentages of files, text and JSON; ``percent_text`` shows a fraction. Standard library only: the command line's progress display imports
 this before any numerics.
 """
 
@@ -116,6 +117,26 @@ def json_ready(x, *, strict: bool = False):
     if strict and isinstance(x, float) and not math.isfinite(x):
         return None
     return x
+
+
+def percent(fraction: float) -> float:
+    """A fraction (``0.9973``) as a percentage (``99.73``) [%]. Inside the Python API and its
+    results every probability, confidence and share is a fraction; this is the one conversion to
+    percent, made where a number leaves for a file, a text or the JSON."""
+    return 100.0 * fraction
+
+
+def from_percent(value: float) -> float:
+    """A percentage as a file or the command line writes it (``99.73``) as the fraction the API
+    takes (``0.9973``): the one conversion from percent, so that ``float("99.73") / 100`` is the
+    same fraction wherever a percentage is read, and ``percent`` of it gives ``99.73`` back."""
+    return value / 100.0
+
+
+def percent_text(fraction: float, digits: int = 6) -> str:
+    """A fraction shown in percent, ``format_percent(percent(fraction))``: ``0.9973`` -> ``"99.73"``
+    (no ``%`` sign: the caller writes the unit, or ``th percentile``)."""
+    return format_percent(percent(fraction), digits)
 
 
 def format_percent(percent: float, digits: int = 6) -> str:

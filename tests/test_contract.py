@@ -226,7 +226,9 @@ def test_probability_as_a_fraction_gives_the_file_s_answer_bit_for_bit(problems_
     with pytest.warns(DeprecationWarning, match="probability="):
         percent = monte_carlo(problem, percentile=95.0, **common)
     for r in (fraction, percent):
-        assert r.probability == 0.95 and r.percentile == 95.0
+        assert r.probability == 0.95 and r.statistics.probability == 0.95
+        with pytest.warns(DeprecationWarning, match=r"\.probability"):
+            assert r.percentile == 95.0
     assert fraction.statistics == percent.statistics and fraction.statistics.percentile_upper_bound
     assert main(["montecarlo", str(problems_dir / "scout_monte_carlo.yaml"), "--samples", "200",
                  "--seed", "3", "--model", "linear", "--no-sensitivity", "--percentile", "95 %",
@@ -255,8 +257,9 @@ def test_the_default_probability_is_the_default_percentile_exactly():
     answers."""
     from spinopt.dispersions import MonteCarloSpec
     from spinopt.options import DEFAULT_PERCENTILE, DEFAULT_PROBABILITY
+    from spinopt.text import percent
 
-    assert 100.0 * DEFAULT_PROBABILITY == DEFAULT_PERCENTILE == MonteCarloSpec().percentile
+    assert percent(DEFAULT_PROBABILITY) == DEFAULT_PERCENTILE == percent(MonteCarloSpec().probability)
 
 
 # ----------------------------------------------------------------------------------------------

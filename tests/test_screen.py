@@ -213,8 +213,8 @@ def test_needed_ranks_are_the_statistics_order_statistics():
     ends, for 10,000 samples at 99.73 % / 90 %."""
     from spinopt.montecarlo.statistics import bound_order_statistic
 
-    ranks = screen.needed_ranks(10_000, 10_000, 99.73, 0.9)
+    ranks = screen.needed_ranks(10_000, 10_000, 0.9973, 0.9)
     h = 9999 * 0.9973
     assert {math.floor(h), math.floor(h) + 1, 0, 9999} <= set(ranks)
-    assert bound_order_statistic(10_000, 99.73, 0.9).k - 1 in ranks
-    assert bound_order_statistic(10_000, 99.73, 0.9, "lower").k - 1 in ranks
+    assert bound_order_statistic(10_000, 0.9973, 0.9).k - 1 in ranks
+    assert bound_order_statistic(10_000, 0.9973, 0.9, "lower").k - 1 in ranks

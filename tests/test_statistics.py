@@ -65,11 +65,11 @@ def test_summary_of_one_sample_has_undefined_std():
 
 def test_wilks_classic_sample_sizes():
     """Oracle: Wilks' closed form n = ceil(ln(1 - c) / ln q): 230 for 99 %/90 %, 59 for 95 %/95 %,
-    852 for 99.73 %/90 %; the largest sample is the bound."""
-    assert st.wilks_sample_size(99, 0.90).n == 230
-    assert st.wilks_sample_size(95, 0.95).n == 59
-    assert st.wilks_sample_size(99.73, 0.90).n == 852
-    plan = st.wilks_sample_size(99, 0.90)
+    852 for 99.73 %/90 %; the largest sample is the bound. Probabilities are fractions."""
+    assert st.wilks_sample_size(0.99, 0.90).n == 230
+    assert st.wilks_sample_size(0.95, 0.95).n == 59
+    assert st.wilks_sample_size(0.9973, 0.90).n == 852
+    plan = st.wilks_sample_size(0.99, 0.90)
     assert (plan.rank, plan.k) == (1, 230)
     assert plan.coverage == pytest.approx(1 - 0.99**230, rel=1e-12)
 
@@ -82,14 +82,14 @@ def test_wilks_rank_one_closed_form(percentile, confidence):
     exact = math.log(1 - confidence) / math.log(q)
     if abs(exact - round(exact)) < 1e-9:
         pytest.skip("the closed form is an integer: rounding decides, not the method")
-    assert st.wilks_sample_size(percentile, confidence).n == math.ceil(exact)
+    assert st.wilks_sample_size(q, confidence).n == math.ceil(exact)
 
 
 def test_wilks_published_95_95_table():
     """Oracle: the one-sided 95 %/95 % sample sizes for the 1st to 5th largest sample, 59, 93,
     124, 153, 181 (Wilks 1941; the table used in nuclear best-estimate-plus-uncertainty
     practice, e.g. Nutt & Wallis, Reliab. Eng. Syst. Saf. 83:57-77, 2004)."""
-    assert [st.wilks_sample_size(95, 0.95, r).n for r in range(1, 6)] == [59, 93, 124, 153, 181]
+    assert [st.wilks_sample_size(0.95, 0.95, r).n for r in range(1, 6)] == [59, 93, 124, 153, 181]
 
 
 def _exact_tail(n: int, p: Fraction, r: int) -> Fraction:
@@ -110,7 +110,7 @@ def test_wilks_general_rank_against_exact_search(percentile, confidence, ranks):
         n = r
         while _exact_tail(n, p, r) < c:
             n += 1
-        plan = st.wilks_sample_size(float(percentile), float(confidence), r)
+        plan = st.wilks_sample_size(float(1 - p), float(confidence), r)
         assert plan.n == n, (percentile, confidence, r)
         assert plan.coverage == pytest.approx(float(_exact_tail(n, p, r)), rel=1e-10)
 
@@ -129,8 +129,8 @@ def test_bound_order_statistic_against_exact_binomial(n, percentile, confidence)
 
     upper = next((k for k in range(1, n + 1) if cdf(k - 1) >= c), None)
     lower = next((k for k in range(n, 0, -1) if 1 - cdf(k - 1) >= c), None)
-    up = st.bound_order_statistic(n, float(percentile), float(confidence), "upper")
-    lo = st.bound_order_statistic(n, float(percentile), float(confidence), "lower")
+    up = st.bound_order_statistic(n, float(q), float(confidence), "upper")
+    lo = st.bound_order_statistic(n, float(q), float(confidence), "lower")
     assert (up.k, lo.k) == (upper, lower)
     if upper is not None:
         assert up.coverage == pytest.approx(float(cdf(upper - 1)), rel=1e-10)
@@ -140,22 +140,22 @@ def test_bound_order_statistic_against_exact_binomial(n, percentile, confidence)
 
 def test_too_few_samples_for_a_bound_says_how_many_are_needed():
     """Oracle: Wilks' 230 for 99 %/90 %: 229 samples give no bound, 230 give the largest."""
-    short = st.bound_order_statistic(229, 99, 0.9)
+    short = st.bound_order_statistic(229, 0.99, 0.9)
     assert short.k is None and short.samples_needed == 230
     assert "230 samples" in short.message
-    enough = st.bound_order_statistic(230, 99, 0.9)
+    enough = st.bound_order_statistic(230, 0.99, 0.9)
     assert (enough.k, enough.rank_from_top) == (230, 1)
     values = np.arange(229.0)
-    result = st.percentile_bound(values, 99, 0.9)
+    result = st.percentile_bound(values, 0.99, 0.9)
     assert result.upper is None and "230 samples" in result.upper_order.message
 
 
 @pytest.mark.parametrize("rank", [1, 2, 3, 6])
 def test_plan_and_bound_agree(rank):
     """Invariant: at the planned sample size, the bounding order statistic is the planned one."""
-    plan = st.wilks_sample_size(99.73, 0.9, rank)
-    assert st.bound_order_statistic(plan.n, 99.73, 0.9).rank_from_top == rank
-    assert st.bound_order_statistic(plan.n - 1, 99.73, 0.9).rank_from_top in (None, rank - 1)
+    plan = st.wilks_sample_size(0.9973, 0.9, rank)
+    assert st.bound_order_statistic(plan.n, 0.9973, 0.9).rank_from_top == rank
+    assert st.bound_order_statistic(plan.n - 1, 0.9973, 0.9).rank_from_top in (None, rank - 1)
 
 
 # --- coverage of the order-statistic bounds, by simulation -------------------------------------
@@ -174,11 +174,11 @@ def test_bounds_cover_the_true_quantile_as_often_as_claimed_exponential():
     truth = -math.log(0.1)
     above = below = 0
     for sample in rng.exponential(size=(replicates, n)):
-        r = st.percentile_bound(sample, 90, 0.9)
+        r = st.percentile_bound(sample, 0.9, 0.9)
         above += r.upper >= truth
         below += r.lower <= truth
-    up = st.bound_order_statistic(n, 90, 0.9, "upper")
-    lo = st.bound_order_statistic(n, 90, 0.9, "lower")
+    up = st.bound_order_statistic(n, 0.9, 0.9, "upper")
+    lo = st.bound_order_statistic(n, 0.9, 0.9, "lower")
     assert up.coverage >= 0.9 and lo.coverage >= 0.9
     assert _within_binomial(above / replicates, up.coverage, replicates)
     assert _within_binomial(below / replicates, lo.coverage, replicates)
@@ -188,20 +188,21 @@ def test_wilks_largest_sample_covers_the_3_sigma_percentile_normal():
     """Oracle: simulation. With Wilks' 852 normal samples the largest bounds the 99.73th percentile
     (z = 2.7822) in about 90 % of 1000 replicates (exact coverage 1 - 0.9973^852)."""
     replicates = 1000
-    plan = st.wilks_sample_size(99.73, 0.9)
+    plan = st.wilks_sample_size(0.9973, 0.9)
     rng = np.random.default_rng(7)
     truth = stats.norm.ppf(0.9973)
     samples = rng.standard_normal(size=(replicates, plan.n))
-    covered = sum(st.percentile_bound(s, 99.73, 0.9).upper >= truth for s in samples)
+    covered = sum(st.percentile_bound(s, 0.9973, 0.9).upper >= truth for s in samples)
     assert plan.coverage == pytest.approx(1 - 0.9973**852, rel=1e-12)
     assert _within_binomial(covered / replicates, plan.coverage, replicates)
 
 
 def test_percentile_estimate_is_numpy_linear_percentile():
-    """Oracle: numpy.percentile (linear interpolation) of the finite entries."""
+    """Oracle: numpy.percentile (linear interpolation) of the finite entries, at the level in
+    percent the fraction reads as in a file (99.73 % is 0.9973)."""
     rng = np.random.default_rng(3)
     x = rng.normal(size=1000)
-    assert st.percentile_bound(x, 99.73, 0.9).estimate == np.percentile(x, 99.73)
+    assert st.percentile_bound(x, float("99.73") / 100, 0.9).estimate == np.percentile(x, 99.73)
 
 
 def test_worst_policy_equals_failures_beyond_every_value():
@@ -211,16 +212,16 @@ def test_worst_policy_equals_failures_beyond_every_value():
     x = rng.exponential(size=400)
     x[rng.choice(400, 6, replace=False)] = np.nan
     huge = np.where(np.isnan(x), 1e300, x)
-    worst = st.percentile_bound(x, 95, 0.9, failed="worst")
-    ref = st.percentile_bound(huge, 95, 0.9)
+    worst = st.percentile_bound(x, 0.95, 0.9, failed="worst")
+    ref = st.percentile_bound(huge, 0.95, 0.9)
     assert (worst.n, worst.n_failed) == (400, 6)
     assert (worst.upper, worst.lower) == (ref.upper, ref.lower)
-    excl = st.percentile_bound(x, 95, 0.9)
-    assert excl.n == 394 and excl.upper == st.percentile_bound(x[np.isfinite(x)], 95, 0.9).upper
+    excl = st.percentile_bound(x, 0.95, 0.9)
+    assert excl.n == 394 and excl.upper == st.percentile_bound(x[np.isfinite(x)], 0.95, 0.9).upper
     assert any("failed='worst'" in w for w in excl.warnings)
     e_worst = st.exceedance_probability(x, 3.0, 0.9, failed="worst")
     assert e_worst.exceedances == st.exceedance_probability(huge, 3.0, 0.9).exceedances
-    tail = st.percentile_bound(x, 99, 0.9, failed="worst")  # the bound is the 2nd largest of 400
+    tail = st.percentile_bound(x, 0.99, 0.9, failed="worst")  # the bound is the 2nd largest of 400
     assert math.isinf(tail.upper) and math.isinf(tail.estimate)
 
 
@@ -283,7 +284,7 @@ def test_both_sign_off_routes_agree():
     tolerance: both invert the same binomial."""
     rng = np.random.default_rng(11)
     x = rng.gamma(2.0, size=1500)
-    bound = st.percentile_bound(x, 99, 0.9)
+    bound = st.percentile_bound(x, 0.99, 0.9)
     s = np.sort(x)
     tolerances = np.concatenate([s[-40:], (s[-41:-1] + s[-40:]) / 2])
     for tol in tolerances:
@@ -442,27 +443,32 @@ def test_linear_mean_square_by_simulation():
 
 # --- bad arguments -----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("percentile", [0, 100, 150, -1, float("nan"), "high", True])
-def test_bad_percentile(percentile):
-    """Oracle: the rule percentile in (0, 100), numbers only; the message names it."""
-    with pytest.raises(SpinoptError, match="percentile"):
-        st.percentile_bound([1.0, 2.0, 3.0], percentile, 0.9)
-    with pytest.raises(SpinoptError, match="percentile"):
-        st.wilks_sample_size(percentile, 0.9)
+@pytest.mark.parametrize("probability", [0, 1, 99, 150, -0.1, float("nan"), "high", True])
+def test_bad_probability(probability):
+    """Oracle: the rule probability in (0, 1), numbers only; the message names it, and a level
+    given in percent (99) is answered with its fraction."""
+    for call in (lambda: st.percentile_bound([1.0, 2.0, 3.0], probability, 0.9),
+                 lambda: st.wilks_sample_size(probability, 0.9),
+                 lambda: st.bound_order_statistic(10, probability, 0.9)):
+        with pytest.raises(SpinoptError, match="probability"):
+            call()
+    if probability == 99:
+        with pytest.raises(SpinoptError, match=r"0\.99 for 99 %"):
+            st.bound_order_statistic(10, probability, 0.9)
 
 
 @pytest.mark.parametrize("confidence", [0, 1, 90, -0.1, float("inf")])
 def test_bad_confidence(confidence):
     """Oracle: the rule confidence in (0, 1); a percent value is answered with the fraction."""
-    for call in (lambda: st.percentile_bound([1.0, 2.0], 99, confidence),
+    for call in (lambda: st.percentile_bound([1.0, 2.0], 0.99, confidence),
                  lambda: st.exceedance_probability([1.0, 2.0], 1.5, confidence),
-                 lambda: st.bound_order_statistic(10, 99, confidence),
-                 lambda: st.wilks_sample_size(99, confidence)):
+                 lambda: st.bound_order_statistic(10, 0.99, confidence),
+                 lambda: st.wilks_sample_size(0.99, confidence)):
         with pytest.raises(SpinoptError, match="confidence"):
             call()
     if confidence == 90:
         with pytest.raises(SpinoptError, match=r"0\.9 for 90 %"):
-            st.wilks_sample_size(99, confidence)
+            st.wilks_sample_size(0.99, confidence)
 
 
 @pytest.mark.parametrize("values, message", [
@@ -471,7 +477,7 @@ def test_bad_confidence(confidence):
 ])
 def test_bad_samples(values, message):
     """Oracle: the rules for a sample (1-D, non-empty, not all NaN, inf is not a failure mark)."""
-    for call in (lambda: st.summarize(values), lambda: st.percentile_bound(values, 99, 0.9),
+    for call in (lambda: st.summarize(values), lambda: st.percentile_bound(values, 0.99, 0.9),
                  lambda: st.exceedance_probability(values, 1.0, 0.9)):
         with pytest.raises(SpinoptError, match=message):
             call()
@@ -481,13 +487,13 @@ def test_bad_options_and_counts():
     """Oracle: the closed option sets list their choices; counts must be whole numbers >= 1 (the
     project's one set of argument checks, spinopt.checks)."""
     with pytest.raises(SpinoptError, match="failed: must be one of exclude, worst; got 'drop'"):
-        st.percentile_bound([1.0], 50, 0.5, failed="drop")
+        st.percentile_bound([1.0], 0.5, 0.5, failed="drop")
     with pytest.raises(SpinoptError, match="side: must be one of upper, lower"):
-        st.bound_order_statistic(10, 50, 0.5, side="both")
+        st.bound_order_statistic(10, 0.5, 0.5, side="both")
     with pytest.raises(SpinoptError, match="rank: must be a whole number >= 1; got 0"):
-        st.wilks_sample_size(99, 0.9, 0)
+        st.wilks_sample_size(0.99, 0.9, 0)
     with pytest.raises(SpinoptError, match="whole number"):
-        st.bound_order_statistic(10.5, 50, 0.5)
+        st.bound_order_statistic(10.5, 0.5, 0.5)
     with pytest.raises(SpinoptError, match="tolerance"):
         st.exceedance_probability([1.0], float("nan"), 0.5)
 

@@ -51,6 +51,7 @@ import numpy as np
 
 from ..errors import ProblemError, SpinoptError
 from ..status import Status
+from ..text import percent
 from ..units import RPM
 from ..vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances
 # design.precision, applied as the pointing design applies it (design.probabilistic)
@@ -220,7 +221,7 @@ class OrbitCheck:
         if self.directions:
             out["worst_direction_deg"] = dict(self.directions)
         if self.probability is not None:
-            out.update(probability_percent=100.0 * self.probability, confidence_percent=100.0 * self.confidence)
+            out.update(probability_percent=percent(self.probability), confidence_percent=percent(self.confidence))
         if self.misses:
             out["misses"] = {"quantities": {m.quantity: m.to_dict() for m in self.misses[:-1]},
                              **self.misses[-1].to_dict()}
@@ -231,8 +232,8 @@ class OrbitCheck:
         if self.method == "worst flight":
             what = "on the 6-DOF in orbit, the worst flight over the azimuths"
         elif self.method == "Monte Carlo":
-            what = (f"on the 6-DOF Monte Carlo in orbit, {100 * self.probability:.4g} % of flights at "
-                    f"{100 * self.confidence:.4g} % confidence")
+            what = (f"on the 6-DOF Monte Carlo in orbit, {percent(self.probability):.4g} % of flights at "
+                    f"{percent(self.confidence):.4g} % confidence")
         else:
             what = self.method
         if math.isfinite(self.equivalent_pointing_tolerance):
@@ -246,7 +247,7 @@ class OrbitCheck:
         if self.misses:
             m = self.misses[-1]
             rows.append(("  P(miss tolerance)", f"{m.estimate:.4g} ({m.misses} of {m.n}), "
-                                                f"{100 * m.confidence:.4g} % interval [{m.interval[0]:.3g}, "
+                                                f"{percent(m.confidence):.4g} % interval [{m.interval[0]:.3g}, "
                                                 f"{m.interval[1]:.3g}]"))
         return rows
 
@@ -461,7 +462,7 @@ class MonteCarloCheck:
             u[status == REJECTED] = np.inf
             keep |= status == REJECTED
         u, cols = u[keep], {k: np.asarray(v)[keep] for k, v in c.items() if np.ndim(v) == 1 and len(v) == len(status)}
-        order = bound_order_statistic(len(u), 100.0 * spec.probability, spec.confidence)
+        order = bound_order_statistic(len(u), spec.probability, spec.confidence)
         if order.k is None:
             raise SpinoptError(f"{order.message}; raise monte_carlo.samples to at least {order.samples_needed}",
                                path=problem.path or "problem", argument="monte_carlo.samples")
@@ -475,7 +476,7 @@ class MonteCarloCheck:
         worst = float(np.partition(largest, order.k - 1)[order.k - 1])
         misses = result.orbit.tolerance if result.orbit is not None else ()
         with np.errstate(invalid="ignore"):
-            estimate = float(np.percentile(largest, 100.0 * spec.probability))
+            estimate = float(np.quantile(largest, spec.probability))
         return worst, checks, {"usage": worst, "misses": misses,
                                "estimate": math.inf if math.isnan(estimate) else estimate,
                                "sigma": result.statistics.percentile_upper_bound
@@ -670,7 +671,7 @@ def _finish(problem, design, reqs, checker, checks, info, points, converged, ver
     if verify:
         orbit = replace(_orbit_check(checker, reqs, checks, info, points, spec), equivalent_pointing_tolerance=tau)
         where = ("its worst flight over the azimuths" if checker.method == "worst flight" else
-                 f"the bound of {100 * spec.probability:.4g} % of flights at {100 * spec.confidence:.4g} % "
+                 f"the bound of {percent(spec.probability):.4g} % of flights at {percent(spec.confidence):.4g} % "
                  f"confidence ({checker.samples} samples)")
         head = (f"minimum spin {design.spin_rate / RPM:.5g} rpm" if spec.find == "min_spin_rate" else
                 f"the budget at {problem.spin_rate / RPM:.5g} rpm")
@@ -679,7 +680,7 @@ def _finish(problem, design, reqs, checker, checks, info, points, converged, ver
                f"({each}); equivalent pointing tolerance {math.degrees(tau):.5g} deg")
         if spec.combine == "probability" and orbit.misses:
             m = orbit.misses[-1]
-            msg += (f"; P(miss) {m.estimate:.3g}, {100 * m.confidence:.4g} % interval "
+            msg += (f"; P(miss) {m.estimate:.3g}, {percent(m.confidence):.4g} % interval "
                     f"[{m.interval[0]:.3g}, {m.interval[1]:.3g}]")
         if not converged:
             msg = (f"not verified: after {len(points)} rounds the 6-DOF check's usage "

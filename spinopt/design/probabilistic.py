@@ -38,7 +38,7 @@ import numpy as np
 from ..backend import Backend, resolve
 from ..errors import SpinoptError
 from ..montecarlo import FAILED, OK, MonteCarloResult, SampleSet, monte_carlo
-from ..text import format_percent
+from ..text import percent, percent_text
 from ..montecarlo.statistics import bound_order_statistic
 from ..problem import Problem
 from ..progress import phased
@@ -128,9 +128,9 @@ class ProbabilisticDesign(Design):
         mc = self.monte_carlo
         # probability and confidence in percent, as the file writes them (the unit in the key
         # names too; the unsuffixed keys are kept for scripts written before)
-        out.update(probability=100.0 * self.probability, confidence=100.0 * self.confidence,
-                   probability_percent=100.0 * self.probability,
-                   confidence_percent=100.0 * self.confidence, samples=self.samples, seed=self.seed, dispersion_scale=self.dispersion_scale,
+        out.update(probability=percent(self.probability), confidence=percent(self.confidence),
+                   probability_percent=percent(self.probability),
+                   confidence_percent=percent(self.confidence), samples=self.samples, seed=self.seed, dispersion_scale=self.dispersion_scale,
                    dispersion_factors=dict(self.dispersion_factors), validity_share=self.validity_share,
                    precision=None if self.precision is None else 100.0 * self.precision,
                    achieved_margin=None if self.achieved_margin is None else 100.0 * self.achieved_margin,
@@ -174,7 +174,7 @@ class _CommonSamples:
         if len(values) == 0:
             return math.inf
         with np.errstate(invalid="ignore"):
-            out = float(np.percentile(values, 100.0 * self.spec.probability))
+            out = float(np.quantile(values, self.spec.probability))
         return math.inf if math.isnan(out) else out
 
     def sigma(self, spin: float, factors: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -188,7 +188,7 @@ class _CommonSamples:
         values = self._values(sigma)
         if len(values) == 0:
             return math.inf
-        order = bound_order_statistic(len(values), 100.0 * self.spec.probability, self.spec.confidence)
+        order = bound_order_statistic(len(values), self.spec.probability, self.spec.confidence)
         if order.k is None:  # too many samples rejected here for a bound: count it as broken
             return math.inf
         return float(np.partition(values, order.k - 1)[order.k - 1])
@@ -229,7 +229,7 @@ class _ProbabilisticRun:
         self.start = _time.perf_counter()
         lo, hi = self.spec.spin_rate_range
         spin_range = (lo, hi) if self.spec.find == "min_spin_rate" else (problem.spin_rate, problem.spin_rate)
-        order = bound_order_statistic(self.n, 100.0 * self.spec.probability, self.spec.confidence)
+        order = bound_order_statistic(self.n, self.spec.probability, self.spec.confidence)
         if order.k is None:
             raise SpinoptError(f"{order.message}; raise monte_carlo.samples to at least "
                                f"{order.samples_needed}", path=problem.path or "problem",
@@ -503,7 +503,7 @@ class _ProbabilisticRun:
         return DesignTimings(self.t_sur, self.setup_seconds, self.t_six, 0.0, _time.perf_counter() - self.start)
 
     def infeasible(self, it: int) -> ProbabilisticDesign:
-        p_text = f"{format_percent(100 * self.spec.probability)} % of flights ({format_percent(100 * self.spec.confidence)} % confidence)"
+        p_text = f"{percent_text(self.spec.probability)} % of flights ({percent_text(self.spec.confidence)} % confidence)"
         if self.spec.find == "min_spin_rate":
             hi = self.spec.spin_rate_range[1]
             at = self.stat(hi)
@@ -574,8 +574,8 @@ class _ProbabilisticRun:
                            statistic_scan=scan, monte_carlo=result)
 
     def message(self, x, sigma, converged, scale) -> str:
-        p_text = (f"sigma's {format_percent(100 * self.spec.probability)}th percentile is at most "
-                  f"{{:.4g}} deg with {format_percent(100 * self.spec.confidence)} % confidence")
+        p_text = (f"sigma's {percent_text(self.spec.probability)}th percentile is at most "
+                  f"{{:.4g}} deg with {percent_text(self.spec.confidence)} % confidence")
         where = "6-DOF Monte Carlo" if "sixdof" in sigma else "linear surrogate (not verified)"
         value = sigma.get("sixdof", sigma["surrogate"])
         if self.spec.find == "min_spin_rate":

@@ -12,6 +12,7 @@ from ..checks import check_choice
 from ..options import REJECTED_CHOICES
 from ..models.reference import has_gravity
 from ..problem import Problem
+from ..text import percent
 from ..vehicle import DISTURBANCE_NAMES
 from ..models.surrogate import GainTable, R110Surrogate
 from .engine import ChunkEvaluator
@@ -22,9 +23,9 @@ from .statistics import exceedance_probability, percentile_bound, summarize, wil
 
 # Spin-factor quantiles of the quadrature of E_p[|G_i(p)|^2] (midpoints in probability).
 SPIN_QUADRATURE_POINTS = 512
-# The linear screen of the 6-DOF tail: the linear percentile this many points below the
+# The linear screen of the 6-DOF tail: the linear percentile this much probability below the
 # requested one marks the samples it flags.
-SCREEN_MARGIN = 0.5  # [percentage points]
+SCREEN_MARGIN = 0.005  # fraction: half a percentage point
 # Bootstrap resamples of the Sobol' indices' intervals (the estimators on 1024 rows take about 2 ms
 # each, so 400 cost about a second; the interval ends then move by a few per cent of their width)
 SOBOL_RESAMPLES = 400
@@ -34,47 +35,48 @@ REJECTED_POLICIES = REJECTED_CHOICES
 REJECTED_SHARE_WARNING = 0.1
 
 
-def sigma_statistics(sigma: np.ndarray, status: np.ndarray, percentile: float, confidence: float,
+def sigma_statistics(sigma: np.ndarray, status: np.ndarray, probability: float, confidence: float,
                      tolerance: float | None, rejected: str = "exclude") -> SigmaStatistics | None:
     """The statistics of ``SigmaStatistics`` from per-sample sigma [rad] and status.
 
     ``rejected`` (``REJECTED_POLICIES``): ``exclude`` leaves rejected samples out (the statement is
     then about physical vehicles only); ``exceed`` counts them, like failed ones, as worse than
-    every sample in the tail statistics (the percentile, its bounds and the exceedance)."""
+    every sample in the tail statistics (the percentile, its bounds and the exceedance).
+    ``probability`` and ``confidence`` are fractions."""
     check_choice(rejected, REJECTED_POLICIES, "rejected")
     keep = status != 1 if rejected == "exclude" else np.ones(len(status), bool)
     values = np.where((status == FAILED) | (status == REJECTED), np.nan, sigma)[keep]
     if not np.any(status == OK):
         return None
     summary = summarize(values)
-    bound = percentile_bound(values, percentile, confidence, failed="worst")
+    bound = percentile_bound(values, probability, confidence, failed="worst")
     exceedance = (exceedance_probability(values, tolerance, confidence, failed="worst")
                   if tolerance is not None else None)
     return SigmaStatistics(
         n=int(values.size), n_rejected=int(np.count_nonzero(status == REJECTED)),
         n_failed=int(np.count_nonzero(status == FAILED)), mean=summary.mean, std=summary.std,
-        median=summary.median, min=summary.min, max=summary.max, percentile=float(percentile),
+        median=summary.median, min=summary.min, max=summary.max, probability=float(probability),
         confidence=float(confidence), percentile_estimate=bound.estimate,
-        percentile_upper_bound=bound.upper, samples_needed=wilks_sample_size(percentile, confidence).n,
+        percentile_upper_bound=bound.upper, samples_needed=wilks_sample_size(probability, confidence).n,
         tolerance=tolerance, exceedance=exceedance, bound=bound, rejected=rejected)
 
 
-def rejected_warning(status: np.ndarray, percentile: float, rejected: str) -> str | None:
+def rejected_warning(status: np.ndarray, probability: float, rejected: str) -> str | None:
     """A warning when the rejected share exceeds ``REJECTED_SHARE_WARNING`` of the tail
-    probability ``1 - percentile / 100``: then leaving them out (or counting them as exceeding)
+    probability ``1 - probability`` (fractions): then leaving them out (or counting them as exceeding)
     moves the percentile by a visible part of its tail."""
     n = len(status)
     share = np.count_nonzero(status == REJECTED) / n if n else 0.0
-    tail = 1.0 - percentile / 100.0
+    tail = 1.0 - probability
     if share <= REJECTED_SHARE_WARNING * tail:
         return None
     how = ("left out of the statistics (rejected: exclude), so the statement is about physical "
            "vehicles only and optimistic if they stand for bad flights; rejected: exceed counts them "
            "as exceeding" if rejected == "exclude" else
            "counted as exceeding every sample (rejected: exceed), so the statement is conservative")
-    return (f"{int(np.count_nonzero(status == REJECTED))} of {n} samples ({100 * share:.3g} %) are rejected as "
+    return (f"{int(np.count_nonzero(status == REJECTED))} of {n} samples ({percent(share):.3g} %) are rejected as "
             f"outside the dispersion model, more than a tenth of the tail probability "
-            f"{100 * tail:.3g} % of the {percentile:g}th percentile: they are {how}")
+            f"{percent(tail):.3g} % of the {percent(probability):g}th percentile: they are {how}")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -200,7 +202,7 @@ def sobol(problem: Problem, evaluator: ChunkEvaluator, n: int, seed: int, progre
     if negative:
         warnings.append("negative first-order estimates (estimator noise around 0; a larger "
                         "sensitivity_rows narrows it), with their "
-                        f"{100 * confidence:g} % bootstrap intervals: " +
+                        f"{percent(confidence):g} % bootstrap intervals: " +
                         ", ".join(f"{g} {first[g]:.3g} [{first_iv[g][0]:.3g}, {first_iv[g][1]:.3g}]"
                                   for g in negative))
     orbit_indices = _orbit_indices(design, orbit, names, confidence, seed, warnings) if orbit else None
@@ -256,7 +258,7 @@ def r110_warnings(problem: Problem) -> list[str]:
 
 
 def surrogate_check(columns: dict, linear_sigma_all: np.ndarray, status_all: np.ndarray,
-                    percentile: float, nominal_vehicle: bool = False) -> SurrogateCheck:
+                    probability: float, nominal_vehicle: bool = False) -> SurrogateCheck:
     """Agreement, validity share, control-variate mean and tail recall (``SurrogateCheck``).
 
     ``linear_sigma_all`` and ``status_all``: the linear surrogate over a larger sample whose first
@@ -281,11 +283,11 @@ def surrogate_check(columns: dict, linear_sigma_all: np.ndarray, status_all: np.
         residual = y - beta * x
         cv_se = float(np.std(residual, ddof=1) / math.sqrt(n_ok))
         plain_se = float(np.std(y, ddof=1) / math.sqrt(n_ok))
-    screen_level = max(percentile - SCREEN_MARGIN, 0.5 * percentile)
+    screen_level = max(probability - SCREEN_MARGIN, 0.5 * probability)
     recall = None
     if n_ok > 0 and big_ok.any():
-        threshold6 = np.percentile(s6[ok], percentile)
-        threshold_lin = np.percentile(linear_sigma_all[big_ok], screen_level)
+        threshold6 = np.quantile(s6[ok], probability)
+        threshold_lin = np.quantile(linear_sigma_all[big_ok], screen_level)
         tail = ok & (s6 > threshold6)
         if tail.any():
             recall = float(np.count_nonzero(sl[tail] > threshold_lin) / np.count_nonzero(tail))

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..text import format_percent
+from ..text import percent, percent_text
 from .sampling import FAILED, OK, REJECTED
 from .statistics import bound_order_statistic, exceedance_probability
 
@@ -153,7 +153,8 @@ class QuantityStatistics:
     ``n``: ok samples with the quantity defined (finite); ``undefined``: ok samples without it
     (an escape orbit's apogee, which the upper end counts as above every bound); ``n_failed``:
     failed samples (below every sample at the lower end, above at the upper end). ``lower`` and
-    ``upper``: the percentile estimates at ``lower_percentile`` and ``upper_percentile`` [%];
+    ``upper``: the percentile estimates at the levels ``lower_probability`` and ``upper_probability``
+    (fractions; ``to_dict`` writes them in percent as ``lower_percentile``, ``upper_percentile``);
     ``lower_bound`` the lower percentile's lower confidence bound, ``upper_bound`` the upper
     one's upper bound (None: too few samples, ``lower_order`` and ``upper_order`` say how many are
     needed; +-inf: the bound falls on a failed sample or an escape orbit)."""
@@ -166,8 +167,8 @@ class QuantityStatistics:
     std: float | None
     min: float | None
     max: float | None
-    lower_percentile: float
-    upper_percentile: float
+    lower_probability: float  # fraction
+    upper_probability: float  # fraction
     lower: float | None
     upper: float | None
     lower_bound: float | None
@@ -186,7 +187,8 @@ class QuantityStatistics:
         return {"n": self.n, "undefined": self.undefined, "failed": self.n_failed,
                 "mean" + suffix: f(self.mean), "std" + suffix: f(self.std),
                 "min" + suffix: f(self.min), "max" + suffix: f(self.max),
-                "lower_percentile": self.lower_percentile, "upper_percentile": self.upper_percentile,
+                "lower_percentile": percent(self.lower_probability),
+                "upper_percentile": percent(self.upper_probability),
                 "lower" + suffix: f(self.lower), "upper" + suffix: f(self.upper),
                 "lower_bound" + suffix: _signed(self.lower_bound, factor),
                 "upper_bound" + suffix: _signed(self.upper_bound, factor),
@@ -218,7 +220,7 @@ def quantity_statistics(values: np.ndarray, status: np.ndarray, name: str, proba
     low_end = np.sort(np.concatenate([finite, np.full(failed, -np.inf)]))
     high_end = np.sort(np.concatenate([finite, np.full(undefined, top), np.full(failed, np.inf)]))
     high_end = high_end[~np.isnan(high_end)]
-    p_lo, p_hi = 50.0 * (1.0 - probability), 50.0 * (1.0 + probability)
+    p_lo, p_hi = 0.5 * (1.0 - probability), 0.5 * (1.0 + probability)  # the two-sided interval's ends
     lo_est = hi_est = lo_b = hi_b = None
     lo_order = hi_order = None
     if low_end.size:
@@ -235,16 +237,17 @@ def quantity_statistics(values: np.ndarray, status: np.ndarray, name: str, proba
         mean=float(np.mean(finite)) if have else None,
         std=float(np.std(finite, ddof=1)) if finite.size > 1 else None,
         min=float(finite.min()) if have else None, max=float(finite.max()) if have else None,
-        lower_percentile=p_lo, upper_percentile=p_hi, lower=lo_est, upper=hi_est,
+        lower_probability=p_lo, upper_probability=p_hi, lower=lo_est, upper=hi_est,
         lower_bound=lo_b, upper_bound=hi_b, lower_order=lo_order, upper_order=hi_order)
 
 
-def _percentile(sorted_values: np.ndarray, p: float) -> float:
-    """``numpy.percentile`` (linear interpolation), +-inf where it falls among infinite ends."""
+def _percentile(sorted_values: np.ndarray, q: float) -> float:
+    """The ``q``-quantile (a fraction; ``numpy.quantile``, linear interpolation), +-inf where it
+    falls among infinite ends."""
     with np.errstate(invalid="ignore"):
-        out = float(np.percentile(sorted_values, p))
+        out = float(np.quantile(sorted_values, q))
     if math.isnan(out):  # between two infinite entries of the same sign
-        out = float(sorted_values[min(int(round(p / 100.0 * (len(sorted_values) - 1))), len(sorted_values) - 1)])
+        out = float(sorted_values[min(int(round(q * (len(sorted_values) - 1))), len(sorted_values) - 1)])
     return out
 
 
@@ -341,8 +344,8 @@ class OrbitStatistics:
         return self.tolerance[-1] if self.tolerance else None
 
     def to_dict(self) -> dict:
-        out = {"probability_percent": 100.0 * self.probability,
-               "confidence_percent": 100.0 * self.confidence}
+        out = {"probability_percent": percent(self.probability),
+               "confidence_percent": percent(self.confidence)}
         for name, q in self.quantities.items():
             out[json_key(name)] = q.to_dict()
         out["undisturbed"] = {json_key(k): None if v is None or not math.isfinite(v) else v * QUANTITIES[k][2]
@@ -370,7 +373,7 @@ def orbit_statistics(columns: dict, probability: float, confidence: float, undis
 def text_rows(orbit: OrbitStatistics) -> list[tuple[str, str]]:
     """A few lines of the orbit statistics with units, for the command line."""
     q = orbit.quantities
-    lo, hi = q["perigee_altitude"].lower_percentile, q["perigee_altitude"].upper_percentile
+    lo, hi = q["perigee_altitude"].lower_probability, q["perigee_altitude"].upper_probability
 
     def interval(name, fmt=".5g"):
         s = q[name]
@@ -385,8 +388,8 @@ def text_rows(orbit: OrbitStatistics) -> list[tuple[str, str]]:
         std = "none" if s.std is None else f"{s.std * factor:.3g}"
         return (f"mean {mean} +- {std} {shown}".rstrip() + f", [{v(s.lower)}, {v(s.upper)}] "
                 f"(bounds {v(s.lower_bound)}, {v(s.upper_bound)})")
-    rows = [(f"orbit ({format_percent(lo)} to {format_percent(hi)} %)",
-             f"mean +- std, percentile interval (its bounds at {format_percent(100 * orbit.confidence)} % confidence)"),
+    rows = [(f"orbit ({percent_text(lo)} to {percent_text(hi)} %)",
+             f"mean +- std, percentile interval (its bounds at {percent_text(orbit.confidence)} % confidence)"),
             ("  perigee altitude", interval("perigee_altitude")),
             ("  apogee altitude", interval("apogee_altitude")),
             ("  inclination", interval("inclination", ".6g")),
@@ -394,7 +397,7 @@ def text_rows(orbit: OrbitStatistics) -> list[tuple[str, str]]:
     for m in orbit.tolerance:
         label = "P(miss tolerance)" if m.quantity == "any" else f"  miss {m.quantity}"
         rows.append((label, ("" if m.quantity == "any" else f"{m.rule}: ")
-                     + f"{m.estimate:.4g} ({m.misses} of {m.n}), {format_percent(100 * m.confidence)} % interval "
+                     + f"{m.estimate:.4g} ({m.misses} of {m.n}), {percent_text(m.confidence)} % interval "
                        f"[{m.interval[0]:.3g}, {m.interval[1]:.3g}]"))
     return rows
 

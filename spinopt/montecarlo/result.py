@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings as _warnings
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING
 
@@ -11,7 +12,7 @@ import numpy as np
 from ..models.results import data_frame, json_plain
 from ..problem import Problem
 from ..status import Outcome
-from ..text import format_percent
+from ..text import percent, percent_text
 from ..units import RPM
 from .sampling import FAILED, OK, REASONS, REJECTED
 from .statistics import ExceedanceProbability, PercentileBound
@@ -22,6 +23,14 @@ if TYPE_CHECKING:
 
 def _deg(x):
     return None if x is None or not math.isfinite(x) else math.degrees(x)
+
+
+def _deprecated_percentile(owner: str, probability: float) -> float:
+    """The level in percent for the deprecated ``.percentile`` of a result: probabilities are
+    fractions in the Python API (``.probability``); percent is for files, text and JSON."""
+    _warnings.warn(f"{owner}.percentile in percent is deprecated: read .probability, a fraction "
+                   f"(percent for display: spinopt.text.percent)", DeprecationWarning, stacklevel=3)
+    return percent(probability)
 
 
 @dataclass(frozen=True)
@@ -38,8 +47,8 @@ class SigmaStatistics:
         Samples used (ok plus failed), rejected and failed.
     mean, std, median, min, max : float
         Over the ok samples [rad].
-    percentile : float
-        The level [%] (99.73 for the 3-sigma level).
+    probability : float
+        The level of the percentile (fraction: 0.9973 for the 3-sigma level).
     confidence : float
         Of the one-sided bound (fraction).
     percentile_estimate : float
@@ -66,7 +75,7 @@ class SigmaStatistics:
     median: float
     min: float
     max: float
-    percentile: float
+    probability: float
     confidence: float
     percentile_estimate: float
     percentile_upper_bound: float | None
@@ -81,6 +90,11 @@ class SigmaStatistics:
     mean_std_error: float | None = None
     std_std_error: float | None = None
     median_interval: tuple[float, float] | None = None
+
+    @property
+    def percentile(self) -> float:
+        """Deprecated: the level in percent; read ``probability`` (a fraction)."""
+        return _deprecated_percentile("SigmaStatistics", self.probability)
 
     @property
     def meets_tolerance(self) -> bool | None:
@@ -148,7 +162,8 @@ class SurrogateCheck:
     ``linear_samples`` samples (the 6-DOF's are its first ones), with its standard error beside the
     plain one [rad]; ``tail_recall``: of the 6-DOF samples above its percentile estimate, the share
     the linear surrogate also puts above its own estimate of the percentile at
-    ``screen_percentile`` [%] (the screen that finds the tail without running the 6-DOF).
+    ``screen_probability`` (a fraction; ``to_dict`` writes it in percent as ``screen_percentile``:
+    the screen that finds the tail without running the 6-DOF).
     ``nominal_vehicle``: the 6-DOF dispersed the vehicle and the surrogate did not, so their
     differences include the vehicle dispersions' effect (no longer so: the surrogate carries the
     vehicle scales, ``models.surrogate.GainTable.scaled_direction``; kept for the field's readers).
@@ -163,12 +178,14 @@ class SurrogateCheck:
     control_variate_mean: float | None
     control_variate_std_error: float | None
     plain_std_error: float | None
-    screen_percentile: float
+    screen_probability: float
     tail_recall: float | None
     nominal_vehicle: bool = False  # the surrogate took the nominal vehicle while the 6-DOF dispersed it
 
     def to_dict(self) -> dict:
-        out = json_plain(asdict(self))
+        out = {("screen_percentile" if k == "screen_probability" else k): v
+               for k, v in json_plain(asdict(self)).items()}
+        out["screen_percentile"] = percent(self.screen_probability)
         for k in ("linear_mean", "control_variate_mean", "control_variate_std_error", "plain_std_error"):
             out[k + "_deg"] = _deg(out.pop(k))
         return out
@@ -239,7 +256,7 @@ class MonteCarloResult(Outcome):
     (``sampling.REASONS``).
 
     ``probability`` and ``confidence`` are fractions (0.9973, 0.9), as everywhere in the Python
-    API; ``percentile`` is the same level in percent (99.73), as the file and ``--json`` write it.
+    API; ``to_dict`` (``--json``) writes them in percent, as the file does (``percentile``).
     """
 
     model: str
@@ -261,8 +278,8 @@ class MonteCarloResult(Outcome):
 
     @property
     def percentile(self) -> float:
-        """The level of the percentile bounded, in percent (``100 * probability``) [%]."""
-        return 100.0 * self.probability
+        """Deprecated: the level in percent; read ``probability`` (a fraction)."""
+        return _deprecated_percentile("MonteCarloResult", self.probability)
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name]
@@ -338,10 +355,10 @@ class MonteCarloResult(Outcome):
             "spin_rate_rpm": self.spin_rate_rpm,
             # in percent, as the file writes them (the unit in the key names too; the unsuffixed
             # keys are kept for scripts written before)
-            "percentile": self.percentile,
-            "confidence": 100.0 * self.confidence,
-            "probability_percent": self.percentile,
-            "confidence_percent": 100.0 * self.confidence,
+            "percentile": percent(self.probability),
+            "confidence": percent(self.confidence),
+            "probability_percent": percent(self.probability),
+            "confidence_percent": percent(self.confidence),
             "sigma_deg": s.to_dict() if s is not None else None,
             "samples_needed": s.samples_needed if s is not None else None,
             "ok": self.n_ok,
@@ -377,9 +394,9 @@ class MonteCarloResult(Outcome):
         if s is None:
             return f"{head}: no statistics; {self.message})"
         bound = ("no bound" if s.percentile_upper_bound is None else
-                 f"upper bound {math.degrees(s.percentile_upper_bound):.4g} deg at {format_percent(100 * s.confidence)} %")
+                 f"upper bound {math.degrees(s.percentile_upper_bound):.4g} deg at {percent_text(s.confidence)} %")
         tail = self.failure_note()
-        return (f"{head}: sigma mean {math.degrees(s.mean):.4g} deg, {format_percent(s.percentile)}th percentile "
+        return (f"{head}: sigma mean {math.degrees(s.mean):.4g} deg, {percent_text(s.probability)}th percentile "
                 f"{math.degrees(s.percentile_estimate):.4g} deg ({bound}); {self.n_rejected} rejected, "
                 f"{self.n_failed} failed, {len(self.warnings)} warnings{tail})")
 

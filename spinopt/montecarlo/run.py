@@ -11,7 +11,6 @@ the 6-DOF, the linear surrogate's check on the same samples (``analysis``).
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
@@ -23,8 +22,7 @@ from ..backend import Backend, resolve
 from ..checks import check_choice, check_fraction, check_percentile, check_spin_rate, check_whole_number
 from ..dispersions import MonteCarloSpec
 from ..errors import Interrupted, SpinoptError
-from ..text import format_percent
-from ..models.validity import TIERS
+from ..text import from_percent
 from ..options import DEFAULT_CHUNK_SIZE, MONTE_CARLO_MODELS, SCREEN_CHOICES
 from ..problem import Problem
 from ..units import si_value
@@ -35,15 +33,14 @@ from ..status import Status
 from .cost import run_size
 from .engine import Chunk, ChunkEvaluator, input_columns
 from .result import MonteCarloInfo, MonteCarloResult
-from .sampling import FAILED, OK, REASON_OK, REASONS, REJECTED, SCHEME
+from .sampling import FAILED, REASON_OK, REASONS, SCHEME
 from .statistics import wilks_sample_size
 from .store import DamagedChunk
 from .screen import SAFETY_FACTOR
 from .tail import TailRun, run_tail
 from .tasks import Scheduler, evaluate_chunks
+from .verdict import run_warnings, sign_off, verdict
 
-# A share of samples outside the linear model's validity above this is worth a warning.
-VALIDITY_SHARE_WARNING = 0.01
 # Linear samples behind the control variate of a 6-DOF run: this many times the 6-DOF's, at least
 # CONTROL_VARIATE_MIN, at most CONTROL_VARIATE_MAX (the linear model costs about 1 us a sample).
 CONTROL_VARIATE_FACTOR = 10
@@ -60,10 +57,10 @@ def probability_argument(probability, percentile, *, where: str, stacklevel: int
             raise SpinoptError("give probability (a fraction, e.g. 0.9973) or the deprecated "
                                "percentile (in percent), not both", argument="percentile")
         _warnings.warn(f"{where}(percentile=...) in percent is deprecated: pass probability= as a "
-                       f"fraction (probability={check_percentile(percentile) / 100:g} for "
+                       f"fraction (probability={from_percent(check_percentile(percentile)):g} for "
                        f"percentile={percentile:g}), the Python API's convention for every "
                        "probability", DeprecationWarning, stacklevel=stacklevel)
-        return check_percentile(percentile) / 100.0
+        return from_percent(check_percentile(percentile))
     return None if probability is None else check_fraction(probability, "probability")
 
 
@@ -80,7 +77,7 @@ def plan(probability: float | None = None, confidence: float | None = None, rank
     if confidence is None:
         raise SpinoptError("give the confidence of the bound, a fraction such as 0.9",
                            argument="confidence")
-    return wilks_sample_size(100.0 * p, check_fraction(confidence, "confidence"), rank)
+    return wilks_sample_size(p, check_fraction(confidence, "confidence"), rank)
 
 
 def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | None = None,
@@ -224,13 +221,13 @@ def _every_sample(problem: Problem, run, evaluator: ChunkEvaluator, store, sched
         warnings: list[str] = list(problem.warnings) + damaged
         for c in present:
             warnings += [m for m in collected.messages[c] if m not in warnings]
-        stats = (analysis.sigma_statistics(columns["sigma"], columns["status"], run.percentile,
+        stats = (analysis.sigma_statistics(columns["sigma"], columns["status"], run.probability,
                                            run.confidence, run.tolerance, run.rejected) if columns else None)
         reasons = {}
         if columns:
             codes, counts = np.unique(columns["reason"], return_counts=True)
             reasons = {REASONS[int(c)]: int(k) for c, k in zip(codes, counts) if c != REASON_OK}
-        warnings += _run_warnings(problem, run, columns, stats)
+        warnings += run_warnings(problem, run, columns, stats)
 
         sens = surrogate = None
         if complete and columns:
@@ -239,9 +236,9 @@ def _every_sample(problem: Problem, run, evaluator: ChunkEvaluator, store, sched
             if run.model == "sixdof" and control_variate:
                 big = min(max(CONTROL_VARIATE_FACTOR * n, CONTROL_VARIATE_MIN), CONTROL_VARIATE_MAX)
                 lin_sigma, lin_status = _linear_extension(evaluator, columns, n, big)
-                surrogate = analysis.surrogate_check(columns, lin_sigma, lin_status, run.percentile)
+                surrogate = analysis.surrogate_check(columns, lin_sigma, lin_status, run.probability)
 
-        status, message = _verdict(cluster.lost, lost, n, len(present), len(chunks), columns, stats,
+        status, message = verdict(cluster.lost, lost, n, len(present), len(chunks), columns, stats,
                                    reasons, store)
         orbit = _orbit_statistics(problem, run, columns, warnings)
         info = MonteCarloInfo(
@@ -289,14 +286,14 @@ def _screened(problem: Problem, run, evaluator: ChunkEvaluator, store, sched: Sc
     warnings += [m for m in out.messages if m not in warnings]
     stats = None
     if out.complete:
-        stats = state.statistics(analysis.sigma_statistics(columns["sigma"], columns["status"], run.percentile,
+        stats = state.statistics(analysis.sigma_statistics(columns["sigma"], columns["status"], run.probability,
                                                           run.confidence, run.tolerance, run.rejected),
                                  columns["status"])
     reasons = {}
     codes, counts = np.unique(columns["reason"], return_counts=True)
     reasons = {REASONS[int(c)]: int(k) for c, k in zip(codes, counts) if c != 0}
     if out.complete:
-        warnings += _run_warnings(problem, run, columns, stats)
+        warnings += run_warnings(problem, run, columns, stats)
     if state.violations:
         warnings.append(f"the screen's audit found {state.violations} samples outside the margin its rule "
                         f"gave; the margins were restored to {SAFETY_FACTOR:g} times the largest error seen")
@@ -308,9 +305,9 @@ def _screened(problem: Problem, run, evaluator: ChunkEvaluator, store, sched: Sc
     if out.complete:
         audit = state.source == 1
         surrogate = analysis.surrogate_check({k: v[audit] for k, v in columns.items()}, columns["linear_sigma"],
-                                             columns["status"], run.percentile)
+                                             columns["status"], run.probability)
     if out.lost:
-        status, message = _verdict(out.lost, out.lost_samples, n, 0, 0, columns, stats, reasons, store)
+        status, message = verdict(out.lost, out.lost_samples, n, 0, 0, columns, stats, reasons, store)
         message = "the screen's 6-DOF phase: " + message
     elif out.stopped:
         status, message = Status.PARTIAL, (f"stopped after {out.batches} 6-DOF batches of the screened tail "
@@ -318,7 +315,7 @@ def _screened(problem: Problem, run, evaluator: ChunkEvaluator, store, sched: Sc
     elif stats is None:
         status, message = Status.FAILED, f"no sample could be run: {', '.join(reasons) or 'all failed'}"
     else:
-        status, message = Status.OK, _message(stats)
+        status, message = Status.OK, sign_off(stats)
     seconds = out.linear_seconds + out.sixdof_seconds
     info = MonteCarloInfo(
         seconds=time.perf_counter() - t_start, setup_seconds=max(setup_seconds, 0.0), evaluation_seconds=seconds,
@@ -354,31 +351,6 @@ def _orbit_statistics(problem: Problem, run, columns: dict, warnings: list):
         warnings.append(f"orbit: {failed} failed samples have no orbit: the percentile bounds count them "
                         "beyond every sample at both ends, and an orbit tolerance as missed")
     return orbit_statistics(columns, run.probability, run.confidence, undisturbed, tolerance, run.rejected)
-
-
-def _verdict(lost_chunks: dict, lost: int, n: int, present: int, total: int, columns: dict, stats,
-             reasons: dict, store) -> tuple[Status, str]:
-    """The run's status and message: partial (samples lost, or stopped early), failed, or ok."""
-    if lost_chunks:
-        why = sorted(set(lost_chunks.values()))
-        shown = "; ".join(why[:3]) + (f"; and {len(why) - 3} more" if len(why) > 3 else "")
-        if store is not None:
-            how = (f"continue with resume (--resume) and the same out_dir (--out {store.directory}): "
-                   "it computes exactly the lost samples")
-        else:
-            how = ("nothing was written to disk, so run again, and give out_dir (--out DIR) to keep "
-                   "finished chunks so that a resume can continue a run")
-        return Status.PARTIAL, (f"{lost} of {n} samples were lost by the cluster, not by the model "
-                                f"({shown}); they are not counted or stored: {how}")
-    if not columns:
-        return Status.PARTIAL, "no chunk evaluated (max_chunks = 0)"
-    if present < total:
-        return Status.PARTIAL, (f"stopped after {present} of {total} chunks ({len(columns['sigma'])} "
-                                f"of {n} samples): continue with resume"
-                                + (" (--resume)" if store is not None else ""))
-    if stats is None:
-        return Status.FAILED, f"no sample could be run: {', '.join(reasons) or 'all failed'}"
-    return Status.OK, _message(stats)
 
 
 def _read_chunk(store, evaluator: ChunkEvaluator, c: tuple[int, int]):
@@ -421,11 +393,6 @@ class _Settings:
     screen: str = "off"  # the screened 6-DOF tail (model sixdof): on or off
     rejected: str = "exclude"  # how rejected samples enter the tail statistics
     screen_note: str | None = None  # why the screen is off when it was asked (a trajectory run)
-
-    @property
-    def percentile(self) -> float:
-        """The level in percent, as the statistics take it (``100 * probability``) [%]."""
-        return 100.0 * self.probability
 
 
 def _settings(problem: Problem, *, samples, seed, model, probability, confidence, spin_rate,
@@ -574,89 +541,9 @@ def _linear_extension(evaluator: ChunkEvaluator, columns: dict, n: int, total: i
     return np.concatenate(sig), np.concatenate(status)
 
 
-def _accuracy_warnings(sigma: np.ndarray, error: np.ndarray, stats) -> list[str]:
-    """The 6-DOF's error estimates where the sign-off rests on them: the samples at or above the
-    percentile estimate, and those whose estimate could carry them across the tolerance (every
-    sample's worst estimate is in ``MonteCarloResult.integration_error`` all the same)."""
-    from ..models import sixdof_error
-
-    if stats is None:
-        return []
-    tail = sigma >= stats.percentile_estimate
-    out = []
-    note = sixdof_error.warning(sigma[tail], error[tail], f" on {int(tail.sum())} samples at or above "
-                                "the percentile estimate")
-    if note:
-        out.append(note)
-    if stats.tolerance is not None:
-        close = np.abs(sigma - stats.tolerance) <= error
-        if close.any():
-            out.append(f"{int(close.sum())} samples are within their integration-error estimate of the "
-                       "tolerance, so the exceedance count may be off by as many: raise "
-                       "steps_per_revolution")
-    return out
-
-
 def evaluated_sixdof(columns: dict) -> int:
     """Samples the 6-DOF ran (its step counts are recorded)."""
     return int(np.count_nonzero(columns["steps"] > 0)) if columns else 0
-
-
-def _run_warnings(problem: Problem, run, columns: dict, stats) -> list[str]:
-    model = run.model
-    out = []
-    if not columns:
-        return out
-    status = columns["status"]
-    ok = status == OK
-    vehicle = problem.dispersions.vehicle_names
-    if model == "r110":
-        out += analysis.r110_warnings(problem)
-    if model == "linear" and vehicle and problem.vehicle.jet_damping != "none":
-        out.append(f"model linear: the vehicle dispersions ({', '.join(vehicle)}) are carried by the "
-                   "surrogate's scale laws, all but their change of the jet damping (its profile "
-                   "stays the nominal one in stretched time); run model sixdof for it")
-    note = analysis.rejected_warning(status, run.percentile, run.rejected)
-    if note:
-        out.append(note)
-    if ok.any():
-        tiers = columns["validity_tier"][ok]
-        share = float(np.count_nonzero(tiers > 0)) / len(tiers)
-        if share > VALIDITY_SHARE_WARNING:
-            worst = TIERS[int(tiers.max())]
-            text = (f"the {'R-110' if model == 'r110' else 'linear'} model's small-angle limits may not "
-                    f"hold on {100 * share:.3g} % of the "
-                    f"samples (validity tier up to {worst} by the bound on the peak body tilt, up to "
-                    f"{math.degrees(float(np.nanmax(columns['peak_body_tilt_bound'][ok]))):.3g} deg)")
-            out.append(text + (": rely on model sixdof" if model != "sixdof" else
-                               ": the 6-DOF is the answer; the surrogate comparison is indicative there"))
-    rejected = int(np.count_nonzero(status == REJECTED))
-    if rejected:
-        out.append(f"{rejected} of {len(status)} samples rejected as outside the dispersion model "
-                   "(see reasons); " + ("they are left out of the statistics" if run.rejected == "exclude"
-                                        else "the tail statistics count them as exceeding every sample"))
-    failed = int(np.count_nonzero(status == FAILED))
-    if failed:
-        out.append(f"{failed} of {len(status)} samples failed; the tail statistics count them as worse "
-                   "than every sample")
-    if stats is not None and stats.percentile_upper_bound is None:
-        out.append(stats.bound.upper_order.message)
-    if ok.any() and "integration_error" in columns:
-        out += _accuracy_warnings(columns["sigma"][ok], columns["integration_error"][ok], stats)
-    return out
-
-
-def _message(stats) -> str:
-    p = f"{format_percent(stats.percentile)}th percentile of sigma"
-    if stats.percentile_upper_bound is None:
-        return f"{p}: {math.degrees(stats.percentile_estimate):.4g} deg (too few samples for a bound)"
-    text = (f"{p} {math.degrees(stats.percentile_estimate):.4g} deg, at most "
-            f"{math.degrees(stats.percentile_upper_bound):.4g} deg with {format_percent(100 * stats.confidence)} % "
-            "confidence")
-    if stats.tolerance is not None:
-        verdict = "meets" if stats.meets_tolerance else "does not meet"
-        text += f": {verdict} the {math.degrees(stats.tolerance):.4g} deg tolerance"
-    return text
 
 
 __all__ = ["monte_carlo", "plan"]

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..text import percent
 from .sampling import FAILED, OK, REJECTED
 from .statistics import bound_order_statistic
 
@@ -70,16 +71,16 @@ def margin_rule(errors: np.ndarray) -> float:
     return SAFETY_FACTOR * float(np.max(errors))
 
 
-def needed_ranks(n: int, finite: int, percentile: float, confidence: float) -> list[int]:
+def needed_ranks(n: int, finite: int, probability: float, confidence: float) -> list[int]:
     """0-based ranks, in the kept values sorted up (failed and exceeding-rejected ones last, as
     +inf), of the order statistics the statistics use: the two ``numpy.percentile`` interpolates
     between, the upper and lower confidence bounds (``statistics.bound_order_statistic``), the
     minimum and the largest finite value (``summarize``'s min and max); ``n`` kept values of which
-    ``finite`` are finite."""
-    h = (n - 1) * percentile / 100.0
+    ``finite`` are finite; ``probability`` and ``confidence`` are fractions."""
+    h = (n - 1) * probability  # numpy's virtual index of the quantile (linear interpolation)
     ranks = {int(math.floor(h)), min(int(math.floor(h)) + 1, n - 1), 0, max(finite - 1, 0)}
     for side in ("upper", "lower"):
-        k = bound_order_statistic(n, percentile, confidence, side).k
+        k = bound_order_statistic(n, probability, confidence, side).k
         if k is not None:
             ranks.add(k - 1)
     return sorted(r for r in ranks if 0 <= r < n)
@@ -93,8 +94,8 @@ class ScreenState:
     linear: np.ndarray  # surrogate sigma [rad] (NaN where rejected)
     tier: np.ndarray  # validity tier (-1 where not evaluated)
     status: np.ndarray  # per-sample status of the surrogate pass (ok or rejected)
-    percentile: float
-    confidence: float
+    probability: float  # fraction
+    confidence: float  # fraction
     tolerance: float | None
     rejected: str
     seed: int
@@ -196,8 +197,8 @@ class ScreenState:
             return self._give_up("a sample inside the surrogate's validity failed on the 6-DOF", ok_open)
         finite_margins = [mu for mu in margins.values() if mu is not None]
         if finite_margins and max(finite_margins) > MAX_MARGIN:
-            return self._give_up(f"the surrogate's margin reached {100 * max(finite_margins):.3g} %, "
-                                 f"past the {100 * MAX_MARGIN:g} % at which screening saves little", ok_open)
+            return self._give_up(f"the surrogate's margin reached {percent(max(finite_margins)):.3g} %, "
+                                 f"past the {percent(MAX_MARGIN):g} % at which screening saves little", ok_open)
         if self.rounds > MAX_ROUNDS:
             return self._give_up(f"the margins still grew after {MAX_ROUNDS} rounds", ok_open)
         lo, hi = self.intervals()
@@ -206,7 +207,7 @@ class ScreenState:
         finite = n - int(np.count_nonzero(np.isinf(lo)))  # the known +inf: failed, rejected (exceed)
         want = np.zeros(n, bool)
         if n:
-            for r in needed_ranks(n, finite, self.percentile, self.confidence):
+            for r in needed_ranks(n, finite, self.probability, self.confidence):
                 a, b = np.partition(lo, r)[r], np.partition(hi, r)[r]
                 want |= (hi >= a) & (lo <= b)
             if self.tolerance is not None:
@@ -214,7 +215,7 @@ class ScreenState:
         rows = kept[want]
         rows = rows[(self.status[rows] == OK) & ~self.run[rows]]
         if np.count_nonzero(self.run) + len(rows) > FULL_SHARE * max(1, np.count_nonzero(self.status == OK)):
-            return self._give_up(f"the screen would run more than {100 * FULL_SHARE:g} % of the samples", ok_open)
+            return self._give_up(f"the screen would run more than {percent(FULL_SHARE):g} % of the samples", ok_open)
         return rows
 
     def _give_up(self, why: str, rows: np.ndarray) -> np.ndarray:

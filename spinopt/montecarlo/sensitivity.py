@@ -23,9 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import check_fraction, check_whole_number
 from ..errors import SpinoptError
-from ..text import format_percent
-from .statistics import check_confidence, check_count, frozen_array
+from ..text import percent, percent_text
+from .statistics import frozen_array
 
 # --- variance-based sensitivity with grouped inputs --------------------------------------------
 
@@ -161,7 +162,7 @@ def saltelli_design(n, groups: Mapping[str, Sequence[int]], *,
     SaltelliDesign
         ``A``, ``B`` (n, d) and ``AB`` (n_groups, n, d) on the unit hypercube.
     """
-    n = check_count(n, "n", minimum=2)
+    n = check_whole_number(n, "n", 2)
     _check_power_of_two(n, "n")
     names, columns, d = _check_groups(groups)
     if sampler is None:
@@ -242,7 +243,7 @@ class SobolIndices:
                     f"total {self.total_order[g]:7.4f}")
             if self.confidence is not None:
                 lo, hi = self.total_order_interval[g]
-                line += f"  total {format_percent(100 * self.confidence)} % [{lo:.4f}, {hi:.4f}]"
+                line += f"  total {percent_text(self.confidence)} % [{lo:.4f}, {hi:.4f}]"
             lines.append(line)
         lines += [f"  warning: {w}" for w in self.warnings]
         return "\n".join(lines) + ")"
@@ -307,7 +308,7 @@ def sobol_group_indices(f_A, f_B, f_AB, *, names: Sequence[str] | None = None,
         raise SpinoptError(f"f_AB must have shape (n_groups >= 2, {n}), one row per group, "
                            f"not {f_AB.shape}")
     g = f_AB.shape[0]
-    _check_power_of_two(check_count(n, "n (the length of f_A)", minimum=2), "n (the length of f_A)")
+    _check_power_of_two(check_whole_number(n, "n (the length of f_A)", 2), "n (the length of f_A)")
     for label, f in (("f_A", f_A), ("f_B", f_B), ("f_AB", f_AB)):
         bad = int(np.count_nonzero(~np.isfinite(f)))
         if bad:
@@ -332,8 +333,8 @@ def sobol_group_indices(f_A, f_B, f_AB, *, names: Sequence[str] | None = None,
     first_iv = total_iv = None
     c = None
     if confidence is not None:
-        c = check_confidence(confidence)
-        resamples = check_count(n_resamples, "n_resamples", minimum=2)
+        c = check_fraction(confidence, "confidence")
+        resamples = check_whole_number(n_resamples, "n_resamples", 2)
 
         def statistic(rows):
             s1, st = _scipy_indices(f_A[rows], f_B[rows], f_AB[:, rows])
@@ -386,7 +387,7 @@ class LinearShares:
                 "shares": dict(zip(self.names, self.shares.tolist()))}
 
     def __repr__(self) -> str:
-        parts = ", ".join(f"{nm} {100 * s:.1f} %" for nm, s in zip(self.names, self.shares))
+        parts = ", ".join(f"{nm} {percent(s):.1f} %" for nm, s in zip(self.names, self.shares))
         return f"LinearShares(rms sigma {math.degrees(self.rms):.4g} deg: {parts})"
 
 

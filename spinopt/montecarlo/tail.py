@@ -218,7 +218,7 @@ def run_tail(evaluator: ChunkEvaluator, run, store, scheduler, progress, out: Ta
     out.messages.extend(messages)
     out.linear_seconds = time.perf_counter() - t0
     out.state = ScreenState(columns["sigma"].copy(), columns["validity_tier"], columns["status"].copy(),
-                            run.percentile, run.confidence, run.tolerance, run.rejected, run.seed)
+                            run.probability, run.confidence, run.tolerance, run.rejected, run.seed)
     tail = _Tail(out, evaluator, run, store, scheduler, spin_factor, progress)
     tail.read_store()
     state = out.state
