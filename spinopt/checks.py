@@ -18,6 +18,7 @@ from typing import Sequence
 import numpy as np
 
 from .errors import SpinoptError
+from .text import from_percent
 from .units import si_value, si_values
 
 
@@ -58,15 +59,16 @@ def check_fraction(value, argument: str) -> float:
     the Python API's convention; a value that reads as a percentage says so."""
     c = check_real(value, argument)
     if not 0.0 < c < 1.0:
-        example = f"{c / 100:g} for {c:g} %" if 1.0 < c < 100.0 else "0.9 for 90 %"
+        example = f"{from_percent(c):g} for {c:g} %" if 1.0 < c < 100.0 else "0.9 for 90 %"
         raise SpinoptError(f"{value!r} is outside (0, 1): give a fraction, e.g. {example}",
                            argument=argument)
     return c
 
 
 def check_percentile(value, argument: str = "percentile") -> float:
-    """A percentile's level in percent, strictly between 0 and 100 (``99.73``), as
-    ``numpy.percentile`` takes it: what an argument named ``percentile`` means everywhere."""
+    """A percentile's level in percent, strictly between 0 and 100 (``99.73``): the deprecated
+    ``percentile=`` arguments only (``monte_carlo``, ``plan``); the API takes fractions
+    (``check_fraction``)."""
     p = check_real(value, argument)
     if not 0.0 < p < 100.0:
         raise SpinoptError(f"{value!r} is outside (0, 100): give it in percent, e.g. 99.73 for the "

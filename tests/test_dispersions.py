@@ -73,7 +73,7 @@ def test_example_section_reads_to_si():
     assert d.spin_rate == Distribution("normal", mean=1.0, std=0.02)
     assert d.vehicle_names == ("thrust", "mass", "burn_time")
     mc = p.monte_carlo
-    assert (mc.samples, mc.seed, mc.model, mc.probability, mc.confidence) == (10000, 1, "sixdof", 0.9973, 0.9)
+    assert (mc.samples, mc.seed, mc.model, mc.probability, mc.confidence) == (10000, 1, "sixdof", 99.73 / 100, 0.9)
 
 
 def test_same_dispersions_in_other_units_give_the_same_samples():

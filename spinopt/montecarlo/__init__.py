@@ -6,7 +6,8 @@ distribution-free upper confidence bound, the exceedance probability of the poin
 and which input drives sigma. The parts: ``sampling`` (reproducible counter-based draws),
 ``engine`` (the batched 6-DOF and the linear surrogate over a chunk), ``store`` (Parquet chunks and
 a manifest, resumable), ``distributed`` (Dask), ``analysis`` (statistics, sensitivity, the
-surrogate check), ``statistics`` and ``sensitivity`` (the pure methods), ``result``, and
+surrogate check), ``statistics``, ``order_statistics`` and ``sensitivity`` (the pure methods),
+``result``, ``verdict`` (the run's status, sign-off sentence and warnings), and
 ``SampleSet`` (fixed samples and the linear surrogate on them, for callers that evaluate them many
 times: the probabilistic design), and ``orbit`` (a trajectory run's orbit at burnout: its columns,
 statistics and the probability of missing an orbit tolerance).

@@ -103,6 +103,17 @@ class SigmaStatistics:
             return None
         return self.percentile_upper_bound <= self.tolerance
 
+    def __repr__(self) -> str:
+        # the levels in percent as the file wrote them (the fraction 99.73 % reads as is
+        # 0.9973000000000001), the angles in deg
+        def deg(x):
+            return "none" if x is None else f"{math.degrees(x):.4g} deg"
+
+        bound = f"at most {deg(self.percentile_upper_bound)} at {percent_text(self.confidence)} % confidence"
+        return (f"SigmaStatistics({self.n} samples ({self.n_rejected} rejected, {self.n_failed} failed): "
+                f"mean {deg(self.mean)}, std {deg(self.std)}, {percent_text(self.probability)}th "
+                f"percentile {deg(self.percentile_estimate)}, {bound})")
+
     def to_dict(self) -> dict:
         out = {"mean": _deg(self.mean), "std": _deg(self.std), "median": _deg(self.median),
                "min": _deg(self.min), "max": _deg(self.max),

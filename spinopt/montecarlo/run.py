@@ -29,7 +29,6 @@ from ..units import si_value
 from . import analysis
 from .analysis import REJECTED_POLICIES
 from ..progress import adapt, estimate, phased
-from ..status import Status
 from .cost import run_size
 from .engine import Chunk, ChunkEvaluator, input_columns
 from .result import MonteCarloInfo, MonteCarloResult
@@ -39,7 +38,7 @@ from .store import DamagedChunk
 from .screen import SAFETY_FACTOR
 from .tail import TailRun, run_tail
 from .tasks import Scheduler, evaluate_chunks
-from .verdict import run_warnings, sign_off, verdict
+from .verdict import run_warnings, screened_verdict, verdict
 
 # Linear samples behind the control variate of a 6-DOF run: this many times the 6-DOF's, at least
 # CONTROL_VARIATE_MIN, at most CONTROL_VARIATE_MAX (the linear model costs about 1 us a sample).
@@ -306,16 +305,7 @@ def _screened(problem: Problem, run, evaluator: ChunkEvaluator, store, sched: Sc
         audit = state.source == 1
         surrogate = analysis.surrogate_check({k: v[audit] for k, v in columns.items()}, columns["linear_sigma"],
                                              columns["status"], run.probability)
-    if out.lost:
-        status, message = verdict(out.lost, out.lost_samples, n, 0, 0, columns, stats, reasons, store)
-        message = "the screen's 6-DOF phase: " + message
-    elif out.stopped:
-        status, message = Status.PARTIAL, (f"stopped after {out.batches} 6-DOF batches of the screened tail "
-                                           f"(max_chunks): continue with resume" + (" (--resume)" if store else ""))
-    elif stats is None:
-        status, message = Status.FAILED, f"no sample could be run: {', '.join(reasons) or 'all failed'}"
-    else:
-        status, message = Status.OK, sign_off(stats)
+    status, message = screened_verdict(out, n, columns, stats, reasons, store)
     seconds = out.linear_seconds + out.sixdof_seconds
     info = MonteCarloInfo(
         seconds=time.perf_counter() - t_start, setup_seconds=max(setup_seconds, 0.0), evaluation_seconds=seconds,

@@ -1,7 +1,8 @@
-"""What a Monte Carlo run says about itself: its status and message (``verdict``: ok, partial when
-samples were lost or the run stopped early, failed), the sign-off sentence (``sign_off``), and the
-warnings its samples call for (``run_warnings``: the rejected and failed samples, the linear
-model's validity, the 6-DOF's integration error where the sign-off rests on it).
+"""What a Monte Carlo run says about itself: its status and message (``verdict``, and
+``screened_verdict`` for a screened run: ok, partial when samples were lost or the run stopped
+early, failed), the sign-off sentence (``sign_off``), and the warnings its samples call for
+(``run_warnings``: the rejected and failed samples, the linear model's validity, the 6-DOF's
+integration error where the sign-off rests on it).
 
 Probabilities and shares are fractions here, as in the rest of the API; the text shows them in
 percent (``spinopt.text.percent``).
@@ -44,6 +45,20 @@ def verdict(lost_chunks: dict, lost: int, n: int, present: int, total: int, colu
         return Status.PARTIAL, (f"stopped after {present} of {total} chunks ({len(columns['sigma'])} "
                                 f"of {n} samples): continue with resume"
                                 + (" (--resume)" if store is not None else ""))
+    if stats is None:
+        return Status.FAILED, f"no sample could be run: {', '.join(reasons) or 'all failed'}"
+    return Status.OK, sign_off(stats)
+
+
+def screened_verdict(out, n: int, columns: dict, stats, reasons: dict, store) -> tuple[Status, str]:
+    """A screened run's status and message (``tail.TailRun`` ``out``): partial when its 6-DOF phase
+    lost samples or stopped early (``max_chunks``), failed, or ok."""
+    if out.lost:
+        status, message = verdict(out.lost, out.lost_samples, n, 0, 0, columns, stats, reasons, store)
+        return status, "the screen's 6-DOF phase: " + message
+    if out.stopped:
+        return Status.PARTIAL, (f"stopped after {out.batches} 6-DOF batches of the screened tail "
+                                f"(max_chunks): continue with resume" + (" (--resume)" if store else ""))
     if stats is None:
         return Status.FAILED, f"no sample could be run: {', '.join(reasons) or 'all failed'}"
     return Status.OK, sign_off(stats)

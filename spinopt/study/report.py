@@ -9,6 +9,7 @@ import numpy as np
 from ..models.validity import outside_validity
 from ..problem import Problem
 from ..simulation import Sweep
+from ..text import percent
 from ..units import DISPLAY_UNITS, RPM
 from ..vehicle import DISTURBANCE_LABELS, DISTURBANCE_NAMES
 
@@ -45,12 +46,12 @@ def error_table(study) -> list[str]:
     for (pname, name, damped), res in study.sweeps.items():
         err = relative_errors(res)
         quiet = ~linear_warns(res)
-        within = (f"{100 * err['linear'][quiet].max():.2f} % ({quiet.sum()} of {quiet.size} spins)"
+        within = (f"{percent(err['linear'][quiet].max()):.2f} % ({quiet.sum()} of {quiet.size} spins)"
                   if quiet.any() else "it warns at every spin")
         rows.append(
             f"| {pname} | {LABELS[name][0]} | {'mass flow' if damped else 'none'} | "
-            f"{100 * err['linear'].max():.2f} % / {100 * np.median(err['linear']):.2f} % | {within} | "
-            f"{100 * err['r110'].max():.1f} % / {100 * np.median(err['r110']):.1f} % | "
+            f"{percent(err['linear'].max()):.2f} % / {percent(np.median(err['linear'])):.2f} % | {within} | "
+            f"{percent(err['r110'].max()):.1f} % / {percent(np.median(err['r110'])):.1f} % | "
             f"{np.degrees(res.sigma['sixdof'].max()):.3g} |")
     return rows
 
@@ -69,7 +70,7 @@ def conclusions(study) -> list[tuple[str, bool, str]]:
     for name in ("thrust_misalignment", "initial_pitch_rate"):
         f = fall(name)
         out.append((f"spin is effective against {LABELS[name][0]}", f < 0.25,
-                    f"6-DOF sigma at the top of the range is {100 * f:.1f} % of that at the bottom"))
+                    f"6-DOF sigma at the top of the range is {percent(f):.1f} % of that at the bottom"))
     pam = sw[(scout_name, "principal_axis_misalignment", False)]
     s6, sr = pam.sigma["sixdof"], pam.sigma["r110"]
     spread6 = s6.max() / s6.min()
@@ -80,7 +81,7 @@ def conclusions(study) -> list[tuple[str, bool, str]]:
                 f"{1 / fall('thrust_misalignment'):.0f} for thrust misalignment"))
     worst = max(max(v.values()) for v in study.linearity.values())
     out.append(("sigma is linear in each disturbance", worst < 0.01,
-                f"largest departure from a straight line through zero: {100 * worst:.3f} % of sigma "
+                f"largest departure from a straight line through zero: {percent(worst):.3f} % of sigma "
                 "(0 to 2 times the nominal magnitude, 80 to 320 rpm)"))
     # What a designer needs is the envelope, the worst sigma at this spin or above (the ripple of
     # sigma against spin is the undamped nutation left at burnout; damping takes it out first).
@@ -92,8 +93,8 @@ def conclusions(study) -> list[tuple[str, bool, str]]:
         ratio = float(np.mean(env_d / env_u))
         out.append((f"jet damping reduces sigma ({LABELS[name][0]})", ratio <= 1 - DAMPING_EFFECT,
                     f"envelope (worst sigma at or above each spin) damped/undamped {ratio:.3f} on "
-                    f"average, below at {100 * np.mean(env_d < env_u):.0f} % of spins; ripple "
-                    f"below the envelope {100 * ripple_u:.1f} % undamped, {100 * ripple_d:.1f} % damped; "
+                    f"average, below at {percent(np.mean(env_d < env_u)):.0f} % of spins; ripple "
+                    f"below the envelope {percent(ripple_u):.1f} % undamped, {percent(ripple_d):.1f} % damped; "
                     f"pointwise ratio {np.mean(dam / und):.3f}"))
     if spherical_name is None:
         return [(c, bool(ok), e) for c, ok, e in out]
@@ -103,9 +104,9 @@ def conclusions(study) -> list[tuple[str, bool, str]]:
     e_sph = relative_errors(sw[(spherical_name, "thrust_misalignment", False)])["r110"]
     p_scout, p_sph = np.percentile(e_scout, 90), np.percentile(e_sph, 90)
     out.append(("the closed form degrades as I_x/I varies", p_sph > 2 * p_scout,
-                f"R-110 error (median / 90th percentile over the spins) {100 * np.median(e_scout):.1f} % / "
-                f"{100 * p_scout:.1f} % on the Scout-like stage (I_x/I nearly constant) against "
-                f"{100 * np.median(e_sph):.1f} % / {100 * p_sph:.1f} % on the spherical motor (0.82 to 0.32)"))
+                f"R-110 error (median / 90th percentile over the spins) {percent(np.median(e_scout)):.1f} % / "
+                f"{percent(p_scout):.1f} % on the Scout-like stage (I_x/I nearly constant) against "
+                f"{percent(np.median(e_sph)):.1f} % / {percent(p_sph):.1f} % on the spherical motor (0.82 to 0.32)"))
     return [(c, bool(ok), e) for c, ok, e in out]
 
 
@@ -142,11 +143,11 @@ def render_report(study, scout: Problem, spherical: Problem | None) -> str:
     lines += [
         "",
         f"Jet damping from mass flow on {scout.name} gives c = c'/I from {c.min():.3f} to "
-        f"{c.max():.3f} 1/s, at most {100 * worst:.0f} % of the nutation frequency n = (I_x/I) p0 "
+        f"{c.max():.3f} 1/s, at most {percent(worst):.0f} % of the nutation frequency n = (I_x/I) p0 "
         f"(at {rates[0] / RPM:g} rpm). The damping removes the nutation left at burnout, which "
         "is what ripples sigma against spin, but the mean tilt that the thrust follows is set by "
         "the disturbance and n, not by c; so where c is small against n, damping changes sigma "
-        f"by a few per cent at most. A 'no' above (envelope less than {100 * DAMPING_EFFECT:g} % "
+        f"by a few per cent at most. A 'no' above (envelope less than {percent(DAMPING_EFFECT):g} % "
         "lower) is a measured fact about this stage, not a defect: with c' = 60 N*m*s, c comparable "
         "to n, sigma falls at every spin (tests/test_study.py::test_jet_damping_trend).",
     ]
