@@ -26,7 +26,7 @@ from .models.results import HISTORY_UNITS, Peaks, data_frame
 
 if TYPE_CHECKING:
     from .models.injection import Injection
-    from .models.orbit import OrbitalElements, OrbitDeviation
+    from .orbit_quantities import OrbitalElements, OrbitDeviation
 from .problem import Problem
 from .progress import adapt, estimate
 from .status import Outcome, Status

@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass, field
 
 from .options import BODIES, BODY_NAMES, Body
+from .orbit_quantities import ORBIT_QUANTITIES
 from .units import echo, format_quantity
 
 TRAJECTORY_KEYS = ("body", "j2", "ignition", "attitude", "note")
@@ -136,55 +137,61 @@ def read_trajectory(data: dict, reader) -> tuple[TrajectorySpec | None, list[str
     if not speed > 0.0:
         reader.fail(f"{key}.speed", f"must be positive, got {format_quantity(speed, 'm/s')}; give the "
                     "inertial speed at ignition, and its direction with flight_path_angle and heading")
-
-    def angle(raw, k, low, high, closed, rule):
-        value = reader.q(raw, "angle", k)
-        if not ((low <= value <= high) if closed else (low < value < high)):
-            reader.fail(k, f"{format_quantity(value, 'deg')} is out of range: {rule}")
-        return value
-
-    fpa = angle(g["flight_path_angle"], f"{key}.flight_path_angle", -QUARTER_TURN, QUARTER_TURN, False,
+    fpa = _angle(reader, g["flight_path_angle"], f"{key}.flight_path_angle", -QUARTER_TURN, QUARTER_TURN, False,
                 "the flight-path angle is from the local horizontal, strictly between -90 deg and "
                 "90 deg (a vertical velocity has no heading)")
-    heading = angle(g["heading"], f"{key}.heading", -FULL_TURN, FULL_TURN, True,
+    heading = _angle(reader, g["heading"], f"{key}.heading", -FULL_TURN, FULL_TURN, True,
                     "the heading is from north, clockwise; give it in [0 deg, 360 deg) (-360 deg to "
                     "360 deg is taken modulo a turn)")
-    latitude = angle(g["latitude"], f"{key}.latitude", -QUARTER_TURN, QUARTER_TURN, True,
+    latitude = _angle(reader, g["latitude"], f"{key}.latitude", -QUARTER_TURN, QUARTER_TURN, True,
                      "a latitude is in [-90 deg, 90 deg]")
-    longitude = angle(g["longitude"], f"{key}.longitude", -FULL_TURN, FULL_TURN, True,
+    longitude = _angle(reader, g["longitude"], f"{key}.longitude", -FULL_TURN, FULL_TURN, True,
                       "give the longitude in (-180 deg, 180 deg] (-360 deg to 360 deg is taken modulo "
                       "a turn)")
-    pitch = yaw = 0.0
-    if t.get("attitude") is not None:
-        a = reader.mapping(t["attitude"], "trajectory.attitude", ATTITUDE_KEYS)
-        if a.get("pitch") is not None:
-            pitch = angle(a["pitch"], "trajectory.attitude.pitch", -QUARTER_TURN, QUARTER_TURN, False,
-                          "pitch turns body x up from the velocity in its vertical plane, strictly "
-                          "between -90 deg and 90 deg")
-            if not -QUARTER_TURN < fpa + pitch < QUARTER_TURN:
-                reader.fail("trajectory.attitude.pitch", (
-                    f"{format_quantity(pitch, 'deg')} with the flight-path angle "
-                    f"{format_quantity(fpa, 'deg')} points body x at {format_quantity(fpa + pitch, 'deg')} "
-                    "from the local horizontal: it must stay strictly between -90 deg and 90 deg (a "
-                    "vertical body axis has no heading to yaw from); give a pitch that keeps it inside"))
-        if a.get("yaw") is not None:
-            yaw = angle(a["yaw"], "trajectory.attitude.yaw", -HALF_TURN, HALF_TURN, True,
-                        "yaw turns body x to the right of the velocity, in [-180 deg, 180 deg]")
     ignition = IgnitionSpec(altitude=altitude, speed=speed, flight_path_angle=fpa,
                             heading=_wrap(heading, 0.0), latitude=latitude,
                             longitude=0.0 - _wrap(-longitude, -HALF_TURN))
-    return TrajectorySpec(body=body, ignition=ignition, attitude=AttitudeSpec(pitch=pitch, yaw=yaw),
-                          j2=j2), warnings
+    attitude = _read_attitude(t["attitude"], reader, fpa) if t.get("attitude") is not None else AttitudeSpec()
+    return TrajectorySpec(body=body, ignition=ignition, attitude=attitude, j2=j2), warnings
+
+
+def _angle(reader, raw, key: str, low: float, high: float, closed: bool, rule: str) -> float:
+    """An angle of the section [rad], refused outside [low, high] (``closed``) or (low, high)."""
+    value = reader.q(raw, "angle", key)
+    if not ((low <= value <= high) if closed else (low < value < high)):
+        reader.fail(key, f"{format_quantity(value, 'deg')} is out of range: {rule}")
+    return value
+
+
+def _read_attitude(raw, reader, fpa: float) -> AttitudeSpec:
+    """``trajectory.attitude`` [rad], given the ignition flight-path angle ``fpa`` [rad] that
+    its pitch adds to."""
+    a = reader.mapping(raw, "trajectory.attitude", ATTITUDE_KEYS)
+    pitch = yaw = 0.0
+    if a.get("pitch") is not None:
+        pitch = _angle(reader, a["pitch"], "trajectory.attitude.pitch", -QUARTER_TURN, QUARTER_TURN, False,
+                       "pitch turns body x up from the velocity in its vertical plane, strictly "
+                       "between -90 deg and 90 deg")
+        if not -QUARTER_TURN < fpa + pitch < QUARTER_TURN:
+            reader.fail("trajectory.attitude.pitch", (
+                f"{format_quantity(pitch, 'deg')} with the flight-path angle "
+                f"{format_quantity(fpa, 'deg')} points body x at {format_quantity(fpa + pitch, 'deg')} "
+                "from the local horizontal: it must stay strictly between -90 deg and 90 deg (a "
+                "vertical body axis has no heading to yaw from); give a pitch that keeps it inside"))
+    if a.get("yaw") is not None:
+        yaw = _angle(reader, a["yaw"], "trajectory.attitude.yaw", -HALF_TURN, HALF_TURN, True,
+                     "yaw turns body x to the right of the velocity, in [-180 deg, 180 deg]")
+    return AttitudeSpec(pitch=pitch, yaw=yaw)
 
 
 # ----------------------------------------------------------------------------------------------
 # The aim design (``design: {find: aim, target: {...}}``): the ignition attitude that puts the
 # undisturbed burnout on a target orbit (spinopt.design.aim)
 
-# The quantities a target may set, with the dimension of their value. Each is one equation; the
-# in-plane ones are set by pitch, the inclination by yaw.
-AIM_TARGETS = {"flight_path_angle": "angle", "perigee_altitude": "length", "apogee_altitude": "length",
-               "inclination": "angle"}
+# The orbit quantities a target may set (orbit_quantities.ORBIT_QUANTITIES, each with its aim
+# scale and tolerance), in the order they are read and shown. Each is one equation; the in-plane
+# ones are set by pitch, the inclination by yaw.
+AIM_TARGETS = ("flight_path_angle", "perigee_altitude", "apogee_altitude", "inclination")
 IN_PLANE_TARGETS = ("flight_path_angle", "perigee_altitude", "apogee_altitude")
 AIM_KEYS = ("find", "target", "verify", "note")
 # Design keys of the other finds, which mean nothing for aim: refused with the reason
@@ -241,9 +248,10 @@ def read_aim(raw: dict, reader, trajectory: TrajectorySpec | None) -> AimSpec:
     d = reader.mapping(raw, "design", AIM_KEYS, ("find", "target"))
     t = reader.mapping(d["target"], "design.target", tuple(AIM_TARGETS) + ("note",))
     target = {}
-    for name, dimension in AIM_TARGETS.items():
+    for name in AIM_TARGETS:
         if t.get(name) is None:
             continue
+        dimension = ORBIT_QUANTITIES[name].dimension
         key = f"design.target.{name}"
         value = reader.q(t[name], dimension, key)
         if name == "flight_path_angle" and not -QUARTER_TURN < value < QUARTER_TURN:
@@ -272,13 +280,12 @@ def read_aim(raw: dict, reader, trajectory: TrajectorySpec | None) -> AimSpec:
 # ----------------------------------------------------------------------------------------------
 # monte_carlo.orbit_tolerance: bounds on the orbit at burnout (spinopt.montecarlo.orbit)
 
-# quantity -> its dimension (units.DIMENSIONS; None: a plain number) and the display unit
-ORBIT_TOLERANCE_QUANTITIES = {
-    "perigee_altitude": ("length", "km"), "apogee_altitude": ("length", "km"),
-    "semi_major_axis": ("length", "km"), "inclination": ("angle", "deg"), "raan": ("angle", "deg"),
-    "argument_of_perigee": ("angle", "deg"), "flight_path_angle": ("angle", "deg"),
-    "eccentricity": (None, ""), "c3": ("specific_energy", "km^2/s^2"),
-}
+# The orbit quantities a tolerance may bound, in the order the reader lists them (name ->
+# orbit_quantities.OrbitQuantity: its dimension, None a plain number, and display unit). Each is a
+# column of the Monte Carlo (montecarlo.orbit.QUANTITIES), which measures the misses.
+ORBIT_TOLERANCE_QUANTITIES = {name: ORBIT_QUANTITIES[name] for name in (
+    "perigee_altitude", "apogee_altitude", "semi_major_axis", "inclination", "raan",
+    "argument_of_perigee", "flight_path_angle", "eccentricity", "c3")}
 ORBIT_BOUND_KEYS = ("min", "max", "max_deviation", "note")
 
 
@@ -293,7 +300,8 @@ class OrbitBounds:
 
     def describe(self, name: str) -> str:
         """The bounds in the display unit, e.g. ``min 600 km, max_deviation 0.05 deg``."""
-        dimension, unit = ORBIT_TOLERANCE_QUANTITIES[name]
+        q = ORBIT_TOLERANCE_QUANTITIES[name]
+        dimension, unit = q.dimension, q.display_unit
         parts = []
         for label, value in (("min", self.minimum), ("max", self.maximum), ("max_deviation", self.max_deviation)):
             if value is not None:
@@ -327,7 +335,8 @@ def read_orbit_tolerance(raw, reader, trajectory, key: str = "monte_carlo.orbit_
             continue
         k = f"{key}.{name}"
         b = reader.mapping(t[name], k, ORBIT_BOUND_KEYS)
-        dimension, unit = ORBIT_TOLERANCE_QUANTITIES[name]
+        q = ORBIT_TOLERANCE_QUANTITIES[name]
+        dimension, unit = q.dimension, q.display_unit
 
         def value(label):
             if b.get(label) is None:

@@ -17,7 +17,8 @@ PACKAGE = Path(__file__).resolve().parent.parent / "spinopt"
 # below. The public-API module (spinopt/__init__.py) is on top and imports lazily.
 LAYERS = [
     {"_compat", "backend", "builds", "cache", "errors", "options", "status", "text", "progress", "units", "checks", "native"},
-    {"vehicle", "dispersions", "problem", "yaml_reader", "motors", "vehicle_forms", "trajectory_spec", "plausibility"},
+    {"vehicle", "dispersions", "problem", "yaml_reader", "motors", "vehicle_forms", "trajectory_spec", "plausibility",
+     "orbit_quantities"},
     {"models"},
     {"simulation"},
     {"montecarlo"},

@@ -47,25 +47,17 @@ from ..models.sixdof_orbit import (
     REFERENCE_BLOCK_STEPS, REFERENCE_RESOLUTION, field_of, reference_block_function, thrust_direction,
 )
 from ..models.sixdof_schedule import step_schedule
+from ..orbit_quantities import ORBIT_QUANTITIES
 from ..problem import Problem
 from ..progress import adapt
 from ..status import Status
 from ..trajectory_spec import AIM_TARGETS
 from ..vehicle import NOMINAL_SCALES, Disturbances
-from .aim_result import QUANTITIES, AimCheck, AimDesign, AimSolver, describe, value_text
+from .aim_result import AimCheck, AimDesign, AimSolver, describe, value_text
 
-# The element rows (orbit.SMOOTH_ELEMENT_NAMES) of the target quantities
-ELEMENT_ROWS = {"flight_path_angle": "flight_path_angle_rad", "perigee_altitude": "perigee_altitude_m",
-                "apogee_altitude": "apogee_altitude_m", "inclination": "inclination_rad"}
-# Each constraint of the NLP is the miss over this scale, so all are of order one: km and deg
-SCALES = {"flight_path_angle": math.radians(1.0), "perigee_altitude": 1e3, "apogee_altitude": 1e3,
-          "inclination": math.radians(1.0)}
-# How close the undisturbed burnout must come to each target to meet it [SI]: 1 mm of altitude,
-# 1e-8 rad (6e-7 deg) of angle. The undisturbed burn's velocity is within 4e-13 of its converged
-# value (sixdof_orbit.REFERENCE_RESOLUTION), which moves the apogee by 0.05 mm and the angles by
-# 1e-13 rad: the tolerance is far above what the burn can resolve and far below what matters.
-AIM_TOLERANCE = {"flight_path_angle": 1e-8, "perigee_altitude": 1e-3, "apogee_altitude": 1e-3,
-                 "inclination": 1e-8}
+# How close the undisturbed burnout must come to each target to meet it [SI]: each target
+# quantity's aim tolerance (orbit_quantities.ORBIT_QUANTITIES, where its reason is)
+AIM_TOLERANCE = {k: ORBIT_QUANTITIES[k].aim_tolerance for k in AIM_TARGETS}
 # IPOPT's tolerance on the scaled constraints (km, deg): 1e-6 m and 2e-11 rad, inside AIM_TOLERANCE
 CONSTRAINT_TOL = 1e-9
 IPOPT_OPTIONS = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-12,
@@ -99,8 +91,10 @@ class AimNlp:
                               angles["pitch"], angles["yaw"])
         state = _undisturbed_burnout(problem.vehicle, field_of(traj), r0, v0, thrust_direction(q))
         elements = element_function(traj.body)(state[:3], state[3:6])
-        self.elements = {k: elements[SMOOTH_ELEMENT_NAMES.index(ELEMENT_ROWS[k])] for k in AIM_TARGETS}
-        self.miss = ca.vertcat(*[(self.elements[k] - self.spec.target[k]) / SCALES[k] for k in self.targets])
+        self.elements = {k: elements[SMOOTH_ELEMENT_NAMES.index(ORBIT_QUANTITIES[k].row)] for k in AIM_TARGETS}
+        # each constraint is the miss over its quantity's aim scale (1 km, 1 deg): all of order one
+        self.miss = ca.vertcat(*[(self.elements[k] - self.spec.target[k]) / ORBIT_QUANTITIES[k].aim_scale
+                                 for k in self.targets])
         self.state_function = ca.Function("spinopt_aim_burnout", [self.x], [state], ["angles"], ["state"])
         lower = {"pitch": -MAX_ELEVATION - g.flight_path_angle, "yaw": -math.pi}
         upper = {"pitch": MAX_ELEVATION - g.flight_path_angle, "yaw": math.pi}
@@ -192,7 +186,7 @@ def _limits(nlp: AimNlp, elements: OrbitalElements, burnout: np.ndarray) -> str:
     altitude = r - nlp.trajectory.body_constants.equatorial_radius
     latitude = math.degrees(math.asin(abs(float(burnout[2])) / r))
     for k in nlp.targets:
-        reached, wanted, label = getattr(elements, k), nlp.spec.target[k], QUANTITIES[k][0]
+        reached, wanted, label = getattr(elements, k), nlp.spec.target[k], ORBIT_QUANTITIES[k].label
         if reached is None:
             parts.append(f"the closest burnout is an escape orbit (C3 {elements.c3 / 1e6:.4g} km^2/s^2 > 0), "
                          f"which has no {label}: lower the ignition speed")
@@ -321,8 +315,9 @@ def _squared_miss(nlp: AimNlp, x) -> float:
     if not np.all(np.isfinite(b)):
         return math.inf
     misses = nlp.misses(orbital_elements(b[:3], b[3:6], nlp.trajectory.body))
-    return float(sum((v / SCALES[k]) ** 2 for k, v in misses.items() if v is not None)) if all(
-        v is not None for v in misses.values()) else math.inf
+    if any(v is None for v in misses.values()):
+        return math.inf
+    return float(sum((v / ORBIT_QUANTITIES[k].aim_scale) ** 2 for k, v in misses.items()))
 
 
 def aimed(problem: Problem, attitude: dict) -> Problem:

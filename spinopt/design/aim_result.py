@@ -9,34 +9,25 @@ import numpy as np
 
 from ..errors import SpinoptError
 from ..models.injection import summary_rows
-from ..models.orbit import OrbitalElements, OrbitDeviation
+from ..orbit_quantities import ORBIT_QUANTITIES, OrbitalElements, OrbitDeviation
 from ..problem import Problem
 from ..status import Outcome, Status
 from ..text import format_duration
-
-# A target quantity's label, its JSON key (OrbitalElements.to_dict's) and the factor from SI
-QUANTITIES = {
-    "flight_path_angle": ("flight-path angle", "flight_path_angle_deg", 180.0 / math.pi, "deg"),
-    "perigee_altitude": ("perigee altitude", "perigee_altitude_km", 1e-3, "km"),
-    "apogee_altitude": ("apogee altitude", "apogee_altitude_km", 1e-3, "km"),
-    "inclination": ("inclination", "inclination_deg", 180.0 / math.pi, "deg"),
-}
-
+from ..trajectory_spec import AIM_TARGETS
 
 def value_text(quantity: str, value: float | None, sign: str = "") -> str:
-    """``"1600 km"``: the SI value of a quantity of ``QUANTITIES`` in its display unit."""
-    _, _, factor, unit = QUANTITIES[quantity]
-    return "none" if value is None else f"{value * factor:{sign}.9g} {unit}"
+    """``"1600 km"``: the SI value of an orbit quantity (``ORBIT_QUANTITIES``) in its display unit."""
+    return ORBIT_QUANTITIES[quantity].format(value, sign, digits=9)
 
 
 def describe(quantity: str, value: float | None, sign: str = "") -> str:
-    """``"apogee altitude 1600 km"`` for a quantity of ``QUANTITIES`` and its SI value."""
-    return f"{QUANTITIES[quantity][0]} {value_text(quantity, value, sign)}"
+    """``"apogee altitude 1600 km"`` for an orbit quantity and its SI value."""
+    return f"{ORBIT_QUANTITIES[quantity].label} {value_text(quantity, value, sign)}"
 
 
 def in_units(values: dict) -> dict:
     """A mapping quantity -> SI value as JSON keys with units (``apogee_altitude_km``)."""
-    return {QUANTITIES[k][1]: (None if v is None else float(v) * QUANTITIES[k][2]) for k, v in values.items()}
+    return {ORBIT_QUANTITIES[k].json_key: ORBIT_QUANTITIES[k].shown(v) for k, v in values.items()}
 
 
 @dataclass(frozen=True)
@@ -140,7 +131,7 @@ class AimDesign(Outcome):
             rows.append(("6-DOF, the file's disturbances",
                          f"sigma {math.degrees(c.sigma):.6g} deg; " + summary_rows_of(c.disturbed)[0][1]))
             d = c.deviation
-            rows.append(("  deviation", ", ".join(describe(k, getattr(d, k), "+") for k in QUANTITIES)))
+            rows.append(("  deviation", ", ".join(describe(k, getattr(d, k), "+") for k in AIM_TARGETS)))
         t = self.timings
         rows.append(("iterations", f"{self.solver.ipopt_iterations} IPOPT iterations from {self.solver.starts} starts"))
         rows.append(("time", f"{format_duration(t.get('total_seconds', 0.0))} (NLP "

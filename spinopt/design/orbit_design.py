@@ -118,11 +118,11 @@ class Requirement:
 
     def deviation(self, values) -> np.ndarray:
         """``values - nominal`` [SI]; for a RAAN or an argument of perigee across 0 deg, in
-        (-pi, pi] (``montecarlo.orbit``'s wrap)."""
-        from ..montecarlo.orbit import _wrap_half
+        (-pi, pi] (``OrbitQuantity.wrap``)."""
+        from ..orbit_quantities import ORBIT_QUANTITIES
 
         d = np.asarray(values, dtype=float) - self.nominal
-        return _wrap_half(d) if _orientation(self.quantity) else d
+        return ORBIT_QUANTITIES[self.quantity].wrap(d) if self.quantity in ORBIT_QUANTITIES else d
 
     def describe(self) -> str:
         unit, factor = _shown(self.quantity)
@@ -134,19 +134,12 @@ class Requirement:
                 "limit": self.limit * factor, "undisturbed": self.nominal * factor}
 
 
-def _orientation(quantity: str) -> bool:
-    from ..montecarlo.orbit import QUANTITIES
-
-    return quantity in QUANTITIES and QUANTITIES[quantity][3]
-
-
 def _shown(quantity: str) -> tuple[str, float]:
-    from ..montecarlo.orbit import QUANTITIES
+    from ..orbit_quantities import ORBIT_QUANTITIES
 
     if quantity == "sigma":
         return "deg", 180.0 / math.pi
-    _, unit, factor, _ = QUANTITIES[quantity]
-    return unit.replace("km2_s2", "km^2/s^2"), factor
+    return ORBIT_QUANTITIES[quantity].display_unit, ORBIT_QUANTITIES[quantity].factor
 
 
 def requirements(problem, undisturbed) -> list[Requirement]:

@@ -26,24 +26,11 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .orbit import (
-    SMOOTH_ELEMENT_NAMES, OrbitalElements, OrbitDeviation, element_jacobian_function, ignition,
-    orbital_elements,
-)
+from .orbit import SMOOTH_ELEMENT_NAMES, element_jacobian_function, ignition, orbital_elements
 from .reference import angle_between
+from ..orbit_quantities import ORBIT_QUANTITIES, OrbitalElements, OrbitDeviation
 from ..vehicle import NOMINAL_SCALES
 
-# OrbitDeviation fields the Jacobian's rows give directly (SMOOTH_ELEMENT_NAMES)
-_ROWS = {
-    "semi_major_axis": "semi_major_axis_m", "eccentricity": "eccentricity",
-    "inclination": "inclination_rad", "raan": "raan_rad",
-    "argument_of_perigee": "argument_of_perigee_rad", "true_anomaly": "true_anomaly_rad",
-    "perigee_altitude": "perigee_altitude_m", "apogee_altitude": "apogee_altitude_m",
-    "flight_path_angle": "flight_path_angle_rad", "c3": "c3_m2_s2",
-    "perigee_radius": "perigee_radius_m", "apogee_radius": "apogee_radius_m",
-    "specific_energy": "specific_energy_m2_s2", "angular_momentum": "angular_momentum_m2_s",
-    "argument_of_latitude": "argument_of_latitude_rad",
-}
 # A first-order map of the quantities that depend on the perigee direction needs deviations small
 # beside e (orbit.element_function): past this fraction of e a note says so
 CONE_FRACTION = 0.1
@@ -90,25 +77,22 @@ class Injection:
         return out
 
 
-def _fmt(x, unit: str, factor: float = 1.0, sign: str = "") -> str:
-    return "none" if x is None else f"{x * factor:{sign}.6g} {unit}"
-
-
 def summary_rows(inj: Injection) -> list[tuple[str, str]]:
     """A few lines of the orbit and its deviation, with units (the command line's text)."""
-    e, d, km, deg = inj.elements, inj.deviation, 1e-3, 180.0 / math.pi
-    rows = [("orbit at burnout", f"perigee x apogee {_fmt(e.perigee_altitude, 'km', km)} x "
-                                 f"{_fmt(e.apogee_altitude, 'km', km)}, i {_fmt(e.inclination, 'deg', deg)}, "
+    e, d = inj.elements, inj.deviation
+
+    def shown(record, name, sign=""):
+        return ORBIT_QUANTITIES[name].format(getattr(record, name), sign)
+    rows = [("orbit at burnout", f"perigee x apogee {shown(e, 'perigee_altitude')} x "
+                                 f"{shown(e, 'apogee_altitude')}, i {shown(e, 'inclination')}, "
                                  f"e {e.eccentricity:.6g}"),
-            ("  a, period, C3", f"{_fmt(e.semi_major_axis, 'km', km)}, {_fmt(e.period, 's')}, "
-                                f"{_fmt(e.c3, 'km^2/s^2', km * km)}"),
-            ("  flight-path angle", _fmt(e.flight_path_angle, "deg", deg)),
+            ("  a, period, C3", f"{shown(e, 'semi_major_axis')}, {shown(e, 'period')}, {shown(e, 'c3')}"),
+            ("  flight-path angle", shown(e, "flight_path_angle")),
             (f"orbit deviation ({inj.method})",
-             f"perigee {_fmt(d.perigee_altitude, 'km', km, '+')}, apogee {_fmt(d.apogee_altitude, 'km', km, '+')}, "
-             f"i {_fmt(d.inclination, 'deg', deg, '+')}, RAAN {_fmt(d.raan, 'deg', deg, '+')}"),
-            ("  a, e, flight-path angle", f"{_fmt(d.semi_major_axis, 'km', km, '+')}, "
-                                          f"{_fmt(d.eccentricity, '', 1.0, '+').strip()}, "
-                                          f"{_fmt(d.flight_path_angle, 'deg', deg, '+')}")]
+             f"perigee {shown(d, 'perigee_altitude', '+')}, apogee {shown(d, 'apogee_altitude', '+')}, "
+             f"i {shown(d, 'inclination', '+')}, RAAN {shown(d, 'raan', '+')}"),
+            ("  a, e, flight-path angle", f"{shown(d, 'semi_major_axis', '+')}, {shown(d, 'eccentricity', '+')}, "
+                                          f"{shown(d, 'flight_path_angle', '+')}")]
     rows += [("  note", n) for n in (*e.notes, *d.notes, *inj.notes)]
     return rows
 
@@ -130,8 +114,9 @@ def mapped_deviation(undisturbed_state, dr, dv, body: str) -> tuple[OrbitDeviati
     d = np.array(jac) @ np.concatenate([np.ravel(dr), np.ravel(dv)])
     row = dict(zip(SMOOTH_ELEMENT_NAMES, d))
     values = {}
-    for name, smooth in _ROWS.items():
-        values[name] = None if getattr(base, name) is None else float(row[smooth])
+    for name, q in ORBIT_QUANTITIES.items():  # the smooth ones straight from the Jacobian's rows
+        if q.row is not None:
+            values[name] = None if getattr(base, name) is None else float(row[q.row])
     if base.period is not None:  # T = 2 pi sqrt(a^3 / mu): dT = (3/2) T da / a
         values["period"] = 1.5 * base.period * values["semi_major_axis"] / base.semi_major_axis
     else:

@@ -1,5 +1,7 @@
 """Two-body mechanics of injection: the frames, the ignition state and attitude, gravity, and the
-osculating orbit of a burnout state (issue 18; derivations in docs/orbit.md).
+osculating orbit of a burnout state (issue 18; derivations in docs/orbit.md). What each orbit
+quantity is (unit, display, wrap) and the records that hold them (``OrbitalElements``,
+``OrbitDeviation``) are ``spinopt.orbit_quantities``; this module computes them.
 
 Conventions (the problem file's ``trajectory`` section, ``spinopt.trajectory_spec``):
 
@@ -39,7 +41,7 @@ References: D. A. Vallado, "Fundamentals of Astrodynamics and Applications", 4th
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from functools import lru_cache
 
 import casadi as ca
@@ -47,6 +49,7 @@ import numpy as np
 
 from ..errors import SpinoptError
 from ..options import BODIES, Body
+from ..orbit_quantities import OrbitalElements, full_turn
 
 # Below this eccentricity the orbit counts as circular: the argument of perigee and the true
 # anomaly are undefined (the argument of latitude, or the true longitude, is given instead).
@@ -427,152 +430,6 @@ def element_jacobian_function(body: str | Body = "earth") -> ca.Function:
                        ["r_m", "v_m_s"], ["elements", "jacobian"])
 
 
-def _wrap_full_turn(angle: float) -> float:
-    """An angle in [0, 2 pi) [rad]."""
-    out = math.fmod(angle, 2.0 * math.pi)
-    out = out + 2.0 * math.pi if out < 0.0 else out
-    return 0.0 if out >= 2.0 * math.pi else out
-
-
-def _wrap_half_turn(angle: float) -> float:
-    """An angle in (-pi, pi] [rad]."""
-    out = _wrap_full_turn(angle)
-    return out - 2.0 * math.pi if out > math.pi else out
-
-
-# Fields of the element results: SI name -> (JSON key, factor from SI, is an angle wrapped to
-# [0, 360) in the elements and to (-180, 180] in a deviation)
-_KM, _DEG = 1e-3, 180.0 / math.pi
-_KEYS = {
-    "semi_major_axis": ("semi_major_axis_km", _KM, False),
-    "eccentricity": ("eccentricity", 1.0, False),
-    "inclination": ("inclination_deg", _DEG, False),
-    "raan": ("raan_deg", _DEG, True),
-    "argument_of_perigee": ("argument_of_perigee_deg", _DEG, True),
-    "true_anomaly": ("true_anomaly_deg", _DEG, True),
-    "perigee_altitude": ("perigee_altitude_km", _KM, False),
-    "apogee_altitude": ("apogee_altitude_km", _KM, False),
-    "period": ("period_s", 1.0, False),
-    "flight_path_angle": ("flight_path_angle_deg", _DEG, False),
-    "c3": ("c3_km2_s2", _KM**2, False),
-    "perigee_radius": ("perigee_radius_km", _KM, False),
-    "apogee_radius": ("apogee_radius_km", _KM, False),
-    "specific_energy": ("specific_energy_km2_s2", _KM**2, False),
-    "angular_momentum": ("angular_momentum_km2_s", _KM**2, False),
-    "argument_of_latitude": ("argument_of_latitude_deg", _DEG, True),
-    "true_longitude": ("true_longitude_deg", _DEG, True),
-    "longitude_of_perigee": ("longitude_of_perigee_deg", _DEG, True),
-}
-
-
-def _plain(values: dict, notes) -> dict:
-    out = {}
-    for name, (key, factor, _) in _KEYS.items():
-        value = values[name]
-        out[key] = None if value is None else float(value) * factor
-    out["notes"] = list(notes)
-    return out
-
-
-@dataclass(frozen=True)
-class OrbitalElements:
-    """The osculating (Keplerian) orbit of a state, inertial frame [SI: m, s, rad, m^2/s^2].
-
-    ``None`` marks what the orbit does not have, with the reason in ``notes`` (never NaN):
-    escape (C3 > 0) and parabolic orbits have no apogee and no period, a parabola no semi-major
-    axis (a hyperbola's is negative); a circular orbit (e < ECCENTRICITY_TOL) has no argument of
-    perigee and no true anomaly (the argument of latitude, or in the equatorial case the true
-    longitude, locates the state); an equatorial orbit (i or 180 deg - i below INCLINATION_TOL)
-    has no RAAN and no argument of perigee (the longitude of perigee, or the true longitude,
-    instead). Angles of orientation in [0, 2 pi); altitudes above the equatorial radius.
-    """
-
-    semi_major_axis: float | None  # a [m]; negative for a hyperbola, None for a parabola
-    eccentricity: float  # e [-]
-    inclination: float  # i [rad], in [0, pi]
-    raan: float | None  # right ascension of the ascending node, from +x about +z [rad]
-    argument_of_perigee: float | None  # from the ascending node, in the direction of motion [rad]
-    true_anomaly: float | None  # from perigee, in the direction of motion [rad]
-    perigee_altitude: float  # r_p - R [m] (negative: the orbit meets the body)
-    apogee_altitude: float | None  # r_a - R [m]
-    period: float | None  # 2 pi sqrt(a^3 / mu) [s]
-    flight_path_angle: float  # of the velocity above the local horizontal [rad]
-    c3: float  # 2 E [m^2/s^2], positive for escape
-    perigee_radius: float  # [m]
-    apogee_radius: float | None  # [m]
-    specific_energy: float  # E = v^2/2 - mu/r [m^2/s^2]
-    angular_momentum: float  # |r x v| [m^2/s]
-    argument_of_latitude: float | None  # u = omega + nu, from the node (inclined orbits) [rad]
-    true_longitude: float | None  # from +x, in the direction of motion (circular equatorial) [rad]
-    longitude_of_perigee: float | None  # from +x to perigee, direction of motion (equatorial) [rad]
-    body: str
-    notes: tuple[str, ...] = ()
-
-    def to_dict(self) -> dict:
-        """Plain data with the keys of issue 18 (``semi_major_axis_km``, ``eccentricity``,
-        ``inclination_deg``, ``raan_deg``, ``argument_of_perigee_deg``, ``true_anomaly_deg``,
-        ``perigee_altitude_km``, ``apogee_altitude_km``, ``period_s``, ``flight_path_angle_deg``,
-        ``c3_km2_s2``) and the rest (radii, energy, angular momentum, the alternative angles),
-        ``None`` (JSON null) where undefined, ``notes`` a list, ``body`` its name."""
-        out = _plain({f.name: getattr(self, f.name) for f in fields(self)}, self.notes)
-        out["body"] = self.body
-        return out
-
-    def deviation_from(self, reference: "OrbitalElements") -> "OrbitDeviation":
-        """These elements minus ``reference``'s, field by field (angles wrapped to (-pi, pi]);
-        ``None`` where either is undefined."""
-        values = {}
-        for name, (_, _, angle) in _KEYS.items():
-            a, b = getattr(self, name), getattr(reference, name)
-            if a is None or b is None:
-                values[name] = None
-            else:
-                values[name] = _wrap_half_turn(a - b) if angle else a - b
-        one_sided = [name for name in _KEYS if values[name] is None
-                     and (getattr(self, name) is not None or getattr(reference, name) is not None)]
-        notes = (f"defined in only one of the two orbits: {', '.join(one_sided)}",) if one_sided else ()
-        return OrbitDeviation(**values, notes=notes)
-
-    def __repr__(self) -> str:
-        def km(x):
-            return "none" if x is None else f"{x / 1e3:.6g} km"
-        return (f"OrbitalElements(perigee {km(self.perigee_altitude)}, apogee "
-                f"{km(self.apogee_altitude)}, i {math.degrees(self.inclination):.6g} deg, e "
-                f"{self.eccentricity:.6g}, C3 {self.c3 / 1e6:.6g} km^2/s^2"
-                + (f", {len(self.notes)} notes" if self.notes else "") + ")")
-
-
-@dataclass(frozen=True)
-class OrbitDeviation:
-    """One orbit's elements minus another's (``OrbitalElements.deviation_from``) [SI, rad];
-    the fields and ``to_dict`` keys are ``OrbitalElements``' (angles wrapped to (-pi, pi]),
-    ``None`` where either orbit lacks the quantity."""
-
-    semi_major_axis: float | None
-    eccentricity: float | None
-    inclination: float | None
-    raan: float | None
-    argument_of_perigee: float | None
-    true_anomaly: float | None
-    perigee_altitude: float | None
-    apogee_altitude: float | None
-    period: float | None
-    flight_path_angle: float | None
-    c3: float | None
-    perigee_radius: float | None
-    apogee_radius: float | None
-    specific_energy: float | None
-    angular_momentum: float | None
-    argument_of_latitude: float | None
-    true_longitude: float | None
-    longitude_of_perigee: float | None
-    notes: tuple[str, ...] = ()
-
-    def to_dict(self) -> dict:
-        """Plain data with the keys of ``OrbitalElements.to_dict`` (no ``body``)."""
-        return _plain({f.name: getattr(self, f.name) for f in fields(self)}, self.notes)
-
-
 def orbital_elements(r, v, body: str | Body = "earth") -> OrbitalElements:
     """The osculating orbit of the state (r, v) about ``body`` (Vallado RV2COE, algorithm 9;
     Curtis algorithm 4.2).
@@ -636,17 +493,17 @@ def orbital_elements(r, v, body: str | Body = "earth") -> OrbitalElements:
     # Vallado's conventions for the equatorial angles: from +x, in the direction of motion
     retro = i > 0.5 * math.pi
     sign = -1.0 if retro else 1.0
-    true_longitude = (_wrap_full_turn(math.atan2(sign * r[1], r[0]))
+    true_longitude = (full_turn(math.atan2(sign * r[1], r[0]))
                       if equatorial and circular else None)
-    longitude_of_perigee = (_wrap_full_turn(math.atan2(sign * s["eccentricity_y"], s["eccentricity_x"]))
+    longitude_of_perigee = (full_turn(math.atan2(sign * s["eccentricity_y"], s["eccentricity_x"]))
                             if equatorial and not circular else None)
     return OrbitalElements(
         semi_major_axis=a,
         eccentricity=e,
         inclination=i,
-        raan=None if equatorial else _wrap_full_turn(s["raan_rad"]),
-        argument_of_perigee=None if equatorial or circular else _wrap_full_turn(s["argument_of_perigee_rad"]),
-        true_anomaly=None if circular else _wrap_full_turn(s["true_anomaly_rad"]),
+        raan=None if equatorial else full_turn(s["raan_rad"]),
+        argument_of_perigee=None if equatorial or circular else full_turn(s["argument_of_perigee_rad"]),
+        true_anomaly=None if circular else full_turn(s["true_anomaly_rad"]),
         perigee_altitude=s["perigee_altitude_m"],
         apogee_altitude=None if ra is None else ra - b.equatorial_radius,
         period=2.0 * math.pi * math.sqrt(a**3 / b.mu) if bound else None,
@@ -656,7 +513,7 @@ def orbital_elements(r, v, body: str | Body = "earth") -> OrbitalElements:
         apogee_radius=ra,
         specific_energy=s["specific_energy_m2_s2"],
         angular_momentum=h,
-        argument_of_latitude=None if equatorial else _wrap_full_turn(s["argument_of_latitude_rad"]),
+        argument_of_latitude=None if equatorial else full_turn(s["argument_of_latitude_rad"]),
         true_longitude=true_longitude,
         longitude_of_perigee=longitude_of_perigee,
         body=b.name,

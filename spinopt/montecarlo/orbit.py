@@ -5,7 +5,8 @@ Each sample's burn is flown in its orbit by the orbit-aware 6-DOF (``models.sixd
 burnout state (r, v) gives the osculating orbit (``models.orbit.orbital_elements``, the function
 ``simulate`` uses) and its undisturbed burnout state, the undisturbed burn of the same ignition
 state, attitude and vehicle scales, the undisturbed orbit the deviations are taken from. The
-columns (``QUANTITIES``, SI: m, rad, m^2/s^2) are NaN where the orbit lacks the quantity (an
+columns (``QUANTITIES``, SI: m, rad, m^2/s^2; what each quantity is: ``spinopt.orbit_quantities``)
+are NaN where the orbit lacks the quantity (an
 escape orbit has no apogee; a circular one no argument of perigee, an equatorial one no RAAN and
 no argument of perigee) and for a sample that was rejected or failed.
 
@@ -33,39 +34,30 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..orbit_quantities import ORBIT_QUANTITIES, full_turn
 from ..text import format_percent
 from .sampling import FAILED, OK, REJECTED
 from .statistics import bound_order_statistic, exceedance_probability
 
-# quantity -> (SI unit, the unit of the --json keys, factor from SI, angle of orientation)
-QUANTITIES = {
-    "perigee_altitude": ("m", "km", 1e-3, False),
-    "apogee_altitude": ("m", "km", 1e-3, False),
-    "inclination": ("rad", "deg", 180.0 / math.pi, False),
-    "eccentricity": ("1", "", 1.0, False),
-    "semi_major_axis": ("m", "km", 1e-3, False),
-    "raan": ("rad", "deg", 180.0 / math.pi, True),
-    "argument_of_perigee": ("rad", "deg", 180.0 / math.pi, True),
-    "flight_path_angle": ("rad", "deg", 180.0 / math.pi, False),
-    "c3": ("m^2/s^2", "km2_s2", 1e-6, False),
-}
+# The orbit quantities of a run, in the order of its columns and statistics (name ->
+# orbit_quantities.OrbitQuantity); an orbit tolerance may bound each of them (trajectory_spec)
+QUANTITIES = {name: ORBIT_QUANTITIES[name] for name in (
+    "perigee_altitude", "apogee_altitude", "inclination", "eccentricity", "semi_major_axis", "raan",
+    "argument_of_perigee", "flight_path_angle", "c3")}
 DEVIATION = "_deviation"  # the column of a quantity's deviation from the undisturbed orbit
-# What a tolerance's bound on a quantity is measured in (the problem reader checks the unit)
-DIMENSION = {"m": "length", "rad": "angle", "1": "dimensionless", "m^2/s^2": "specific energy"}
 
 
 def json_key(name: str) -> str:
     """The --json key of a quantity: its name and the unit (``perigee_altitude_km``)."""
-    unit = QUANTITIES[name][1]
-    return f"{name}_{unit}" if unit else name
+    return QUANTITIES[name].json_key
 
 
 def column_units() -> dict[str, str]:
     """The orbit columns a trajectory run adds to the store, with their units."""
     out = {}
-    for name, (unit, *_rest) in QUANTITIES.items():
-        out[name] = unit + " (NaN: rejected, failed, or the orbit lacks it, e.g. no apogee on escape)"
-        out[name + DEVIATION] = unit + " (from the undisturbed orbit of the same ignition; angles in (-pi, pi])"
+    for name, q in QUANTITIES.items():
+        out[name] = q.si_unit + " (NaN: rejected, failed, or the orbit lacks it, e.g. no apogee on escape)"
+        out[name + DEVIATION] = q.si_unit + " (from the undisturbed orbit of the same ignition; angles in (-pi, pi])"
     return out
 
 
@@ -78,10 +70,10 @@ def orbit_columns(states: np.ndarray, references: np.ndarray, body: str) -> dict
     states, references = np.asarray(states, dtype=float), np.asarray(references, dtype=float)
     elements, undisturbed = _elements(states, body), _elements(references, body)
     out = {}
-    for name in QUANTITIES:
+    for name, q in QUANTITIES.items():
         value, ref = elements[name], undisturbed[name]
         out[name] = value
-        out[name + DEVIATION] = _wrap_half(value - ref) if QUANTITIES[name][3] else value - ref
+        out[name + DEVIATION] = q.wrap(value - ref)
     return out
 
 
@@ -111,8 +103,8 @@ def _elements(states: np.ndarray, body: str) -> dict[str, np.ndarray]:
         "inclination": i,
         "eccentricity": e,
         "semi_major_axis": np.where(parabolic, nan, s["semi_major_axis_m"]),
-        "raan": np.where(equatorial, nan, _wrap_full(s["raan_rad"])),
-        "argument_of_perigee": np.where(equatorial | circular, nan, _wrap_full(s["argument_of_perigee_rad"])),
+        "raan": np.where(equatorial, nan, full_turn(s["raan_rad"])),
+        "argument_of_perigee": np.where(equatorial | circular, nan, full_turn(s["argument_of_perigee_rad"])),
         "flight_path_angle": s["flight_path_angle_rad"],
         "c3": s["c3_m2_s2"],
     }
@@ -127,23 +119,10 @@ def _elements(states: np.ndarray, body: str) -> dict[str, np.ndarray]:
 def statistic_values(columns: dict, name: str) -> np.ndarray:
     """The values of quantity ``name`` the statistics take (module notes): the column, or for an
     angle of orientation the undisturbed value plus the deviation."""
-    if not QUANTITIES[name][3]:
+    if not QUANTITIES[name].orientation:
         return columns[name]
-    undisturbed = _wrap_full(columns[name] - columns[name + DEVIATION])
+    undisturbed = full_turn(columns[name] - columns[name + DEVIATION])
     return undisturbed + columns[name + DEVIATION]
-
-
-def _wrap_full(a: np.ndarray) -> np.ndarray:
-    """Angles to [0, 2 pi), as ``models.orbit._wrap_full_turn`` (fmod, then one turn up)."""
-    out = np.fmod(a, 2.0 * math.pi)
-    out = np.where(out < 0.0, out + 2.0 * math.pi, out)
-    return np.where(out >= 2.0 * math.pi, 0.0, out)
-
-
-def _wrap_half(a: np.ndarray) -> np.ndarray:
-    """Angles to (-pi, pi], as ``models.orbit._wrap_half_turn``."""
-    out = _wrap_full(a)
-    return np.where(out > math.pi, out - 2.0 * math.pi, out)
 
 
 @dataclass(frozen=True)
@@ -176,20 +155,19 @@ class QuantityStatistics:
     upper_order: object = None
 
     def to_dict(self) -> dict:
-        factor = QUANTITIES[self.name][2]
-        unit = QUANTITIES[self.name][1]
-        suffix = f"_{unit}" if unit else ""
+        q = QUANTITIES[self.name]
+        factor = q.factor
 
         def f(x):
             return None if x is None or not math.isfinite(x) else float(x) * factor
 
         return {"n": self.n, "undefined": self.undefined, "failed": self.n_failed,
-                "mean" + suffix: f(self.mean), "std" + suffix: f(self.std),
-                "min" + suffix: f(self.min), "max" + suffix: f(self.max),
+                q.key("mean"): f(self.mean), q.key("std"): f(self.std),
+                q.key("min"): f(self.min), q.key("max"): f(self.max),
                 "lower_percentile": self.lower_percentile, "upper_percentile": self.upper_percentile,
-                "lower" + suffix: f(self.lower), "upper" + suffix: f(self.upper),
-                "lower_bound" + suffix: _signed(self.lower_bound, factor),
-                "upper_bound" + suffix: _signed(self.upper_bound, factor),
+                q.key("lower"): f(self.lower), q.key("upper"): f(self.upper),
+                q.key("lower_bound"): _signed(self.lower_bound, factor),
+                q.key("upper_bound"): _signed(self.upper_bound, factor),
                 "lower_bound_rank": None if self.lower_order is None else self.lower_order.k,
                 "upper_bound_rank": None if self.upper_order is None else self.upper_order.k}
 
@@ -289,8 +267,7 @@ def violations(columns: dict, tolerance, nominal: dict) -> dict[str, np.ndarray]
             if bounds.max_deviation is not None:
                 ref = nominal.get(name)
                 dev = value - (np.nan if ref is None else ref)
-                if QUANTITIES[name][3]:  # an angle of orientation: the difference in (-pi, pi]
-                    dev = np.pi - np.mod(np.pi - dev, 2.0 * np.pi)
+                dev = QUANTITIES[name].wrap(dev)  # an angle of orientation: in (-pi, pi]
                 miss |= ~np.isfinite(dev) | (np.abs(dev) > bounds.max_deviation)
         if name in ("perigee_altitude", "apogee_altitude"):
             miss |= escape
@@ -345,7 +322,7 @@ class OrbitStatistics:
                "confidence_percent": 100.0 * self.confidence}
         for name, q in self.quantities.items():
             out[json_key(name)] = q.to_dict()
-        out["undisturbed"] = {json_key(k): None if v is None or not math.isfinite(v) else v * QUANTITIES[k][2]
+        out["undisturbed"] = {json_key(k): None if v is None or not math.isfinite(v) else v * QUANTITIES[k].factor
                               for k, v in self.undisturbed.items()}
         if self.tolerance:
             out["tolerance"] = {"quantities": {m.quantity: m.to_dict() for m in self.tolerance[:-1]},
@@ -374,8 +351,7 @@ def text_rows(orbit: OrbitStatistics) -> list[tuple[str, str]]:
 
     def interval(name, fmt=".5g"):
         s = q[name]
-        unit, shown, factor, _ = QUANTITIES[name]
-        shown = shown.replace("2_s2", "^2/s^2")
+        shown, factor = QUANTITIES[name].display_unit, QUANTITIES[name].factor
 
         def v(x):
             if x is None:
