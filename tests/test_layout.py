@@ -16,7 +16,8 @@ PACKAGE = Path(__file__).resolve().parent.parent / "spinopt"
 # Layers from the bottom up: a module may import, at module level, only from its own layer or
 # below. The public-API module (spinopt/__init__.py) is on top and imports lazily.
 LAYERS = [
-    {"_compat", "backend", "builds", "cache", "errors", "options", "status", "text", "progress", "units", "checks", "native"},
+    {"_compat", "backend", "builds", "cache", "errors", "options", "status", "text", "progress", "units", "checks", "native",
+     "quantity_grammar"},
     {"vehicle", "dispersions", "problem", "yaml_reader", "motors", "vehicle_forms", "trajectory_spec", "plausibility",
      "orbit_quantities"},
     {"models"},
