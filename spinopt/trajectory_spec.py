@@ -137,17 +137,17 @@ def read_trajectory(data: dict, reader) -> tuple[TrajectorySpec | None, list[str
     if not speed > 0.0:
         reader.fail(f"{key}.speed", f"must be positive, got {format_quantity(speed, 'm/s')}; give the "
                     "inertial speed at ignition, and its direction with flight_path_angle and heading")
-    fpa = _angle(reader, g["flight_path_angle"], f"{key}.flight_path_angle", -QUARTER_TURN, QUARTER_TURN, False,
-                "the flight-path angle is from the local horizontal, strictly between -90 deg and "
-                "90 deg (a vertical velocity has no heading)")
+    fpa = _angle(reader, g["flight_path_angle"], f"{key}.flight_path_angle", -QUARTER_TURN, QUARTER_TURN,
+                 False, "the flight-path angle is from the local horizontal, strictly between -90 deg "
+                 "and 90 deg (a vertical velocity has no heading)")
     heading = _angle(reader, g["heading"], f"{key}.heading", -FULL_TURN, FULL_TURN, True,
-                    "the heading is from north, clockwise; give it in [0 deg, 360 deg) (-360 deg to "
-                    "360 deg is taken modulo a turn)")
+                     "the heading is from north, clockwise; give it in [0 deg, 360 deg) (-360 deg to "
+                     "360 deg is taken modulo a turn)")
     latitude = _angle(reader, g["latitude"], f"{key}.latitude", -QUARTER_TURN, QUARTER_TURN, True,
-                     "a latitude is in [-90 deg, 90 deg]")
+                      "a latitude is in [-90 deg, 90 deg]")
     longitude = _angle(reader, g["longitude"], f"{key}.longitude", -FULL_TURN, FULL_TURN, True,
-                      "give the longitude in (-180 deg, 180 deg] (-360 deg to 360 deg is taken modulo "
-                      "a turn)")
+                       "give the longitude in (-180 deg, 180 deg] (-360 deg to 360 deg is taken modulo "
+                       "a turn)")
     ignition = IgnitionSpec(altitude=altitude, speed=speed, flight_path_angle=fpa,
                             heading=_wrap(heading, 0.0), latitude=latitude,
                             longitude=0.0 - _wrap(-longitude, -HALF_TURN))

@@ -15,6 +15,7 @@ from ..status import Outcome, Status
 from ..text import format_duration
 from ..trajectory_spec import AIM_TARGETS
 
+
 def value_text(quantity: str, value: float | None, sign: str = "") -> str:
     """``"1600 km"``: the SI value of an orbit quantity (``ORBIT_QUANTITIES``) in its display unit."""
     return ORBIT_QUANTITIES[quantity].format(value, sign, digits=9)
