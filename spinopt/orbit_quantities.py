@@ -52,16 +52,17 @@ def half_turn(angle):
     return out - FULL_TURN if out > math.pi else out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class OrbitQuantity:
-    """One quantity of the osculating orbit, held in SI and shown in ``display_unit``."""
+    """One quantity of the osculating orbit, held in SI and shown in ``display_unit`` (built by
+    keyword: every attribute is read by name)."""
 
     name: str  # the field of OrbitalElements and OrbitDeviation
     label: str  # in the user's words, for text
     si_unit: str  # what the value is in (pint's spelling; "1": a plain number)
     display_unit: str  # what text and --json show it in ("": a plain number)
     factor: float  # display value = SI value * factor
-    dimension: str | None  # units.DIMENSIONS key a file gives it in; None: a plain number
+    dimension: str | None  # units.DIMENSIONS key a file gives it in (None: a plain number, or no file does)
     orientation: bool = False  # an angle of orientation: in [0, 2 pi), differences in (-pi, pi]
     row: str | None = None  # its output of models.orbit.element_function (None: not smooth there)
     aim_scale: float | None = None  # find: aim's constraint is the miss over this [SI]
@@ -106,17 +107,20 @@ def _quantities(*items: OrbitQuantity) -> dict[str, OrbitQuantity]:
     return {q.name: q for q in items}
 
 
-def _length(name, label, **kw):
-    return OrbitQuantity(name, label, "m", "km", _KM, "length", row=f"{name}_m", **kw)
+def _length(name: str, label: str, **more) -> OrbitQuantity:
+    return OrbitQuantity(name=name, label=label, si_unit="m", display_unit="km", factor=_KM,
+                         dimension="length", row=f"{name}_m", **more)
 
 
-def _angle(name, label, orientation, smooth=True, **kw):
-    return OrbitQuantity(name, label, "rad", "deg", _DEG, "angle", orientation,
-                         row=f"{name}_rad" if smooth else None, **kw)
+def _angle(name: str, label: str, *, orientation: bool, smooth: bool = True, **more) -> OrbitQuantity:
+    return OrbitQuantity(name=name, label=label, si_unit="rad", display_unit="deg", factor=_DEG,
+                         dimension="angle", orientation=orientation, row=f"{name}_rad" if smooth else None,
+                         **more)
 
 
-def _energy(name, label):
-    return OrbitQuantity(name, label, "m^2/s^2", "km^2/s^2", _KM**2, "specific_energy", row=f"{name}_m2_s2")
+def _energy(name: str, label: str) -> OrbitQuantity:
+    return OrbitQuantity(name=name, label=label, si_unit="m^2/s^2", display_unit="km^2/s^2",
+                         factor=_KM**2, dimension="specific_energy", row=f"{name}_m2_s2")
 
 
 # The aim design's constraints are misses over 1 km and 1 deg, all of order one. Its tolerances:
@@ -129,25 +133,28 @@ _AIM_ANGLE = {"aim_scale": math.radians(1.0), "aim_tolerance": 1e-8}
 
 ORBIT_QUANTITIES: dict[str, OrbitQuantity] = _quantities(
     _length("semi_major_axis", "semi-major axis"),
-    OrbitQuantity("eccentricity", "eccentricity", "1", "", 1.0, None, row="eccentricity"),
-    _angle("inclination", "inclination", False, **_AIM_ANGLE),
-    _angle("raan", "RAAN", True),
-    _angle("argument_of_perigee", "argument of perigee", True),
-    _angle("true_anomaly", "true anomaly", True),
+    OrbitQuantity(name="eccentricity", label="eccentricity", si_unit="1", display_unit="", factor=1.0,
+                  dimension=None, row="eccentricity"),
+    _angle("inclination", "inclination", orientation=False, **_AIM_ANGLE),
+    _angle("raan", "RAAN", orientation=True),
+    _angle("argument_of_perigee", "argument of perigee", orientation=True),
+    _angle("true_anomaly", "true anomaly", orientation=True),
     _length("perigee_altitude", "perigee altitude", **_AIM_LENGTH),
     _length("apogee_altitude", "apogee altitude", **_AIM_LENGTH),
-    OrbitQuantity("period", "period", "s", "s", 1.0, "time"),
-    _angle("flight_path_angle", "flight-path angle", False, **_AIM_ANGLE),
+    OrbitQuantity(name="period", label="period", si_unit="s", display_unit="s", factor=1.0,
+                  dimension="time"),  # no row: the element function leaves it out (a^3 < 0 past escape)
+    _angle("flight_path_angle", "flight-path angle", orientation=False, **_AIM_ANGLE),
     _energy("c3", "C3"),
     _length("perigee_radius", "perigee radius"),
     _length("apogee_radius", "apogee radius"),
     _energy("specific_energy", "specific energy"),
     # no file gives an angular momentum: it has no dimension of the problem reader
-    OrbitQuantity("angular_momentum", "angular momentum", "m^2/s", "km^2/s", _KM**2, None,
-                  row="angular_momentum_m2_s"),
-    _angle("argument_of_latitude", "argument of latitude", True),
-    _angle("true_longitude", "true longitude", True, smooth=False),
-    _angle("longitude_of_perigee", "longitude of perigee", True, smooth=False),
+    OrbitQuantity(name="angular_momentum", label="angular momentum", si_unit="m^2/s",
+                  display_unit="km^2/s", factor=_KM**2, dimension=None, row="angular_momentum_m2_s"),
+    _angle("argument_of_latitude", "argument of latitude", orientation=True),
+    # the equatorial orbit's angles, from +x: computed apart from the element function (no row)
+    _angle("true_longitude", "true longitude", orientation=True, smooth=False),
+    _angle("longitude_of_perigee", "longitude of perigee", orientation=True, smooth=False),
 )
 
 
