@@ -89,13 +89,13 @@ class Trajectory(Outcome, Peaks):
 
     @property
     def orbit(self) -> "OrbitalElements | None":
-        """The osculating orbit at burnout (``models.orbit.OrbitalElements``), or None without a
+        """The osculating orbit at burnout (``orbit_quantities.OrbitalElements``), or None without a
         trajectory."""
         return None if self.injection is None else self.injection.elements
 
     @property
     def orbit_deviation(self) -> "OrbitDeviation | None":
-        """The orbit at burnout minus the undisturbed one (``models.orbit.OrbitDeviation``; the
+        """The orbit at burnout minus the undisturbed one (``orbit_quantities.OrbitDeviation``; the
         surrogates' by the first-order map), or None without a trajectory."""
         return None if self.injection is None else self.injection.deviation
 
