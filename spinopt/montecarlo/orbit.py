@@ -5,10 +5,10 @@ Each sample's burn is flown in its orbit by the orbit-aware 6-DOF (``models.sixd
 burnout state (r, v) gives the osculating orbit (``models.orbit.orbital_elements``, the function
 ``simulate`` uses) and its undisturbed burnout state, the undisturbed burn of the same ignition
 state, attitude and vehicle scales, the undisturbed orbit the deviations are taken from. The
-columns (``QUANTITIES``, SI: m, rad, m^2/s^2; what each quantity is: ``spinopt.orbit_quantities``)
-are NaN where the orbit lacks the quantity (an
-escape orbit has no apogee; a circular one no argument of perigee, an equatorial one no RAAN and
-no argument of perigee) and for a sample that was rejected or failed.
+columns (``QUANTITIES``, SI: m, rad, m^2/s^2; what each quantity is, ``spinopt.orbit_quantities``)
+are NaN where the orbit lacks the quantity (an escape orbit has no apogee; a circular one no
+argument of perigee, an equatorial one no RAAN and no argument of perigee) and for a sample that
+was rejected or failed.
 
 The statistics (``orbit_statistics``) are over the ok samples: the mean and standard deviation
 of the quantities defined, and the two-sided percentile interval ``(1 - p)/2``, ``(1 + p)/2``
