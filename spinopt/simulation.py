@@ -307,9 +307,8 @@ def simulate(problem: Problem, spin_rate=None, *, model: str = "sixdof",
     options = spec.check_options(options)
     if progress is not None and "progress" in spec.options:
         options["progress"] = progress
-    if "backend" in spec.options:
-        options["backend"] = resolve(backend, options.pop("compile", None), where="simulate")
-    run = spec.simulate(problem, p0, **options)
+    backend = resolve(backend, options.pop("compile", None), where="simulate")
+    run = spec.simulate(problem, p0, backend=backend, **options)
     ok = bool(np.isfinite(run.sigma_final)) and all(
         np.all(np.isfinite(v)) for v in run.outputs.values())
     return Trajectory(model, p0, run.outputs["time"], dict(run.outputs), run.sigma_final,
@@ -375,11 +374,9 @@ def sweep(problem: Problem, spin_rates, *, models: Sequence[str] = ("sixdof",),
     for k, spec in enumerate(specs):
         start = _time.perf_counter()
         opts = {key: v for key, v in options.items() if key in spec.sweep_options}
-        if "backend" in spec.sweep_options:
-            opts["backend"] = backend
         if progress and "progress" in spec.sweep_options:
             opts["progress"] = lambda done, _n, k=k: progress(k * len(spin_rates) + done, total)
-        res = spec.sweep(problem, spin_rates, **opts)
+        res = spec.sweep(problem, spin_rates, backend=backend, **opts)
         sigma[spec.name] = np.asarray(res.sigma)
         warnings += [w for w in res.warnings if w not in warnings]
         if res.peak_body_tilt is not None:

@@ -1,5 +1,5 @@
 """The burn in its orbit (issue 18): the orbit-aware 6-DOF, the orbit at burnout and the
-surrogates' orbit deviations (spinopt.models.sixdof_orbit, models.injection).
+surrogates' orbit deviations (spinopt.models.sixdof in a central field, models.injection).
 
 Oracles, named in each test: energy and angular momentum conserved by a coast (zero thrust)
 through the 6-DOF; vis-viva at the apogee reached by an independent SciPy two-body coast from the
@@ -21,10 +21,9 @@ from scipy.integrate import solve_ivp
 import spinopt
 from spinopt import Backend
 from spinopt.models import linear, orbit
-from spinopt.models.sixdof import SixDof
-from spinopt.models.sixdof_orbit import (
-    CentralField, OrbitSixDof, UniformField, ignition_row, orbit_sixdof_model, undisturbed_burn,
-)
+from spinopt.models.sixdof import SixDof, sixdof_model
+from spinopt.models.sixdof_fields import CentralField, UniformField, ignition_row
+from spinopt.models.sixdof_reference import undisturbed_burn
 from spinopt.options import BODIES
 from spinopt.vehicle import NOMINAL_SCALES, PARAM_INDEX, SCALE_INDEX, Disturbance, Disturbances, Profile
 
@@ -35,7 +34,7 @@ RPM = 2 * math.pi / 60
 
 @pytest.fixture(scope="module")
 def sim(injection):
-    return orbit_sixdof_model(injection.vehicle, CentralField("earth"), Backend(), "dp5_nonrolling")
+    return sixdof_model(injection.vehicle, CentralField("earth"), Backend(), "dp5_nonrolling")
 
 
 def _params(spin, **disturbances):
@@ -57,7 +56,7 @@ def test_coast_conserves_energy_and_angular_momentum(injection):
                                       mass=Profile((0.0, duration), (304.3, 97.5)),
                                       roll_inertia=Profile((0.0, duration), (8.8, 2.8)),
                                       transverse_inertia=Profile((0.0, duration), (79.0, 25.0)))
-        model = OrbitSixDof.build(vehicle, CentralField("earth", j2), method="dp5_nonrolling")
+        model = SixDof.build(vehicle, CentralField("earth", j2), method="dp5_nonrolling")
         g = _ignition(700e3, 7000.0, 3 * DEG, 40 * DEG, 10 * DEG, 30 * DEG)
         out = model.batch(_params(120 * RPM)[None], ignition=g, lanes=False)
         r0, v0, r, v = g[0:3], g[3:6], out.xf[0, 0:3], out.xf[0, 3:6]
@@ -75,7 +74,7 @@ def test_circular_orbit_from_the_circular_speed(injection):
     """Oracle: at the circular speed sqrt(mu / r), horizontal, a coast keeps its radius and its
     speed (to 1e-10) and the osculating orbit is circular (e below 1e-10)."""
     coast = dataclasses.replace(injection.vehicle, thrust=Profile((0.0,), (0.0,)))
-    model = OrbitSixDof.build(coast, CentralField("earth"), method="dp5_nonrolling")
+    model = SixDof.build(coast, CentralField("earth"), method="dp5_nonrolling")
     r = RE + 500e3
     g = _ignition(500e3, math.sqrt(MU / r), 0.0, 60 * DEG, -20 * DEG, 100 * DEG)
     out = model.batch(_params(60 * RPM)[None], ignition=g, lanes=False)
@@ -153,7 +152,7 @@ def test_horizontal_ignition_stays_in_its_plane(injection, sim):
     g = ignition_row(injection.trajectory)
     n = np.cross(g[0:3], g[3:6])
     n /= np.linalg.norm(n)
-    _, states, _, _ = sim.record_orbit(_params(120 * RPM), 1440, None, g)
+    _, states = sim.record(_params(120 * RPM), 1440, ignition=g)
     assert np.max(np.abs(n @ states[0:3])) < 1e-12 * np.linalg.norm(g[0:3])
     assert np.max(np.abs(n @ states[3:6])) < 1e-12 * np.linalg.norm(g[3:6])
 
@@ -177,14 +176,14 @@ def test_uniform_field_reduces_to_the_old_burn(injection):
     g_ref = (0.3, -1.2, -8.0)
     old = SixDof.build(v, g_ref, method="dp5_nonrolling")
     params = _params(120 * RPM, thrust_misalignment=(0.1 * DEG, 0.4), initial_pitch_rate=(0.5 * DEG, 2.0))
-    new = OrbitSixDof.build(v, UniformField(g_ref), method="dp5_nonrolling")
+    new = SixDof.build(v, UniformField(g_ref), method="dp5_nonrolling")
     start = np.array([0, 0, 0, v.initial_speed, 0, 0, 1, 0, 0, 0], dtype=float)
     a, b = old.batch(params[None], lanes=False), new.batch(params[None], ignition=start, lanes=False)
     assert np.array_equal(a.xf, b.xf)
     assert b.sigma[0] == pytest.approx(a.sigma[0], rel=1e-12)
     g = ignition_row(injection.trajectory)
     r0 = orbit.quaternion_matrix(g[6:10])
-    turned = OrbitSixDof.build(v, UniformField(tuple(r0 @ g_ref)), method="dp5_nonrolling")
+    turned = SixDof.build(v, UniformField(tuple(r0 @ g_ref)), method="dp5_nonrolling")
     c = turned.batch(params[None], ignition=g, lanes=False)
     assert r0 @ a.xf[0, 3:6] == pytest.approx(c.xf[0, 3:6], rel=1e-12, abs=1e-9)
     assert r0 @ a.xf[0, 0:3] + g[0:3] == pytest.approx(c.xf[0, 0:3], rel=1e-12, abs=1e-6)
@@ -337,13 +336,13 @@ def test_undisturbed_burn_converges(injection):
     """Oracle: the undisturbed burn at 16 times its steps. At ``REFERENCE_RESOLUTION`` its
     burnout velocity is within 1e-12 relative (its direction within 1e-13), so sigma is
     measured from it to rounding."""
-    from spinopt.models import sixdof_orbit
+    from spinopt.models import sixdof_reference
 
     burn = undisturbed_burn(injection.vehicle, CentralField("earth"), Backend())
     g = ignition_row(injection.trajectory)
     coarse = burn.burnout(np.array(NOMINAL_SCALES), g)[0]
-    fine = sixdof_orbit.UndisturbedBurn(injection.vehicle, CentralField("earth"))
-    fine.schedule = lambda: sixdof_orbit.step_schedule(injection.vehicle, 16 * sixdof_orbit.REFERENCE_RESOLUTION, 16)
+    fine = sixdof_reference.UndisturbedBurn(injection.vehicle, CentralField("earth"))
+    fine.schedule = lambda: sixdof_reference.step_schedule(injection.vehicle, 16 * sixdof_reference.REFERENCE_RESOLUTION, 16)
     ref = fine.burnout(np.array(NOMINAL_SCALES), g)[0]
     assert np.linalg.norm(coarse[3:] - ref[3:]) < 1e-12 * np.linalg.norm(ref[3:])
     # the history interpolates it: at burnout exactly, inside to 1e-9

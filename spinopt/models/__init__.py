@@ -20,16 +20,26 @@ from .results import ModelRun, ModelSweep, RunInfo
 __all__ = ["MODELS", "MODEL_NAMES", "Model", "ModelRun", "ModelSweep", "RunInfo", "get_model"]
 
 
-def _runner(module: str, function: str) -> Callable:
-    """``(problem, spin_rate(s), **options) -> result`` calling ``models.<module>.<function>`` on
-    the problem's vehicle, disturbances and gravity (the module imports on first use)."""
-    def run(problem, spin, **options):
+def _runner(module: str, function: str, *, flies_orbit: bool = False) -> Callable:
+    """``(problem, spin_rate(s), backend=None, **options) -> result`` calling
+    ``models.<module>.<function>`` on the problem's vehicle, disturbances and gravity (the module
+    imports on first use). ``flies_orbit``: the model flies a problem's ``trajectory`` itself
+    (it takes ``trajectory=`` and the caller's ``backend``: the 6-DOF); else its run is mapped
+    to the orbit (``injection.run_in_orbit``, with the caller's ``backend`` for the undisturbed
+    burn)."""
+    def run(problem, spin, backend=None, **options):
         fn = getattr(importlib.import_module(f"{__name__}.{module}"), function)
+        if flies_orbit:
+            options["backend"] = backend
         if problem.trajectory is None:
             return fn(problem.vehicle, problem.disturbances, spin, gravity=problem.gravity, **options)
-        # the burn in its orbit: the 6-DOF flies it, the surrogates' deviations are mapped to it
-        orbit = importlib.import_module(f"{__name__}.injection")
-        return orbit.run_in_orbit(module, fn, problem, spin, **options)
+        if flies_orbit:
+            return fn(problem.vehicle, problem.disturbances, spin, gravity=problem.gravity,
+                      trajectory=problem.trajectory, **options)
+        # the surrogates' run in flat space, its deviations mapped to the orbit
+        injection = importlib.import_module(f"{__name__}.injection")
+        return injection.run_in_orbit(fn(problem.vehicle, problem.disturbances, spin, gravity=problem.gravity,
+                                         **options), problem, backend)
 
     run.__name__ = f"{module}_{function}"
     return run
@@ -39,8 +49,10 @@ def _runner(module: str, function: str) -> Callable:
 class Model:
     """A model of the burn: its name, label, the options it takes and how it runs.
 
-    ``simulate(problem, spin_rate, **options) -> ModelRun``;
-    ``sweep(problem, spin_rates, **options) -> ModelSweep`` (spin rates [rad/s]).
+    ``simulate(problem, spin_rate, backend=None, **options) -> ModelRun``;
+    ``sweep(problem, spin_rates, backend=None, **options) -> ModelSweep`` (spin rates [rad/s];
+    ``backend``, a ``spinopt.Backend``: how native code runs, for every model, since a surrogate
+    in orbit measures sigma from the compiled undisturbed burn).
     ``sweep_options`` are the options of ``sweep`` (``simulate`` may take more).
     """
 
@@ -66,12 +78,13 @@ class Model:
 
 
 MODELS: dict[str, Model] = {
-    # backend: how native code runs (spinopt.Backend, given to simulate and sweep); compile: its
-    # deprecated form
+    # backend: how native code runs (spinopt.Backend, given to simulate and sweep, which hand it
+    # to every model's runner); compile: its deprecated form
     "sixdof": Model("sixdof", "6-DOF (truth)",
                     ("integrator", "method", "steps_per_revolution", "steps", "backend", "compile", "progress"),
                     ("method", "steps_per_revolution", "backend", "compile", "threads", "progress"),
-                    _runner("sixdof_runs", "simulate_sixdof"), _runner("sixdof_runs", "sweep_sixdof"),
+                    _runner("sixdof_runs", "simulate_sixdof", flies_orbit=True),
+                    _runner("sixdof_runs", "sweep_sixdof", flies_orbit=True),
                     small_angle=False),
     "linear": Model("linear", "linear small-angle", ("n_points", "segments"), ("segments",),
                     _runner("linear", "simulate_linear"), _runner("linear", "sweep_linear"),

@@ -1,13 +1,13 @@
 """The orbit at burnout and its deviation from the undisturbed one, for each model (issue 18).
 
-The 6-DOF flies the burn in the field of the body (``sixdof_orbit``): its burnout state gives the
-osculating orbit directly (``from_states``). The surrogates (``linear``, ``r110``) are
+The 6-DOF flies the burn in the field of the body (``sixdof``, in a ``sixdof_fields.CentralField``):
+its burnout state gives the osculating orbit directly (``from_states``). The surrogates (``linear``, ``r110``) are
 small-angle models in flat space: what they compute is the deviation of the velocity direction
 ``Y(t)`` (complex, the ignition body axes' y + i z), so the transverse velocity deviation
 ``dv(t) = V(t) Y(t)``, ``V`` their speed. ``from_surrogate`` maps it to the orbit through the
 exact first-order sensitivities of the elements to the burnout state
 (``orbit.element_jacobian_function``, CasADi's AD, on the undisturbed burnout state of the
-integrated point-mass burn, ``sixdof_orbit.UndisturbedBurn``):
+integrated point-mass burn, ``sixdof_reference.UndisturbedBurn``):
 
     d(elements) = J_r dr + J_v dv,   dv = R0 V(t_b) (0, Re Y, Im Y),   dr = R0 int_0^t_b V Y dt,
 
@@ -197,7 +197,7 @@ def surrogate_burnout_deviation(run, attitude_matrix, positions=None, field=None
     (``attitude_remainder``: the higher orders of the thrust's direction). In the field the
     deviation obeys ``dr' = dv``, ``dv' = u' + G(t) dr``, ``G`` the field's gradient along the
     undisturbed path (``positions`` (3, k) at the run's output times, ``field`` a
-    ``sixdof_orbit.CentralField``; without them ``G = 0``): with ``dv = u + w``, ``w' = G dr``,
+    ``sixdof_fields.CentralField``; without them ``G = 0``): with ``dv = u + w``, ``w' = G dr``,
     solved by fixed-point iteration (``G t_b^2`` is 1e-3, so two iterations leave 1e-9). The
     integrals are cubic splines' on the output grid (fourth order in its spacing: 24 points a
     revolution of the spin)."""
@@ -235,7 +235,7 @@ def from_surrogate(run, trajectory, undisturbed_state, positions=None, vehicle=N
     of the thrust's direction (``attitude_remainder``) and the deviation is the exact difference
     of the elements of that state and of the undisturbed one (method ``"surrogate burnout"``);
     without them, the first-order map through the element Jacobian (``mapped_deviation``)."""
-    from .sixdof_orbit import field_of
+    from .sixdof_fields import field_of
 
     ig = ignition(trajectory)
     higher = vehicle is not None and disturbances is not None
@@ -259,7 +259,8 @@ def undisturbed_state(problem, backend=None) -> np.ndarray:
     """The undisturbed burnout state (6,) [m, m/s, inertial] of a problem with a trajectory
     (``backend``: ``spinopt.Backend``, default ``Backend()``)."""
     from ..backend import resolve
-    from .sixdof_orbit import field_of, ignition_row, undisturbed_burn
+    from .sixdof_fields import field_of, ignition_row
+    from .sixdof_reference import undisturbed_burn
 
     burn = undisturbed_burn(problem.vehicle, field_of(problem.trajectory), resolve(backend, where="undisturbed_state"))
     return burn.burnout(np.array(NOMINAL_SCALES), ignition_row(problem.trajectory))[0]
@@ -280,23 +281,21 @@ def _surrogate_sigma(dv_local, speed_u, vu_local):
     return np.sqrt(normal2) / speed_u
 
 
-def run_in_orbit(module: str, fn, problem, spin, **options):
-    """A model's run (``fn`` of ``models.<module>``, the registry's runner) on a problem with a
-    trajectory: the 6-DOF flies the orbit-aware burn; a surrogate runs as in flat space, its
-    sigma is measured from the undisturbed (integrated) velocity and, for one burn, its orbit
-    deviation mapped to first order (``from_surrogate``)."""
+def run_in_orbit(res, problem, backend=None):
+    """A surrogate's run ``res`` (one burn or a sweep, flown in flat space) on a problem with a
+    trajectory: its sigma measured from the undisturbed (integrated) velocity and, for one burn,
+    its orbit deviation mapped to first order (``from_surrogate``). ``backend``
+    (``spinopt.Backend``, the caller's): how the undisturbed burn is loaded or built. (The 6-DOF
+    flies the orbit itself, ``sixdof_runs``.)"""
     from dataclasses import replace
 
     from ..backend import resolve
     from .reference import speed_gain
-    from .sixdof_orbit import field_of, ignition_row, undisturbed_burn
+    from .sixdof_fields import field_of, ignition_row
+    from .sixdof_reference import undisturbed_burn
 
     traj = problem.trajectory
-    if module == "sixdof_runs":
-        return fn(problem.vehicle, problem.disturbances, spin, gravity=problem.gravity, trajectory=traj, **options)
-    res = fn(problem.vehicle, problem.disturbances, spin, gravity=problem.gravity, **options)
-    # the surrogates take no backend: the small undisturbed block is loaded or built as by default
-    burn = undisturbed_burn(problem.vehicle, field_of(traj), resolve(None, where="run_in_orbit"))
+    burn = undisturbed_burn(problem.vehicle, field_of(traj), resolve(backend, where="run_in_orbit"))
     row = ignition_row(traj)
     ref = burn.burnout(np.array(NOMINAL_SCALES), row)[0]
     r0t = ignition(traj).attitude_matrix.T

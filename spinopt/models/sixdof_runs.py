@@ -21,10 +21,11 @@ from .reference import angle_between, undisturbed_velocity
 from . import sixdof_error
 from .results import ModelRun, ModelSweep, RunInfo
 from . import injection
-from .sixdof_orbit import field_of, ignition_row, orbit_initial_state, orbit_sixdof_model, undisturbed_burn
+from .sixdof_fields import as_field, field_of, ignition_row, initial_state, orbit_initial_state
+from .sixdof_reference import undisturbed_burn
 from .sixdof import (
     BLOCK_STEPS, MAX_RECORDED_STEPS, MAX_STEPS, STATE_NAMES, _round_steps, check_method, cvodes_integrator,
-    initial_state, sixdof_model, steps_for_burn,
+    sixdof_model, steps_for_burn,
 )
 
 
@@ -120,7 +121,7 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
         if method == "dp5_nonrolling" and steps is None:
             n = max(n, _round_steps(RECORDED_STEPS_PER_REVOLUTION * p0 * vehicle.burn_time / (2 * math.pi)))
             _check_work(np.array([n]), vehicle, method)  # the recording's finer steps count too
-        sim = sixdof_model(vehicle, tuple(gravity), backend, method) if orbit is None else orbit.model(method)
+        sim = sixdof_model(vehicle, gravity if orbit is None else orbit.field, backend, method)
         taken = sim.schedule(n).steps
         _check_work(np.array([taken]), vehicle, method)
         every = max(1, math.ceil(taken / MAX_RECORDED_STEPS))
@@ -129,12 +130,8 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
         warnings += sim.warnings
         if orbit is not None and orbit.burn().warning and orbit.burn().warning not in warnings:
             warnings.append(orbit.burn().warning)
-        if orbit is None:
-            t, states, estimate = sim.record(params, n, every=every, with_error=True,
-                                             progress=adapt(progress))
-        else:
-            t, states, estimate, _ = sim.record_orbit(params, n, None, orbit.row, every=every,
-                                                      progress=adapt(progress))
+        t, states, estimate = sim.record(params, n, ignition=None if orbit is None else orbit.row, every=every,
+                                         with_error=True, progress=adapt(progress))
         compiled, native = sim.compiled, sim.native
         resolution, n = n, taken
     elif orbit is None:
@@ -177,8 +174,7 @@ def _error_info(sim, params: np.ndarray, n: int, sigma: float, estimate: float, 
     else:
         coarse = _round_steps(n / 2, BLOCK_STEPS)
         ratio = sim.schedule(n).steps / sim.schedule(coarse).steps
-        half = (sim.sigma_final(params, coarse) if ignition is None else  # the orbit-aware burn's
-                float(sim.batch(params[None], ignition=ignition, n_steps=coarse, lanes=False, error=False).sigma[0]))
+        half = sim.sigma_final(params, coarse, ignition=ignition)
         estimate = abs(sigma - half) / (ratio**4 - 1.0)
         method = "step doubling"
     if not math.isfinite(estimate):
@@ -192,7 +188,7 @@ def _cvodes_record(vehicle: Vehicle, gravity, params: np.ndarray, n: int, igniti
     errors that say what happened and what to try. ``ignition`` (``sixdof_orbit.IGNITION_NAMES``):
     the orbit-aware burn from it, ``gravity`` its field."""
     t = np.linspace(0.0, vehicle.burn_time, max(n // 4, 64) + 1)
-    f = cvodes_integrator(vehicle, gravity, t)
+    f = cvodes_integrator(vehicle, as_field(gravity).equations(), t)
     x0 = np.array(initial_state(vehicle, ca.DM(params)) if ignition is None else
                   orbit_initial_state(ca.DM(params), None, ca.DM(ignition))).ravel()
     try:
@@ -228,7 +224,7 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
     _check_work(steps_for_burn(vehicle, params, method=method, steps_per_revolution=spr), vehicle, method)
     start = time.perf_counter()
     orbit = None if trajectory is None else OrbitRun(vehicle, trajectory, backend)
-    sim = sixdof_model(vehicle, tuple(gravity), backend, method) if orbit is None else orbit.model(method)
+    sim = sixdof_model(vehicle, gravity if orbit is None else orbit.field, backend, method)
     extra = {} if orbit is None else {"ignition": orbit.row}
     sigma, drift, error = np.empty(len(p)), np.empty(len(p)), np.empty(len(p))
     chunk = max(64, len(p) // 8)  # a few calls, so a terminal shows progress
@@ -320,9 +316,6 @@ class OrbitRun:
         self.row = ignition_row(trajectory)
         self.attitude = injection.ignition(trajectory).attitude_matrix
         self._undisturbed = None
-
-    def model(self, method: str):
-        return orbit_sixdof_model(self.vehicle, self.field, self.backend, method)
 
     def burn(self):
         return undisturbed_burn(self.vehicle, self.field, self.backend)
