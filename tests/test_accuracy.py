@@ -294,11 +294,11 @@ def test_exported_burn_steps_on_the_breakpoints_as_simulate(short_table):
     """Independent method: the exported RK4 burn equals simulate's RK4 at the same resolution (the
     same steps, boundaries on the breakpoints; to rounding), which is within 1e-4 of piecewise
     CVODES; the manifest gives the runs."""
-    from spinopt.codegen.exportables import _burn_exportable, burn_steps
+    from spinopt.codegen.burn_export import burn_exportable, burn_steps
 
     problem = short_table
     n = burn_steps(problem)
-    item = _burn_exportable(problem, "t_", n, 40)
+    item = burn_exportable(problem, "t_", n, 40)
     runs = item.extra["schedule"]["runs"]
     assert sum(r["steps"] for r in runs) == item.extra["steps"] > n
     params = params_of(problem)

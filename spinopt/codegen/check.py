@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import native
 from ..errors import SpinoptError
-from .exportables import Exportable
+from .ports import Exportable
 
 
 # Compiled against in-memory: the generated C performs the same operations in the same order as

@@ -57,7 +57,8 @@ from ..vehicle import PARAM_NAMES, PARAM_UNITS
 from .check import EXPORT_FLAGS, compile_and_check
 from .docs import layout_header, readme
 from ..text import format_duration, json_ready
-from .exportables import Exportable, build_exportables, burn_steps
+from .exportables import build_exportables, burn_steps
+from .ports import Exportable
 from .orbit_exportables import trajectory_manifest
 from .result import Exported, ExportResult
 
