@@ -40,7 +40,8 @@ from spinopt import load_problem  # noqa: E402
 from spinopt.models import runge_kutta as rk  # noqa: E402
 from spinopt.models.lanes import lanes_source  # noqa: E402
 from spinopt.native import DEFAULT_FLAGS, compile_functions, compile_source, simd_flags, simd_lanes  # noqa: E402
-from spinopt.models.sixdof_orbit import REFERENCE_RESOLUTION, CentralField, OrbitSixDof, ignition_row  # noqa: E402
+from spinopt.models.sixdof_fields import CentralField, ignition_row  # noqa: E402
+from spinopt.models.sixdof_reference import REFERENCE_RESOLUTION  # noqa: E402
 from spinopt.models.sixdof import (  # noqa: E402
     N_PARAMS, N_SCALES, N_STATES, NOMINAL_SCALES, SixDof,
     custom_block_function, cvodes_integrator, initial_state, sigma_of_velocity, steps_for,
@@ -341,13 +342,13 @@ def main():
                     + f"; {len(np.unique(res.steps))} step counts; error of the nominal sample")
             # the burn in its orbit (scout_injection.yaml's ignition): the same stage from 700 km
             t0 = time.perf_counter()
-            osim = OrbitSixDof.build(veh, CentralField("earth"), method=method)
+            osim = SixDof.build(veh, CentralField("earth"), method=method)
             compile_seconds["orbit-aware dp5_nonrolling"] = time.perf_counter() - t0
             orbit_problem = load_problem(ROOT / "problems" / "scout_injection.yaml")
             row = ignition_row(orbit_problem.trajectory)
             ones = np.ones(N_SCALES)
             orbit_in, _ = osim.orbit_inputs(ones[None], row[None])
-            oburn = osim.orbit_burn(n)
+            oburn = osim.sample_burn(n, ignition=True)
             add("dp5_nonrolling in its orbit (inverse square)", "orbit", lambda: oburn(params, ones, orbit_in[0]),
                 None, "scout_injection.yaml's ignition; scales as inputs: against the scales row")
             ref_fn = osim.undisturbed().function()

@@ -15,6 +15,12 @@ governs: ``SPINOPT_NO_COMPILE`` (any non-empty value: the virtual machine), ``SP
 explicitly wins over the environment. ``reason`` records why the compile mode is what it is, and
 results report it with what actually ran (``RunInfo.native`` and the info of the other results).
 
+Threads have one source, ``Backend.threads``. Where a public function also takes ``threads=``
+(``monte_carlo``, the 6-DOF ``sweep``), that argument is a shorthand for the backend's field, read
+by one rule (``with_threads``): given, it wins over the backend's (``backend.with_(threads=...)``,
+as an explicit value wins over the environment), and the run then uses that backend everywhere;
+None, the backend's.
+
 The old ``compile=`` keywords (``True``/``False``, ``"now"``/``"background"``/``"off"``) map onto
 a Backend through ``from_compile_keyword`` with a DeprecationWarning.
 """
@@ -141,4 +147,13 @@ def resolve(backend: Backend | None = None, compile=None, *, where: str) -> Back
     return backend
 
 
-__all__ = ["COMPILE_MODES", "Backend", "resolve", "usable_cpus"]
+def with_threads(backend: Backend, threads: int | None) -> Backend:
+    """``backend`` with a ``threads=`` argument given beside it (module notes: the argument wins;
+    None leaves the backend's)."""
+    if threads is None:
+        return backend
+    threads = check_whole_number(threads, "threads", 1)
+    return backend if threads == backend.threads else backend.with_(threads=threads)
+
+
+__all__ = ["COMPILE_MODES", "Backend", "resolve", "usable_cpus", "with_threads"]

@@ -27,6 +27,7 @@ import sys
 import tempfile
 import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -265,9 +266,13 @@ def _unlock(fd: int | None) -> None:
 class _Build:
     """One library being built in a thread of this process: compile, check, publish."""
 
-    def __init__(self, entry: Entry, source: str, compiler: str, lock_fd: int, report: bool):
+    def __init__(self, entry: Entry, source: str, compiler: str, lock_fd: int, report: bool,
+                 compilers: int | None = None):
         self.entry, self.source, self.compiler, self.lock_fd = entry, source, compiler, lock_fd
         self.report = report  # a background build's failure is reported by finish_builds
+        # compilers this build may run beside (its own included): the threads of the Backend that
+        # asked for it (``Backend.threads``; default the usable CPUs)
+        self.compilers = usable_cpus() if compilers is None else max(1, int(compilers))
         self.error: str | None = None
         self.done = threading.Event()
         self._proc: subprocess.Popen | None = None
@@ -293,7 +298,7 @@ class _Build:
         entry = self.entry
         work = entry.workdir()
         try:
-            with _SLOTS:  # at most one compiler a CPU
+            with _SLOTS.taken(self.compilers):  # at most the backend's threads of compilers
                 if self._cancelled:
                     self.error = "cancelled"
                     return
@@ -348,7 +353,31 @@ def _publish(entry: Entry, built: Path, compiler: str) -> None:
 _IN_FLIGHT: dict[Path, _Build] = {}
 _FAILED: list[str] = []
 _REGISTRY_LOCK = threading.Lock()
-_SLOTS = threading.BoundedSemaphore(usable_cpus())
+
+
+class _CompilerSlots:
+    """The compilers running in this process. A build starts its compiler once fewer than its
+    ``limit`` run (its Backend's threads), so a backend asking for one thread compiles one thing
+    at a time whatever other backends allow."""
+
+    def __init__(self):
+        self.running = 0
+        self._changed = threading.Condition()
+
+    @contextmanager
+    def taken(self, limit: int):
+        with self._changed:
+            self._changed.wait_for(lambda: self.running < limit)
+            self.running += 1
+        try:
+            yield
+        finally:
+            with self._changed:
+                self.running -= 1
+                self._changed.notify_all()
+
+
+_SLOTS = _CompilerSlots()
 _CLEANED: set = set()  # cache directories swept for stale temporaries by this process
 
 

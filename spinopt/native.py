@@ -286,7 +286,7 @@ def obtain(entry: Entry, source: Callable[[], str | None], backend: Backend, *,
         text = source()
         if text is None:
             return _vm("no native form")
-        build = _Build(entry, text, compiler, fd, report=not wait)
+        build = _Build(entry, text, compiler, fd, report=not wait, compilers=backend.threads)
         # Registered, handed and started as one step: a Ctrl-C between them would leave a build
         # that cancel_builds cannot join, or a lock released twice. SIGINT is held back meanwhile.
         held = _hold_sigint()
@@ -302,6 +302,12 @@ def obtain(entry: Entry, source: Callable[[], str | None], backend: Backend, *,
             _unlock(fd)
     if started is not None:
         started()
+    return _outcome(entry, build, damage, wait)
+
+
+def _outcome(entry: Entry, build: _Build, damage: str | None, wait: bool) -> Native:
+    """What a build ``obtain`` started gives: the virtual machine meanwhile for a background
+    build, else the library once it is built (with a note when it replaces a damaged entry)."""
     note = (f"cache entry {entry.name} could not be used ({damage}): " if damage else None)
     if not wait:
         return _vm("compiling in the background for the next run",

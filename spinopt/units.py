@@ -17,7 +17,7 @@ import sys
 from functools import lru_cache
 from pathlib import Path
 
-from .cache import CacheWarning, prepare_directory, untrusted_directory, untrusted_file
+from .cache import CacheWarning, default_cache_dir, prepare_directory, untrusted_directory, untrusted_file
 from .errors import ProblemError
 from .quantity_grammar import Refused, parse
 from .text import printable
@@ -35,9 +35,9 @@ def registry():
     against 0.2-0.4 s to parse), where they are read only when nobody else could have written
     them: pint's cache is pickles, and unpickling runs code (``spinopt.cache``)."""
     pint = _import_pint()
-    from .backend import Backend
-
-    folder = _pint_folder(Backend().cache_dir)
+    # the default Backend's cache directory, read from the cache module (below backend, which
+    # imports checks and so units: no import circle)
+    folder = _pint_folder(default_cache_dir().absolute())
     try:
         ureg = pint.UnitRegistry(cache_folder=str(folder)) if folder else pint.UnitRegistry()
     except Exception:  # an unwritable or damaged cache: parse the definitions again

@@ -21,7 +21,8 @@ from spinopt import Backend
 from spinopt.design.aim import AIM_TOLERANCE, aimed
 from spinopt.errors import ProblemError, SpinoptError
 from spinopt.models import orbit
-from spinopt.models.sixdof_orbit import CentralField, orbit_sixdof_model
+from spinopt.models.sixdof import sixdof_model
+from spinopt.models.sixdof_fields import CentralField
 from spinopt.status import Status
 from spinopt.trajectory_spec import AimSpec
 from spinopt.vehicle import Disturbances
@@ -33,8 +34,8 @@ RPM = 2 * math.pi / 60
 @pytest.fixture(scope="module")
 def burnout(injection):
     """The undisturbed burnout orbit on the compiled 6-DOF (every disturbance zero, at the file's
-    spin) as a function of pitch and yaw [rad]: the oracle's own path (OrbitSixDof.batch)."""
-    sim = orbit_sixdof_model(injection.vehicle, CentralField("earth"), Backend(), "dp5_nonrolling")
+    spin) as a function of pitch and yaw [rad]: the oracle's own path (SixDof.batch from the ignition)."""
+    sim = sixdof_model(injection.vehicle, CentralField("earth"), Backend(), "dp5_nonrolling")
     g = injection.trajectory.ignition
     params = np.array(Disturbances().params(injection.spin_rate))
 

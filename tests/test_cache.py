@@ -609,3 +609,40 @@ def test_the_gain_function_rounds_alike_compiled_and_interpreted(scout):
         assert np.array_equal(np.array(compiled.function(p)), np.array(vm.function(p)))
         out_c, out_v = compiled.function(p), vm.function(p)
         assert np.array_equal(np.array(jac_c(p, out_c)), np.array(jac_v(p, out_v)))
+
+
+def test_a_threads_argument_wins_over_the_backends_by_one_rule():
+    """Invariant: ``with_threads`` (the one rule for a threads= beside a Backend): given, it wins;
+    None keeps the backend's; a bad count is refused naming threads."""
+    from spinopt.backend import with_threads
+
+    base = Backend(threads=3)
+    assert with_threads(base, None) is base
+    assert with_threads(base, 1).threads == 1 and with_threads(base, 1).cache_dir == base.cache_dir
+    with pytest.raises(spinopt.SpinoptError, match="threads"):
+        with_threads(base, 0)
+
+
+def test_compilers_running_at_once_stay_within_the_backends_threads():
+    """Invariant: a build waits for a compiler slot until fewer than its Backend's threads
+    compile (builds._CompilerSlots): with a limit of 1 never two at once, with 2 two at once."""
+    import threading
+    import time
+
+    from spinopt.builds import _CompilerSlots
+
+    for limit in (1, 2):
+        slots, most, lock = _CompilerSlots(), [0], threading.Lock()
+
+        def compile_one():
+            with slots.taken(limit):
+                with lock:
+                    most[0] = max(most[0], slots.running)
+                time.sleep(0.05)
+
+        workers = [threading.Thread(target=compile_one) for _ in range(4)]
+        for w in workers:
+            w.start()
+        for w in workers:
+            w.join()
+        assert most[0] == limit and slots.running == 0

@@ -371,3 +371,39 @@ def test_ignition_is_a_run_time_input(injection, sim):
         assert alone.sigma[0] == pytest.approx(out.sigma[k], rel=1e-12)
         assert alone.xf[0, :6] == pytest.approx(out.xf[k, :6], rel=1e-12)
     assert len({round(float(np.linalg.norm(r[3:])), 3) for r in out.reference}) == 3
+
+
+def test_one_burn_for_every_field(injection):
+    """Invariant: the flat burn is the burn in a uniform field (one model, the same compiled
+    block, for three numbers and for their UniformField), a field of position needs an ignition
+    to measure sigma from (refused with the reason, not silently flat), and the burn from an
+    ignition takes the same inputs plus the ignition's, in one run loop."""
+    v = injection.vehicle
+    flat = sixdof_model(v, (0.0, 0.0, 0.0), Backend(compile="vm"), "dp5_nonrolling")
+    assert sixdof_model(v, UniformField((0.0, 0.0, 0.0)), Backend(compile="vm"), "dp5_nonrolling") is flat
+    central = sixdof_model(v, CentralField("earth"), Backend(compile="vm"), "dp5_nonrolling")
+    assert type(central) is type(flat) is SixDof
+    params = _params(120 * RPM)[None]
+    with pytest.raises(ValueError, match="ignition"):
+        central.batch(params, lanes=False)
+    with pytest.raises(ValueError, match="ignition"):
+        central.sigma_final(params[0], 64)
+    with pytest.raises(ValueError, match="ignition"):
+        central.sample_burn(64)
+    assert flat.sample_burn(64).n_in() == 2 and central.sample_burn(64, ignition=True).n_in() == 3
+    out = central.batch(params, ignition=ignition_row(injection.trajectory), lanes=False)
+    assert out.reference.shape == (1, 6) and np.isfinite(out.sigma).all()
+
+
+def test_a_surrogate_in_orbit_uses_the_callers_backend(injection, tmp_path):
+    """Invariant: the linear model on a trajectory problem measures sigma from the undisturbed
+    burn of the caller's Backend (here the virtual machine with its own cache), not of a
+    default one."""
+    from spinopt.models.sixdof_fields import field_of
+
+    vm = Backend(compile="vm", cache_dir=tmp_path)
+    before = undisturbed_burn.cache_info()
+    spinopt.simulate(injection, model="linear", backend=vm)
+    burn = undisturbed_burn(injection.vehicle, field_of(injection.trajectory), vm)
+    assert undisturbed_burn.cache_info().hits >= before.hits + 1  # built by the run above
+    assert not burn.compiled and burn.backend is vm

@@ -459,3 +459,15 @@ def test_bad_arguments_name_their_flag(capsys, problems_dir):
     for args, message in cases:
         assert main(["montecarlo", f, *args]) == 2
         assert message in capsys.readouterr().err
+
+
+def test_the_threads_argument_is_the_backends_threads(full):
+    """Invariant: one threads source. monte_carlo(threads=) is read by the backend's rule
+    (``backend.with_threads``: given, it wins over Backend.threads), and the run reports the
+    threads it used, the same samples bit for bit as the backend's own threads."""
+    a = monte_carlo(full, samples=40, seed=4, threads=1, backend=Backend(threads=2), sensitivity=False,
+                    control_variate=False)
+    b = monte_carlo(full, samples=40, seed=4, backend=Backend(threads=1), sensitivity=False,
+                    control_variate=False)
+    assert a.info.threads == b.info.threads == 1
+    np.testing.assert_array_equal(a.columns["sigma"], b.columns["sigma"])

@@ -19,7 +19,8 @@ from spinopt.design.orbit_design import ACTIVE_RTOL, first_tolerance, requiremen
 from spinopt.errors import ProblemError
 from spinopt.models.injection import undisturbed_state
 from spinopt.models.orbit import orbital_elements, resolve_body
-from spinopt.models.sixdof_orbit import field_of, ignition_row, orbit_sixdof_model
+from spinopt.models.sixdof import sixdof_model
+from spinopt.models.sixdof_fields import field_of, ignition_row
 from spinopt.montecarlo.orbit import orbit_columns
 from spinopt.problem import load_problem
 from spinopt.status import Status
@@ -36,7 +37,7 @@ def _with_design(problems_dir, tmp_path, name: str, design: str, source="scout_i
 def _sweep(problem, spin, magnitudes: dict, azimuths: np.ndarray):
     """The orbit columns of flights at ``spin`` with the disturbances ``magnitudes`` [SI] at each
     row of ``azimuths`` (k, len(magnitudes)) [rad]: the orbit-aware 6-DOF batch called directly."""
-    model = orbit_sixdof_model(problem.vehicle, field_of(problem.trajectory), Backend())
+    model = sixdof_model(problem.vehicle, field_of(problem.trajectory), Backend(), "dp5_nonrolling")
     rows = np.array([Disturbances(**{n: Disturbance(m, float(a)) for (n, m), a in zip(magnitudes.items(), az)}
                                   ).params(spin) for az in azimuths])
     out = model.batch(rows, ignition=ignition_row(problem.trajectory), bucket=False)

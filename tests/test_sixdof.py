@@ -499,14 +499,15 @@ def test_recording_in_chunks_is_the_same_burn(monkeypatch, scout):
     call over a 1.4e7-step recording took more than 6 GB); the chunks continue each other, so the
     history is bit for bit the one-call history, with and without thinning (every > 1)."""
     import spinopt.models.sixdof as sixdof
+    import spinopt.models.sixdof_batch as sixdof_batch
 
     sim = sixdof.SixDof.build(scout.vehicle, (0.0, 0.0, 0.0), backend=Backend(compile="vm"))
     params = scout.disturbances.params(scout.spin_rate)
     for every in (1, 4):
         one = sim.record(params, 96, every=every)
-        monkeypatch.setattr(sixdof, "RECORD_CHUNK", 5)
+        monkeypatch.setattr(sixdof_batch, "RECORD_CHUNK", 5)
         chunked = sim.record(params, 96, every=every)
-        monkeypatch.setattr(sixdof, "RECORD_CHUNK", 4096)
+        monkeypatch.setattr(sixdof_batch, "RECORD_CHUNK", 4096)
         np.testing.assert_array_equal(chunked[0], one[0])
         np.testing.assert_array_equal(chunked[1], one[1])
         assert chunked[1].shape == (13, 96 // every + 1)

@@ -11,7 +11,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from ..backend import Backend, resolve
+from ..backend import Backend, resolve, with_threads
 from ..checks import check_choice, check_spin_rate, check_spin_rates, check_whole_number
 from ..errors import SpinoptError
 from ..options import INTEGRATORS, SIXDOF_METHOD, STEPS_PER_REVOLUTION
@@ -209,12 +209,12 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
                  threads: int | None = None, progress=None, compile=None, trajectory=None) -> ModelSweep:
     """sigma at burnout [rad] of the 6-DOF at each of ``spin_rates`` [rad/s], batched.
 
-    All spins run through ``SixDof.batch``: one mapped call (``threads`` threads, default the
-    backend's; several samples side by side in SIMD registers) per group of step counts, each
-    point at its own resolution. ``compile`` is the deprecated form of ``backend``.
+    All spins run through ``SixDof.batch``: one mapped call (the backend's threads; ``threads``,
+    given, wins over them, ``backend.with_threads``; several samples side by side in SIMD
+    registers) per group of step counts, each point at its own resolution. ``compile`` is the deprecated form of ``backend``.
     ``trajectory``: the orbit-aware burn (``simulate_sixdof``), one undisturbed burn for all.
     """
-    backend = resolve(backend, compile, where="sweep")
+    backend = with_threads(resolve(backend, compile, where="sweep"), threads)  # one threads source
     p = check_spin_rates(spin_rates)
     check_method(method)
     check_vehicle(vehicle, needs_speed=False)
@@ -229,7 +229,7 @@ def sweep_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rates, *,
     sigma, drift, error = np.empty(len(p)), np.empty(len(p)), np.empty(len(p))
     chunk = max(64, len(p) // 8)  # a few calls, so a terminal shows progress
     for k in range(0, len(p), chunk):
-        burnt = sim.batch(params[k:k + chunk], threads=threads, steps_per_revolution=spr, **extra)
+        burnt = sim.batch(params[k:k + chunk], steps_per_revolution=spr, **extra)
         sigma[k:k + chunk] = burnt.sigma
         error[k:k + chunk] = burnt.error
         drift[k:k + chunk] = np.abs(np.linalg.norm(burnt.xf[:, 6:10], axis=1) - 1.0)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import os
 
+from ..backend import usable_cpus
 from ..errors import SpinoptError
 from ..text import format_bytes, format_count, format_duration
 
@@ -71,10 +72,11 @@ def memory_bound() -> float:
 def seconds(model: str, samples: int, threads: int, sensitivity_runs: int = 0,
             linear_samples: int = 0, screened: bool = False, refit: bool = False) -> float:
     """Estimated wall time [s] of a run in this process (the 6-DOF's burns spread over the
-    threads, up to the cores; the linear surrogate in one, or in ``threads`` for a screened run's
-    surrogate pass). ``screened``: the 6-DOF on its audit and ``SCREENED_SHARE`` of the samples;
-    ``refit``: R-110 refitted on every sample (``REFIT_SECONDS_PER_SAMPLE``)."""
-    cores = max(1, min(threads, os.cpu_count() or 1))
+    threads, up to the CPUs this process may use, ``backend.usable_cpus``; the linear surrogate in
+    one, or in ``threads`` for a screened run's surrogate pass). ``screened``: the 6-DOF on its
+    audit and ``SCREENED_SHARE`` of the samples; ``refit``: R-110 refitted on every sample
+    (``REFIT_SECONDS_PER_SAMPLE``)."""
+    cores = max(1, min(threads, usable_cpus()))
     per = REFIT_SECONDS_PER_SAMPLE if refit else SECONDS_PER_SAMPLE[model] / (cores if model == "sixdof" else 1)
     if model == "sixdof" and screened:
         from .screen import AUDIT_FRACTION, AUDIT_MIN
@@ -98,12 +100,12 @@ def check_run_size(*, model: str, samples: int, chunk_size: int, threads: int, w
 
     if threads > MAX_THREADS:
         fail("threads", f"{format_count(threads)} threads are more than the {MAX_THREADS} a run may "
-             f"start (this machine has {os.cpu_count()} cores; threads past them only add overhead): "
-             f"give at most {os.cpu_count()}")
+             f"start (this process may use {usable_cpus()} CPUs; threads past them only add overhead): "
+             f"give at most {usable_cpus()}")
     if workers is not None and workers > MAX_WORKERS:
         fail("workers", f"{format_count(workers)} worker processes are more than the {MAX_WORKERS} a "
              f"local cluster may start (each loads spinopt, about {format_bytes(WORKER_BYTES)}; this "
-             f"machine has {os.cpu_count()} cores): give at most {os.cpu_count()}")
+             f"process may use {usable_cpus()} CPUs): give at most {usable_cpus()}")
     bound = memory_bound()
     if local_cluster and (workers or 2) * WORKER_BYTES > bound / 2:
         fail("workers", f"{format_count(workers)} worker processes would take about "

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..backend import Backend
+from ..backend import Backend, with_threads
 from ..models.reference import angle_between, burnout_velocity, elementwise
 from ..models.surrogate import GainTable, LinearSurrogate, R110Surrogate, Surrogate
 from ..models.sixdof import MAX_STEPS, N_STATES, SixDof, sixdof_model, steps_for_burn
@@ -261,8 +261,8 @@ class ChunkEvaluator:
         self.sampler = Sampler(problem, seed)
         self.model = model
         self.nominal_spin = float(nominal_spin)
-        backend = backend or Backend()
-        self.threads = backend.threads if threads is None else int(threads)
+        backend = with_threads(backend or Backend(), threads)  # one threads source (backend notes)
+        self.threads = backend.threads
         self.surrogate = surrogate or run_surrogate_for(problem, model, nominal_spin, self.threads)
         self.sixdof = SixDofEngine.from_problem(problem, backend) if model == "sixdof" else None
 

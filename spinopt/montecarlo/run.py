@@ -18,7 +18,7 @@ import numpy as np
 
 import warnings as _warnings
 
-from ..backend import Backend, resolve
+from ..backend import Backend, resolve, with_threads
 from ..checks import check_choice, check_fraction, check_percentile, check_spin_rate, check_whole_number
 from ..dispersions import MonteCarloSpec
 from ..errors import Interrupted, SpinoptError
@@ -111,7 +111,9 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
         Pointing tolerance for the exceedance probability: rad, a Quantity or text such as
         ``"0.5 deg"`` (default: ``design.pointing_tolerance`` when the problem has a design block).
     threads : int, optional
-        CasADi map threads of the in-process 6-DOF (default: the backend's, the usable CPUs).
+        CasADi map threads of the in-process 6-DOF: a shorthand for ``backend.threads`` (given, it
+        wins over the backend's, ``spinopt.backend.with_threads``; default the backend's, the
+        usable CPUs).
     scheduler : str, optional
         ``"local"`` (a Dask ``LocalCluster`` here) or ``"tcp://HOST:PORT"``; default: this process.
     workers : int, optional
@@ -163,12 +165,10 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
     """
     t_start = time.perf_counter()
     probability = probability_argument(probability, percentile, where="monte_carlo")
-    backend = resolve(backend, compile, where="monte_carlo")
-    if threads is None:
-        threads = backend.threads
+    backend = with_threads(resolve(backend, compile, where="monte_carlo"), threads)
     run = _settings(problem, samples=samples, seed=seed, model=model, probability=probability,
                     confidence=confidence, spin_rate=spin_rate, tolerance=tolerance,
-                    chunk_size=chunk_size, threads=threads, scheduler=scheduler, workers=workers,
+                    chunk_size=chunk_size, threads=backend.threads, scheduler=scheduler, workers=workers,
                     out_dir=out_dir, resume=resume, max_chunks=max_chunks,
                     sensitivity_rows=sensitivity_rows, screen=screen, rejected=rejected)
     n = run.samples
@@ -177,8 +177,7 @@ def monte_carlo(problem: Problem, *, samples: int | None = None, seed: int | Non
     estimate(progress, run_size(problem, run, scheduler, samples is None, chunk_size is None, sensitivity,
                                 linear if run.model == "sixdof" and control_variate and not screened else 0),
              f"{n} samples on the {run.model} model" + (", screened" if screened else ""))
-    evaluator = ChunkEvaluator(problem, run.seed, run.model, run.nominal_spin, threads=run.threads,
-                               backend=backend)
+    evaluator = ChunkEvaluator(problem, run.seed, run.model, run.nominal_spin, backend=backend)
     store = _open_store(problem, run, out_dir, resume) if out_dir is not None else None
     with Scheduler(scheduler, run.workers) as sched:  # one cluster for every phase, closed at the end
         if screened:
