@@ -399,9 +399,10 @@ def sixdof_model(vehicle: Vehicle, gravity=(0.0, 0.0, 0.0), backend: Backend | N
     return _model(vehicle, as_field(gravity), resolve(backend, where="sixdof_model"), method)
 
 
-# Keyed by content (vehicles, fields and backends are frozen and hashable) and bounded. Sharing
-# is safe: a SixDof is frozen, and its memo holds only functions derived from its fields, so no
-# caller can change what another computes.
-@lru_cache(maxsize=8)
+# Keyed by content (vehicles, fields and backends are frozen and hashable) and bounded (16: the
+# flat and the orbit burns shared one cache of 8 each before they were one). Sharing is safe: a
+# SixDof is frozen, and its memo holds only functions derived from its fields, so no caller can
+# change what another computes.
+@lru_cache(maxsize=16)
 def _model(vehicle: Vehicle, field, backend: Backend, method: str) -> SixDof:
     return SixDof.build(vehicle, field, method=method, backend=backend)

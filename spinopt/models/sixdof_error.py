@@ -19,7 +19,7 @@ estimate), to first order:
   on average ``dw tau_rem / 2`` over the time ``tau_rem`` left; ``dw / (2 / tau_rem - i n)``
   joins both (jet damping, left out, would only shorten the tilt).
 
-In a field that depends on position (the orbit-aware burn, ``sixdof_orbit``) the velocity the
+In a field that depends on position (``sixdof_fields.CentralField``) the velocity the
 thrust gave is ``V_T = v - G``, ``G(t) = int_0^t g(r) dt`` the velocity gravity gave, which the
 burn carries as ``N_FIELD`` more accumulators (the steps' own quadrature of g at their stages);
 in a uniform field ``G = g t``. The field's gradient couples the errors further: a velocity or
