@@ -16,6 +16,7 @@ from) and returns it as ``undisturbed``; its helpers then build ``x0`` from the 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -116,15 +117,26 @@ def burn_validity(problem: Problem, n_steps: int,
     }
 
 
-def _undisturbed(problem: Problem, prefix: str, field, x0):
-    """sigma's reference of a burn from ``x0``: ``(velocity, outputs, ports, manifest, steps)``.
+class SigmaReference(NamedTuple):
+    """What the exported burn measures sigma from: the undisturbed burnout ``velocity`` (a CasADi
+    expression), the burn's further ``outputs`` and their ``ports``, the manifest's
+    ``undisturbed_burn`` entry ({} for none) and the ``steps`` its integration takes."""
 
-    In a uniform field the closed-form undisturbed burnout velocity (no more outputs); in a field
-    of position the undisturbed burn integrated from ``x0``'s own position, velocity and attitude
-    (thrust along its body x), returned as ``undisturbed``."""
+    velocity: object
+    outputs: list
+    ports: list
+    manifest: dict
+    steps: int
+
+
+def _undisturbed(problem: Problem, prefix: str, field, x0) -> SigmaReference:
+    """sigma's reference of a burn from ``x0``. In a uniform field the closed-form undisturbed
+    burnout velocity (no more outputs); in a field of position the undisturbed burn integrated
+    from ``x0``'s own position, velocity and attitude (thrust along its body x), returned as
+    ``undisturbed``."""
     vehicle = problem.vehicle
     if field.uniform:
-        return reference_velocity(vehicle, problem.gravity), [], [], {}, 0
+        return SigmaReference(reference_velocity(vehicle, problem.gravity), [], [], {}, 0)
     reference = reference_block_function(vehicle, field, REFERENCE_BLOCK_STEPS, prefix + "reference_block")
     ref_schedule = step_schedule(vehicle, REFERENCE_RESOLUTION, REFERENCE_BLOCK_STEPS)
     rt = ca.vertcat(x0[0:6], 0)
@@ -141,7 +153,7 @@ def _undisturbed(problem: Problem, prefix: str, field, x0):
                  "6-DOF with every disturbance zero (no moment acts), integrated as spinopt "
                  "simulate does (models.sixdof_reference.UndisturbedBurn), within 1.4e-14 in "
                  "direction and 4e-13 in speed of its converged value")}
-    return rt[3:6], [rt[:6]], [port], manifest, ref_schedule.steps
+    return SigmaReference(rt[3:6], [rt[:6]], [port], manifest, ref_schedule.steps)
 
 
 def _initial_state_helper(problem: Problem, prefix: str, spin_max: float) -> tuple[Exportable, list, object]:
@@ -194,9 +206,9 @@ def burn_exportable(problem: Problem, prefix: str, n_steps: int, steps_per_revol
     for n, h in schedule.runs:
         xt = block.fold(n // BLOCK_STEPS)(xt, h, p)
     xf = xt[:N_STATES]
-    ref, more, more_ports, undisturbed, ref_steps = _undisturbed(problem, prefix, field, x0)
-    burn = dense_function(prefix + "burn", [x0, p], [xf, sigma_of_velocity(xf[3:6], ref)] + more,
-                          ["x0", "params"], ["xf", "sigma_final"] + [q.name for q in more_ports])
+    ref = _undisturbed(problem, prefix, field, x0)
+    burn = dense_function(prefix + "burn", [x0, p], [xf, sigma_of_velocity(xf[3:6], ref.velocity)] + ref.outputs,
+                          ["x0", "params"], ["xf", "sigma_final"] + [q.name for q in ref.ports])
     validity = burn_validity(problem, n_steps, steps_per_revolution)
     helper, helpers, sample_x0 = _initial_state_helper(problem, prefix, validity["spin_rate_range"][1])
 
@@ -213,11 +225,11 @@ def burn_exportable(problem: Problem, prefix: str, n_steps: int, steps_per_revol
          Port("sigma_final", (1, 1), "rad", None,
               "angle between the burnout velocity and the undisturbed one (+x without gravity; R-110 eq. A14)"
               if traj is None else "angle between the burnout velocity and the undisturbed one (R-110's sigma)")]
-        + more_ports,
-        _burn_description(problem, n_steps, schedule, validity, ref_steps),
+        + ref.ports,
+        _burn_description(problem, n_steps, schedule, validity, ref.steps),
         sample, helpers=[helper] + helpers,
-        extra=_burn_manifest(problem, n_steps, schedule, validity, undisturbed),
-        float_steps=schedule.steps + ref_steps, float_gain=5.0)
+        extra=_burn_manifest(problem, n_steps, schedule, validity, ref.manifest),
+        float_steps=schedule.steps + ref.steps, float_gain=5.0)
 
 
 def _burn_description(problem: Problem, n_steps: int, schedule, validity: dict, ref_steps: int) -> str:
