@@ -178,14 +178,15 @@ def _simulate_rows(problem, traj) -> list[tuple[str, str]]:
 
         rows += summary_rows(traj.injection)
     if traj.model == "r110":  # R-110's tables listed exactly these fitted constants
+        from .models.r110 import MOMENT_SOURCES
+
         i = info.fit.as_dict()
         rows += [("R-110 fit", f"{i['fit']}, I_x/I at {i['inertia_ratio_option']} = {i['inertia_ratio']:.4g}"),
                  ("  T/(mV) = k1 e^(k2 t)", f"k1 = {i['k1']:.5g} 1/s, k2 = {i['k2']:.5g} 1/s"),
                  ("  eq. 24", f"C1bar = {i['C1bar']:.5g}, C2bar = {i['C2bar']:.5g} 1/s"),
                  ("  n, c", f"{i['n']:.5g} rad/s, {i['damping']:.5g} 1/s")]
         rows += [(f"  M/I, {name}", f"M0 = {i['M0_' + name]:.5g}, k = {i['k_' + name]:.5g} 1/s")
-                 for name in ("thrust_misalignment", "thrust_offset", "principal_axis_misalignment")
-                 if "M0_" + name in i]
+                 for name in MOMENT_SOURCES if "M0_" + name in i]
     if not traj.success:
         rows.append(("result", traj.message))
     return rows

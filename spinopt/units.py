@@ -18,6 +18,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from .cache import CacheWarning, default_cache_dir, prepare_directory, untrusted_directory, untrusted_file
+from .disturbances import DISTURBANCES
 from .errors import ProblemError
 from .quantity_grammar import Refused, parse
 from .text import printable
@@ -161,10 +162,7 @@ DISPLAY_UNITS: dict[str, str] = {
     "specific_energy": "km^2/s^2",
     "spin_rate": "rpm",
     "thrust": "kN",
-    "thrust_misalignment": "deg",
-    "thrust_offset": "mm",
-    "principal_axis_misalignment": "deg",
-    "initial_pitch_rate": "deg/s",
+    **{d.name: d.display_unit for d in DISTURBANCES},  # the registry's display units
     "pointing_tolerance": "deg",
     "sigma": "deg",
 }

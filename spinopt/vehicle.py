@@ -14,43 +14,25 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, make_dataclass, replace
 from functools import cached_property, lru_cache
 
 import casadi as ca
 import numpy as np
 
+from .disturbances import DISTURBANCES
 from .errors import SpinoptError
 from .options import JET_DAMPING_MODELS, ROLL_MODELS  # noqa: F401  (ROLL_MODELS: the Vehicle.roll set)
 
-# The parameter vector shared by the 6-DOF right-hand side, the burn function and the surrogates.
+# The parameter vector shared by the 6-DOF right-hand side, the burn function and the surrogates,
+# and the disturbances' tables, all derived from the one registry (``spinopt.disturbances``).
 # Index it by name (``PARAM_INDEX["thrust_offset"]``), never by hand.
-DISTURBANCE_NAMES = (
-    "thrust_misalignment",  # [rad]
-    "thrust_offset",  # [m]
-    "principal_axis_misalignment",  # [rad]
-    "initial_pitch_rate",  # [rad/s]
-)
-DISTURBANCE_SI_UNITS = {
-    "thrust_misalignment": "rad",
-    "thrust_offset": "m",
-    "principal_axis_misalignment": "rad",
-    "initial_pitch_rate": "rad/s",
-}
-# What messages, titles and reports call each disturbance (the one copy of these words).
-DISTURBANCE_LABELS = {
-    "thrust_misalignment": "thrust misalignment",
-    "thrust_offset": "thrust offset",
-    "principal_axis_misalignment": "principal-axis misalignment",
-    "initial_pitch_rate": "initial pitch rate",
-}
+DISTURBANCE_NAMES = tuple(d.name for d in DISTURBANCES)
+DISTURBANCE_SI_UNITS = {d.name: d.si_unit for d in DISTURBANCES}
+# What messages, titles and reports call each disturbance (the registry's words).
+DISTURBANCE_LABELS = {d.name: d.label for d in DISTURBANCES}
 # The dimension of each disturbance's magnitude (``spinopt.units.DIMENSIONS``).
-DISTURBANCE_DIMENSIONS = {
-    "thrust_misalignment": "angle",
-    "thrust_offset": "length",
-    "principal_axis_misalignment": "angle",
-    "initial_pitch_rate": "angular_rate",
-}
+DISTURBANCE_DIMENSIONS = {d.name: d.dimension for d in DISTURBANCES}
 PARAM_NAMES = ("spin_rate",) + tuple(
     n for name in DISTURBANCE_NAMES for n in (name, name + "_azimuth")
 )
@@ -320,12 +302,8 @@ class Disturbance:
     azimuth: float = 0.0  # [rad] in the body y-z plane from +y toward +z
 
 
-@dataclass(frozen=True)
-class Disturbances:
-    thrust_misalignment: Disturbance = field(default_factory=Disturbance)  # delta [rad]
-    thrust_offset: Disturbance = field(default_factory=Disturbance)  # d [m]
-    principal_axis_misalignment: Disturbance = field(default_factory=Disturbance)  # epsilon [rad]
-    initial_pitch_rate: Disturbance = field(default_factory=Disturbance)  # q0 [rad/s]
+class _DisturbanceSet:
+    """The methods of ``Disturbances`` (its fields come from the registry, one per disturbance)."""
 
     def params(self, spin_rate: float) -> list[float]:
         """The parameter vector in ``PARAM_NAMES`` order [SI]."""
@@ -356,12 +334,22 @@ class Disturbances:
         })
 
     def amplitudes(self) -> np.ndarray:
-        """Complex amplitudes ``x_i e^{i phi_i}`` (4,) in DISTURBANCE_NAMES order [SI]."""
+        """Complex amplitudes ``x_i e^{i phi_i}`` (one per disturbance) in DISTURBANCE_NAMES order [SI]."""
         return np.array([getattr(self, n).value * np.exp(1j * getattr(self, n).azimuth)
                          for n in DISTURBANCE_NAMES])
 
     def active(self) -> tuple[str, ...]:
         return tuple(n for n in DISTURBANCE_NAMES if getattr(self, n).value != 0.0)
+
+
+# One field per registry entry, each a ``Disturbance`` [SI magnitude, azimuth rad], zero by default:
+# ``Disturbances(thrust_offset=Disturbance(1e-3, 0.5))``.
+Disturbances = make_dataclass(
+    "Disturbances", [(n, Disturbance, field(default_factory=Disturbance)) for n in DISTURBANCE_NAMES],
+    bases=(_DisturbanceSet,), frozen=True)
+Disturbances.__module__ = __name__
+Disturbances.__doc__ = ("The stage's disturbances [SI], one ``Disturbance`` (magnitude, azimuth) per "
+                        "registry entry (``spinopt.disturbances.DISTURBANCES``): " + ", ".join(DISTURBANCE_NAMES))
 
 
 def check_vehicle(vehicle: Vehicle, needs_speed: bool = True) -> None:

@@ -16,10 +16,10 @@ PACKAGE = Path(__file__).resolve().parent.parent / "spinopt"
 # Layers from the bottom up: a module may import, at module level, only from its own layer or
 # below. The public-API module (spinopt/__init__.py) is on top and imports lazily.
 LAYERS = [
-    {"_compat", "backend", "builds", "cache", "errors", "options", "status", "text", "progress", "units", "checks", "native",
-     "quantity_grammar"},
-    {"vehicle", "dispersions", "problem", "yaml_reader", "motors", "vehicle_forms", "trajectory_spec", "plausibility",
-     "orbit_quantities"},
+    {"_compat", "backend", "builds", "cache", "disturbances", "errors", "options", "status", "text", "progress", "units",
+     "checks", "native", "quantity_grammar"},
+    {"vehicle", "vehicle_reader", "distributions", "dispersions", "problem", "yaml_reader", "motors", "vehicle_forms",
+     "trajectory_spec", "plausibility", "orbit_quantities"},
     {"models"},
     {"simulation"},
     {"montecarlo"},

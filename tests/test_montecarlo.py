@@ -27,7 +27,8 @@ from spinopt.models.reference import angle_between
 from spinopt.montecarlo import analysis, monte_carlo
 from spinopt.models.surrogate import GainTable
 from spinopt.montecarlo.engine import ChunkEvaluator, SixDofEngine, evaluate_sixdof
-from spinopt.montecarlo.sampling import COLUMNS, Sampler, philox_key, screen, uniforms
+from spinopt.montecarlo.sampling import (BLOCK0_COLUMNS, COLUMNS, LATER_DISTURBANCES, Sampler, philox_key, screen,
+                                         uniforms)
 from spinopt.problem import problem_from_dict
 from spinopt.vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances, inertia_is_physical, scaled_vehicle
 
@@ -88,8 +89,15 @@ def test_each_sample_draws_the_same_uniforms_in_any_chunking():
     for size in (1, 7, 1000):
         parts = np.vstack([uniforms(5, a, min(a + size, 2000)) for a in range(0, 2000, size)])
         np.testing.assert_array_equal(parts, whole)
-    stream = np.random.Generator(np.random.Philox(key=philox_key(5))).random(2000 * len(COLUMNS))
-    np.testing.assert_array_equal(np.maximum(stream.reshape(2000, len(COLUMNS)), 2.0**-54), whole)
+    base = len(BLOCK0_COLUMNS)  # the scheme's first 16 columns: one stream, 16 doubles a sample
+    stream = np.random.Generator(np.random.Philox(key=philox_key(5))).random(2000 * base)
+    np.testing.assert_array_equal(np.maximum(stream.reshape(2000, base), 2.0**-54), whole[:, :base])
+    for block, name in enumerate(LATER_DISTURBANCES, start=1):
+        # a later disturbance: its own stream keyed by (seed, block), 4 doubles a sample, the first two
+        key = np.random.SeedSequence([5, block]).generate_state(2, np.uint64)
+        own = np.random.Generator(np.random.Philox(key=key)).random(2000 * 4).reshape(2000, 4)[:, :2]
+        cols = [COLUMNS.index(name), COLUMNS.index(name + "_azimuth")]
+        np.testing.assert_array_equal(np.maximum(own, 2.0**-54), whole[:, cols])
     assert not np.array_equal(uniforms(6, 0, 10), whole[:10])
 
 

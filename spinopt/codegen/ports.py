@@ -11,6 +11,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
+from ..disturbances import DISTURBANCES
 from ..models.sixdof_equations import N_PARAMS, N_STATES, STATE_NAMES, STATE_UNITS
 from ..vehicle import DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, PARAM_UNITS
 
@@ -82,8 +83,7 @@ def dense_function(name: str, symbols: list, outputs: list, in_names, out_names)
 
 def random_params(rng: np.random.Generator, spin_max: float) -> np.ndarray:
     """Spin in [spin_max/4, spin_max], disturbances of R-110's size or a few times it, any azimuth."""
-    magnitude = {"thrust_misalignment": math.radians(0.3), "thrust_offset": 3e-3,
-                 "principal_axis_misalignment": math.radians(0.3), "initial_pitch_rate": math.radians(1.0)}
+    magnitude = {d.name: d.typical for d in DISTURBANCES}  # the registry's typical sizes
     p = np.zeros(N_PARAMS)
     p[PARAM_INDEX["spin_rate"]] = rng.uniform(0.25, 1.0) * spin_max
     for name in DISTURBANCE_NAMES:

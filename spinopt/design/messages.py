@@ -10,18 +10,14 @@ import math
 
 import numpy as np
 
+from ..disturbances import DISTURBANCES
 from ..models.linear import combine
 from ..units import DISPLAY_UNITS, RPM, format_number, format_quantity
 from ..vehicle import DISTURBANCE_LABELS, DISTURBANCE_NAMES
 from .nlp import DesignSetup, SurrogatePoint
 
 LABELS = DISTURBANCE_LABELS
-FIX_HINTS = {
-    "thrust_misalignment": "tighten the nozzle alignment",
-    "thrust_offset": "tighten the thrust-line offset",
-    "principal_axis_misalignment": "tighten the balance",
-    "initial_pitch_rate": "reduce the tip-off rate",
-}
+FIX_HINTS = {d.name: d.fix for d in DISTURBANCES}  # the registry's advice
 
 # A disturbance whose contribution changes by less than this factor over the whole spin range is
 # one that spin cannot cure (principal-axis misalignment, R-110).

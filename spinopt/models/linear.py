@@ -23,14 +23,17 @@ Forcing, derived from the conventions (M = r x F, body axes; see ``forcing_deriv
   side is itself second order, so the spin stays ``p0`` to first order (R-110 eq. 12a);
 * initial rate q0 at phi: ``w(0) = q0 e^{i phi}``.
 
+The code reads each disturbance's forcing from the registry (``DisturbanceSpec.linear``: a moment
+profile, a side force, an initial rate), so a disturbance of these kinds needs no code here.
+
 The model is linear in every disturbance magnitude (``sin delta ~ delta``, ``tan(2 eps)/2 ~ eps``,
 relative differences below 1e-5 for angles under 0.5 deg), so ``Y(t_b) = sum_i G_i(p0) x_i
 e^{i phi_i}`` with per-disturbance complex gains ``G_i`` (``gains``).
 
 Numerical scheme (why it is exact and fast)
 -------------------------------------------
-The burn is cut into segments (200, plus every table breakpoint; more only where ``I_x/I`` or
-``c`` change fast, see ``ALPHA_LIMIT``). On a segment the exponent ``lambda = -c + i n`` is linear in
+The burn is cut into segments (``models.segment_grid``: 200, plus every table breakpoint; more
+only where ``I_x/I`` or ``c`` change fast, see ``ALPHA_LIMIT``). On a segment the exponent ``lambda = -c + i n`` is linear in
 time (exact segment mean, so the nutation phase and the damping are exact at every segment end, plus
 its least-squares slope to first order), and the moment per unit disturbance, ``T/m`` and ``V - V0``
 are quadratic through their exact values at the ends and the middle. The segment problem is then
@@ -49,212 +52,28 @@ a ``mapaccum`` over the segments, differentiable in the spin rate and in every d
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from ..checks import check_spin_rates
+from ..disturbances import DISTURBANCES
 from ..errors import SpinoptError
-from ..units import RPM
-from ..vehicle import DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, Disturbances, Vehicle, check_vehicle
+from ..vehicle import DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, Disturbances, Vehicle
 from .complex import Cx, cabs, safe_sqrt
 from .divided_differences import ExpDividedDifferences
 from .reference import apply_to_surrogate, surrogate_sigma
 from .results import ModelRun, ModelSweep, RunInfo, history_points
+from .segment_grid import (  # noqa: F401  (the grid's names: part of this model's interface)
+    ALPHA_LIMIT, DEFAULT_MAX_SPIN_RATE, DEFAULT_SEGMENTS, GRADING, MAX_SEGMENTS, MOMENT_SOURCES, N_PROFILES,
+    SegmentGrid, _DATA_ROWS, segment_grid, segment_nodes,
+)
 from .validity import point_warnings, sweep_warnings
 
 
-# Segments: at least this many over the burn (keeps the piecewise-linear data error near 1e-6 of
-# sigma on the example stages), plus the tables' breakpoints.
-DEFAULT_SEGMENTS = 200
-# Within a segment the exponent lambda = -c + i p0 I_x/I is taken linear and its curvature enters
-# to first order in alpha = |d lambda/dt| h^2 / 2. The neglected alpha^2 error is tiny per segment
-# but accumulates in X when a segment spans a whole number of revolutions, and matters most where
-# |X| >> |Y| (the spherical motor); with alpha <= 0.002 that motor is within 2e-6 of a tight SciPy
-# solution from 150 to 500 rpm (alpha 0.01: 5e-4). Vehicles with a constant I_x/I are unaffected.
-ALPHA_LIMIT = 0.002
-# Spin rate the CasADi functions are built for (only matters where I_x/I varies, see above).
-DEFAULT_MAX_SPIN_RATE = 400.0 * RPM  # [rad/s]
-# Segment lengths are graded smoothly by +-GRADING over each table piece, so that the peak tilt
-# sampled at the segment ends cannot lock to the spin phase (an irregular stagger would roughen the
-# piecewise-linear data error and cost an order of magnitude in accuracy).
-GRADING = 0.2
-# Work bound: a grid past this many segments is refused (about a second per million)
-MAX_SEGMENTS = 5_000_000
 GAINS_CHUNK = 1_000_000
 
 GAIN_NAMES = tuple(f"{n}_{part}" for n in DISTURBANCE_NAMES for part in ("re", "im"))
-
-
-# ------------------------------------------------------------------------------------------------
-# Vehicle data on the segment grid
-# ------------------------------------------------------------------------------------------------
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
-_GL_X = 0.5 * (_GL_X + 1.0)  # nodes on [0, 1]
-_GL_W = 0.5 * _GL_W
-
-
-@dataclass(frozen=True)
-class SegmentGrid:
-    """Vehicle data on the segment grid [SI]; nodes ``t`` (N + 1), segments between them.
-
-    ``damping`` and ``inertia_ratio`` are exact segment means of ``c = c'/I`` [1/s] and
-    ``I_x/I``, ``damping_change`` and ``ratio_change`` their least-squares change across the
-    segment (slope times length); ``profiles`` (3, N + 1) are ``l T / I`` [1/s^2], ``T / I``
-    [1/(m s^2)] and ``1 / I`` [1/(kg m^2)] at the nodes; ``accel`` is ``T/m`` [m/s^2] and ``dv`` is
-    ``V - V0`` [m/s] at the nodes; the ``*_mid`` arrays (N) are the same at the segment midpoints.
-    """
-
-    t: np.ndarray
-    damping: np.ndarray
-    inertia_ratio: np.ndarray
-    damping_change: np.ndarray
-    ratio_change: np.ndarray
-    profiles: np.ndarray
-    accel: np.ndarray
-    dv: np.ndarray
-    profiles_mid: np.ndarray
-    accel_mid: np.ndarray
-    dv_mid: np.ndarray
-    initial_speed: float
-    roll_minus_transverse0: float  # I_x(0) - I(0) [kg m^2]: J_xe per unit epsilon
-
-    @property
-    def h(self) -> np.ndarray:
-        return np.diff(self.t)
-
-    @property
-    def n_segments(self) -> int:
-        return len(self.t) - 1
-
-    @property
-    def speed(self) -> np.ndarray:
-        return self.initial_speed + self.dv
-
-    def data_matrix(self) -> np.ndarray:
-        """Per-segment columns for the CasADi step (see ``_DATA_ROWS``)."""
-        t0, t1 = self.t[:-1], self.t[1:]
-        rows = [t0, t1 - t0, self.damping, self.inertia_ratio, self.damping_change,
-                self.ratio_change]
-        rows += [p[:-1] for p in self.profiles] + list(self.profiles_mid)
-        rows += [p[1:] for p in self.profiles]
-        rows += [self.dv[:-1], self.dv_mid, self.dv[1:], self.accel[:-1], self.accel_mid,
-                 self.accel[1:], self.speed[1:]]
-        return np.vstack(rows)
-
-
-_DATA_ROWS = ("t0", "h", "damping", "inertia_ratio", "damping_change", "ratio_change",
-              "F0a", "F0b", "F0c", "Fma", "Fmb", "Fmc", "F1a", "F1b", "F1c",
-              "G0", "Gm", "G1", "g0", "gm", "g1", "V1")
-
-
-def _breakpoints(vehicle: Vehicle) -> list[float]:
-    profiles = [vehicle.thrust, vehicle.mass, vehicle.roll_inertia, vehicle.transverse_inertia,
-                vehicle.nozzle_distance]
-    if vehicle.jet_damping == "coefficient" and vehicle.jet_damping_coefficient is not None:
-        profiles.append(vehicle.jet_damping_coefficient)
-    tb = vehicle.burn_time
-    return sorted({0.0, tb, *[t for p in profiles for t in p.times if 0.0 < t < tb]})
-
-
-def _longest_segments(vehicle: Vehicle, pieces: np.ndarray, max_spin_rate: float, base: int) -> np.ndarray:
-    """The longest segment [s] each table piece ``[pieces[k], pieces[k+1]]`` allows: ``t_b /
-    base`` (the share of ``base`` segments over the burn), and ``ALPHA_LIMIT`` on the exponent's
-    curvature (its rate of change sampled at 33 points a piece)."""
-    a, b = pieces[:-1, None], pieces[1:, None]
-    ts = a + (b - a) * np.linspace(0.0, 1.0, 33)[None, :]
-    it = vehicle.transverse_inertia.sample(ts)
-    rho = vehicle.roll_inertia.sample(ts) / it
-    c = vehicle.sample_damping_coefficient(ts.ravel()).reshape(ts.shape) / it
-    with np.errstate(divide="ignore", invalid="ignore"):
-        slope = np.max(np.abs(np.gradient(c, axis=1)) + max_spin_rate * np.abs(np.gradient(rho, axis=1)),
-                       axis=1) / ((b - a)[:, 0] / 32)
-        curvature = np.where(slope > 0, np.sqrt(2.0 * ALPHA_LIMIT / slope), np.inf)
-    return np.minimum(vehicle.burn_time / base, curvature)
-
-
-def segment_grid(vehicle: Vehicle, max_spin_rate: float = DEFAULT_MAX_SPIN_RATE, *,
-                 segments: int = DEFAULT_SEGMENTS, times=None, stagger: bool = True) -> SegmentGrid:
-    """The segment grid and the vehicle data on it (``segment_nodes``)."""
-    return _grid_data(vehicle, segment_nodes(vehicle, max_spin_rate, segments=segments, times=times,
-                                             stagger=stagger))
-
-
-def segment_nodes(vehicle: Vehicle, max_spin_rate: float = DEFAULT_MAX_SPIN_RATE, *,
-                  segments: int = DEFAULT_SEGMENTS, times=None, stagger: bool = True) -> np.ndarray:
-    """The segment grid's nodes [s], from 0 to the burn time.
-
-    ``times`` (optional, increasing, from 0 to the burn time): nodes that must appear (output times
-    of ``simulate_linear``); each interval is subdivided as the accuracy criteria of its table
-    piece require. More than ``MAX_SEGMENTS`` segments is refused (a unit slip in the spin rate or
-    the burn time), before any is built.
-    """
-    check_vehicle(vehicle)
-    tb = vehicle.burn_time
-    pieces = np.array(_breakpoints(vehicle))
-    longest = _longest_segments(vehicle, pieces, max_spin_rate, segments)
-    knots = pieces
-    if times is not None:
-        x = np.asarray(times, dtype=float)
-        knots = np.union1d(pieces, x[(x >= 0.0) & (x <= tb)])
-    a, b = knots[:-1], knots[1:]
-    keep = b - a > 1e-12 * tb
-    a, b = a[keep], b[keep]
-    piece = np.clip(np.searchsorted(pieces, 0.5 * (a + b)) - 1, 0, len(longest) - 1)
-    with np.errstate(over="ignore", invalid="ignore"):
-        wanted = (b - a) / longest[piece]
-    total = float(np.sum(np.ceil(np.minimum(wanted, 1e18))))
-    if not total <= MAX_SEGMENTS:
-        raise SpinoptError(
-            f"the linear model needs {total:.3g} segments at {max_spin_rate:.4g} rad/s over "
-            f"{tb:.4g} s of burn, more than the {MAX_SEGMENTS:.3g} a run may take: check the spin "
-            "rate and the burn time (a unit slip?)", argument="spin_rate")
-    n = np.maximum(1, np.ceil(wanted - 1e-9)).astype(np.int64)
-    # x: each interval's node fractions 1/n .. n/n, the intervals one after another
-    owner = np.repeat(np.arange(len(n)), n)
-    k = np.arange(len(owner)) - np.repeat(np.cumsum(n) - n, n) + 1
-    x = k / n[owner]
-    if stagger:
-        # smooth grading: lengths vary as 1 + GRADING cos(2 pi x), so the sampled spin phase
-        # drifts through all values while the data error stays smooth
-        graded = n[owner] > 2
-        x = np.where(graded, x + GRADING * np.sin(2 * math.pi * x) / (2 * math.pi), x)
-    t = np.concatenate([[0.0], a[owner] + (b - a)[owner] * x])
-    t[-1] = tb
-    return t
-
-
-def _grid_data(vehicle: Vehicle, t: np.ndarray) -> SegmentGrid:
-    t0, h = t[:-1], np.diff(t)
-    tq = t0[:, None] + h[:, None] * _GL_X[None, :]  # Gauss points, (N, 8)
-    it_q = vehicle.transverse_inertia.sample(tq)
-    c_q = vehicle.sample_damping_coefficient(tq.ravel()).reshape(tq.shape) / it_q
-    rho_q = vehicle.roll_inertia.sample(tq) / it_q
-    lsq = 12.0 * _GL_W * (_GL_X - 0.5)  # least-squares slope over s in [0, 1]
-    damping, ratio = c_q @ _GL_W, rho_q @ _GL_W
-    damping_change, ratio_change = c_q @ lsq, rho_q @ lsq
-    accel_q = vehicle.thrust.sample(tq) / vehicle.mass.sample(tq)
-    dv = np.concatenate([[0.0], np.cumsum((accel_q @ _GL_W) * h)])
-    profiles, accel = _forcing_profiles(vehicle, t)
-    tm = t0 + 0.5 * h
-    profiles_mid, accel_mid = _forcing_profiles(vehicle, tm)
-    # V - V0 at the midpoints: Gauss quadrature of T/m over each half segment
-    tq2 = t0[:, None] + 0.5 * h[:, None] * _GL_X[None, :]
-    half = (vehicle.thrust.sample(tq2) / vehicle.mass.sample(tq2)) @ _GL_W * (0.5 * h)
-    dv_mid = dv[:-1] + half
-    return SegmentGrid(t, damping, ratio, damping_change, ratio_change, profiles, accel, dv,
-                       profiles_mid, accel_mid, dv_mid, float(vehicle.initial_speed),
-                       float(vehicle.roll_inertia.initial - vehicle.transverse_inertia.initial))
-
-
-def _forcing_profiles(vehicle: Vehicle, t: np.ndarray):
-    """(l T / I, T / I, 1 / I) stacked (3, n), and T/m (n,), at times ``t`` [SI]."""
-    thrust = vehicle.thrust.sample(t)
-    inertia = vehicle.transverse_inertia.sample(t)
-    profiles = np.vstack([vehicle.nozzle_distance.sample(t) * thrust / inertia, thrust / inertia,
-                          1.0 / inertia])
-    return profiles, thrust / vehicle.mass.sample(t)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -332,15 +151,34 @@ def velocity_direction(X, Q, S, u, G, V):
 def _unit_columns(spin_rates: np.ndarray, grid: SegmentGrid):
     """Forcing per unit disturbance at azimuth 0, columns in DISTURBANCE_NAMES order.
 
-    Returns (coef (n, 4, 3) complex profile weights, u (4,), w0 (4,)).
+    Returns (coef (n, K, ``N_PROFILES``) complex profile weights, u (K,), w0 (K,)).
     """
+    return _columns(spin_rates, grid, [(d, None) for d in DISTURBANCES])
+
+
+def _columns(spin_rates: np.ndarray, grid: SegmentGrid, columns):
+    """Profile weights, side force and initial rate of ``columns``: (registry entry, component
+    kind or None for all its forcing) each, per unit at azimuth 0. A moment is ``-i`` times its
+    profile (R-110 eq. 14's sign from M = r x F), times ``p0^2 (I_x(0) - I(0))`` for a product of
+    inertia (per unit J_xe when the column is the moment component alone, eq. 30)."""
     n = len(spin_rates)
-    coef = np.zeros((n, 4, 3), dtype=complex)
-    coef[:, 0, 0] = -1j  # thrust misalignment: M/I = -i l T / I per rad
-    coef[:, 1, 1] = -1j  # thrust offset: M/I = -i T / I per m
-    coef[:, 2, 2] = -1j * spin_rates**2 * grid.roll_minus_transverse0  # -i p0^2 J_xe / I per rad
-    u = np.array([1.0, 0.0, 0.0, 0.0], dtype=complex)  # side force per rad of misalignment
-    w0 = np.array([0.0, 0.0, 0.0, 1.0], dtype=complex)  # initial rate per rad/s
+    coef = np.zeros((n, len(columns), N_PROFILES), dtype=complex)
+    u = np.zeros(len(columns), dtype=complex)
+    w0 = np.zeros(len(columns), dtype=complex)
+    for j, (d, kind) in enumerate(columns):
+        f = d.linear
+        if f.moment is not None and kind in (None, "moment"):
+            row = MOMENT_SOURCES.index(d.name)
+            if not f.spin_squared:
+                coef[:, j, row] = -1j
+            elif kind is None:
+                coef[:, j, row] = -1j * spin_rates**2 * grid.roll_minus_transverse0
+            else:
+                coef[:, j, row] = -1j * spin_rates**2
+        if f.side_force and kind in (None, "side_force"):
+            u[j] = 1.0
+        if f.initial_rate and kind in (None, "initial_rate"):
+            w0[j] = 1.0
     return coef, u, w0
 
 
@@ -375,10 +213,10 @@ def _propagate_numpy(grid: SegmentGrid, p: np.ndarray, coef, u, w0, keep_history
     phase = np.exp(1j * p[:, None] * t[None, :-1])[:, None, :]  # (n, 1, N)
     n, K = coef.shape[0], coef.shape[1]
     G, g = grid.dv, grid.accel
-    prof = grid.profiles[None, :, :]  # (1, 3, N+1): the forcing basis, real
+    prof = grid.profiles[None, :, :]  # (1, N_PROFILES, N+1): the forcing basis, real
     data = ((prof[..., :-1], grid.profiles_mid[None], prof[..., 1:]),
             (G[:-1], grid.dv_mid, G[1:]), (g[:-1], grid.accel_mid, g[1:]))
-    zero = np.zeros((n, 3, grid.n_segments), dtype=complex)
+    zero = np.zeros((n, N_PROFILES, grid.n_segments), dtype=complex)
     # forced increments per basis profile (zero start state), then per column
     wf, xf, qf, sf = advance((zero, zero, zero, zero[:, :1]), d, h, alpha, phase, *data)
     wf, xf, qf = (np.einsum("nki,nis->nks", coef, x) for x in (wf, xf, qf))
@@ -434,31 +272,26 @@ def gains(vehicle: Vehicle, spin_rates, *, segments: int = DEFAULT_SEGMENTS) -> 
     return Y
 
 
-# The columns of ``component_gains``: the thrust misalignment's moment and side force apart, and
-# the principal-axis misalignment per unit product of inertia, so that a scaled vehicle's gains
-# are these times factors (``models.surrogate``, the scale laws).
-COMPONENT_NAMES = ("thrust_misalignment_moment", "thrust_misalignment_side_force", "thrust_offset",
-                   "product_of_inertia", "initial_pitch_rate")
+# The columns of ``component_gains``: each disturbance's forcing components apart (the registry's
+# ``DisturbanceSpec.components``: a moment, a side force, an initial rate), a product of inertia's
+# moment per unit J_xe, so that a scaled vehicle's gains are these times the registry's scale
+# laws (``models.surrogate``).
+_COMPONENTS = tuple((d, kind) for d in DISTURBANCES for kind in d.forcing_kinds())
+COMPONENT_NAMES = tuple(name for d in DISTURBANCES for name in d.components())
 
 
 def component_gains(vehicle: Vehicle, spin_rates, *, segments: int = DEFAULT_SEGMENTS) -> np.ndarray:
-    """``Y(t_b)`` of each forcing component alone at azimuth 0, (n, 5) complex, ``COMPONENT_NAMES``
-    order: the thrust misalignment's moment ``M/I = -i l T / I`` and its side force ``u_b = 1``
-    [per rad], the offset's moment [per m], the moment ``-i p0^2 J_xe / I`` of a product of
-    inertia [per kg m^2], and a unit initial rate [per rad/s]. ``gains`` is their sum per
-    disturbance (the misalignment's two parts, and ``J_xe = (I_x(0) - I(0)) epsilon``)."""
+    """``Y(t_b)`` of each forcing component alone at azimuth 0, (n, ``len(COMPONENT_NAMES)``)
+    complex: a moment per SI unit (a product of inertia's ``-i p0^2 J_xe / I`` per kg m^2), a
+    side force ``u_b = 1`` per rad, a unit initial rate per rad/s. ``gains`` is their sum per
+    disturbance (with ``J_xe = (I_x(0) - I(0)) epsilon``)."""
     p = check_spin_rates(spin_rates)
     grid = segment_grid(vehicle, float(p.max()), segments=segments)
     chunk = max(1, GAINS_CHUNK // grid.n_segments)
-    u = np.array([0.0, 1.0, 0.0, 0.0, 0.0], dtype=complex)
-    w0 = np.array([0.0, 0.0, 0.0, 0.0, 1.0], dtype=complex)
     parts = []
     for k in range(0, len(p), chunk):
         q = p[k:k + chunk]
-        coef = np.zeros((len(q), 5, 3), dtype=complex)
-        coef[:, 0, 0] = -1j
-        coef[:, 2, 1] = -1j
-        coef[:, 3, 2] = -1j * q**2
+        coef, u, w0 = _columns(q, grid, _COMPONENTS)
         parts.append(_propagate_numpy(grid, q, coef, u, w0, keep_history=False)[0])
     return np.concatenate(parts, axis=0)
 
@@ -539,7 +372,8 @@ def _step_function(K: int, peaks: bool) -> ca.Function:
     state = ca.SX.sym("state", 6 * K + 2)
     data = ca.SX.sym("data", len(_DATA_ROWS))
     p0 = ca.SX.sym("spin_rate")
-    coef = ca.SX.sym("coef", 6 * K)  # per column: (re, im) of the weights of the 3 profiles
+    P = N_PROFILES
+    coef = ca.SX.sym("coef", 2 * P * K)  # per column: (re, im) of the weights of the P profiles
     uvec = ca.SX.sym("u", 2 * K)
     D = {name: data[i] for i, name in enumerate(_DATA_ROWS)}
     h = D["h"]
@@ -555,9 +389,8 @@ def _step_function(K: int, peaks: bool) -> ca.Function:
         w = Cx(state[2 * j], state[2 * j + 1])
         X = Cx(state[2 * K + 2 * j], state[2 * K + 2 * j + 1])
         Q = Cx(state[4 * K + 2 * j], state[4 * K + 2 * j + 1])
-        c = [Cx(coef[6 * j + 2 * i], coef[6 * j + 2 * i + 1]) for i in range(3)]
-        F0, Fm, F1 = (c[0] * D[f"F{k}a"] + c[1] * D[f"F{k}b"] + c[2] * D[f"F{k}c"]
-                      for k in ("0", "m", "1"))
+        c = [Cx(coef[2 * P * j + 2 * i], coef[2 * P * j + 2 * i + 1]) for i in range(P)]
+        F0, Fm, F1 = (_weighted(c, [D[f"F{k}_{i}"] for i in range(P)]) for k in ("0", "m", "1"))
         w1, X1, Q1, S1 = advance((w, X, Q, S), d, h, alpha, phase, (F0, Fm, F1),
                                  (D["G0"], D["Gm"], D["G1"]), (D["g0"], D["gm"], D["g1"]))
         nxt.append((w1, X1, Q1))
@@ -611,20 +444,21 @@ def gains_function(vehicle: Vehicle, *, max_spin_rate: float = DEFAULT_MAX_SPIN_
     """
     grid = segment_grid(vehicle, max_spin_rate, segments=segments)
     p0 = ca.MX.sym("spin_rate")
-    K = 4
+    K = len(DISTURBANCES)
     zero = ca.MX(0.0)
     coef_parts = []
-    for j in range(K):
-        for i in range(3):
-            if j == i == 0 or j == i == 1:
-                coef_parts += [zero, ca.MX(-1.0)]
-            elif j == i == 2:
+    for d in DISTURBANCES:
+        f = d.linear
+        for source in MOMENT_SOURCES:
+            if source != d.name:
+                coef_parts += [zero, zero]
+            elif f.spin_squared:
                 coef_parts += [zero, -p0 * p0 * grid.roll_minus_transverse0]
             else:
-                coef_parts += [zero, zero]
+                coef_parts += [zero, ca.MX(-1.0)]
     coef = ca.vertcat(*coef_parts)
-    u = [Cx(1.0), Cx(0.0), Cx(0.0), Cx(0.0)]
-    w0 = [Cx(0.0), Cx(0.0), Cx(0.0), Cx(1.0)]
+    u = [Cx(1.0) if d.linear.side_force else Cx(0.0) for d in DISTURBANCES]
+    w0 = [Cx(1.0) if d.linear.initial_rate else Cx(0.0) for d in DISTURBANCES]
     Ys, _ = _burn(grid, K, False, p0, coef, u, w0)
     out = ca.vertcat(*[v for Y in Ys for v in (Y.re, Y.im)])
     return ca.Function("linear_gains", [p0], [out], ["spin_rate"], ["gains"])
@@ -636,11 +470,30 @@ def _forcing_from_params(params, grid: SegmentGrid):
     p0 = P["spin_rate"]
     dirs = {n: Cx.polar(P[n], P[n + "_azimuth"]) for n in DISTURBANCE_NAMES}
     mi = Cx(0.0, -1.0)
-    c_delta = mi * dirs["thrust_misalignment"]
-    c_offset = mi * dirs["thrust_offset"]
-    c_eps = mi * dirs["principal_axis_misalignment"] * (p0 * p0 * grid.roll_minus_transverse0)
-    coef = ca.vertcat(c_delta.re, c_delta.im, c_offset.re, c_offset.im, c_eps.re, c_eps.im)
-    return p0, coef, dirs["thrust_misalignment"], dirs["initial_pitch_rate"]
+    parts = []
+    for name in MOMENT_SOURCES:
+        c = mi * dirs[name]
+        if DISTURBANCES[DISTURBANCE_NAMES.index(name)].linear.spin_squared:
+            c = c * (p0 * p0 * grid.roll_minus_transverse0)
+        parts += [c.re, c.im]
+    return (p0, ca.vertcat(*parts), _summed([dirs[d.name] for d in DISTURBANCES if d.linear.side_force]),
+            _summed([dirs[d.name] for d in DISTURBANCES if d.linear.initial_rate]))
+
+
+def _summed(terms):
+    """The sum of complex ``terms`` (one term: itself, so its expression is unchanged)."""
+    out = terms[0] if terms else Cx(0.0)
+    for term in terms[1:]:
+        out = out + term
+    return out
+
+
+def _weighted(weights, values):
+    """``sum_i weights_i values_i``, summed in order (the profiles' forcing of one column)."""
+    out = weights[0] * values[0]
+    for w, v in zip(weights[1:], values[1:]):
+        out = out + w * v
+    return out
 
 
 def sigma_function(vehicle: Vehicle, *, peaks: bool = False,

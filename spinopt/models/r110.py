@@ -62,6 +62,7 @@ from ..checks import check_choice, check_spin_rates
 from ..errors import SpinoptError
 from ..options import R110_FIT_METHODS as FIT_METHODS
 from ..options import R110_INERTIA_RATIOS as INERTIA_RATIO_OPTIONS
+from ..disturbances import DISTURBANCE_BY_NAME, DISTURBANCES
 from ..vehicle import DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, Disturbances, Vehicle, check_vehicle
 from .complex import Cx, cabs, cexp
 from .divided_differences import ExpDividedDifferences, exprel
@@ -84,7 +85,15 @@ RESONANCE_TOLERANCE = 1e-3
 # Samples of the closed-form X and Y for the peak body tilt and angle of attack.
 PEAK_SAMPLES = 601
 
-MOMENT_SOURCES = ("thrust_misalignment", "thrust_offset", "principal_axis_misalignment")
+# The registry's disturbances the closed form has a term for (``DisturbanceSpec.r110_refusal``
+# None): those with a moment, each fitted by an exponential (eqs. 14, 32); the side force and the
+# initial rate enter exactly. The others are refused (``check_supported``).
+_SUPPORTED = tuple(d for d in DISTURBANCES if d.r110_refusal is None)
+MOMENT_SOURCES = tuple(d.name for d in _SUPPORTED if d.linear.moment is not None)
+_PRODUCT_OF_INERTIA = tuple(d.name for d in _SUPPORTED if d.linear.spin_squared)
+_SIDE_FORCE = next(d.name for d in _SUPPORTED if d.linear.side_force)
+_INITIAL_RATE = next(d.name for d in _SUPPORTED if d.linear.initial_rate)
+N_DIST = len(DISTURBANCE_NAMES)
 
 
 @dataclass(frozen=True)
@@ -212,18 +221,12 @@ def fit_constants(vehicle: Vehicle, spin_rate: float | None = None, *, fit: str 
 
     # eq. 14 and eq. 32: M/I per unit disturbance, one fit per source
     d_ix0 = float(vehicle.roll_inertia.initial - vehicle.transverse_inertia.initial)
-    profiles = {
-        "thrust_misalignment": lambda s: vehicle.nozzle_distance.sample(s) * vehicle.thrust.sample(s)
-        / vehicle.transverse_inertia.sample(s),
-        "thrust_offset": lambda s: vehicle.thrust.sample(s) / vehicle.transverse_inertia.sample(s),
-        "principal_axis_misalignment": lambda s: (d_ix0 if d_ix0 != 0 else 1.0)
-        / vehicle.transverse_inertia.sample(s),
-    }
     moments = {}
-    for name, fn in profiles.items():
+    for name in MOMENT_SOURCES:
+        fn = _moment_profile(vehicle, name, d_ix0)
         slope0 = _log_slope_at_ignition(fn, tb) if fit == "ignition" else None
         f = _exp_fit(t, fn(t), fit, slope0)
-        if name == "principal_axis_misalignment" and d_ix0 == 0:
+        if name in _PRODUCT_OF_INERTIA and d_ix0 == 0:
             f = ExponentialFit(0.0, f.rate, f.max_relative_error)  # I_x = I: no moment (eq. 32)
         moments[name] = f
 
@@ -266,6 +269,25 @@ def fit_constants(vehicle: Vehicle, spin_rate: float | None = None, *, fit: str 
     return out
 
 
+def _moment_profile(vehicle: Vehicle, name: str, d_ix0: float):
+    """``M/I`` per unit of source ``name`` as a function of time (the registry's linear moment
+    profile), a product of inertia's per unit epsilon: ``(I_x(0) - I(0)) / I`` (eq. 32)."""
+    if name in _PRODUCT_OF_INERTIA:
+        return lambda s: (d_ix0 if d_ix0 != 0 else 1.0) / vehicle.transverse_inertia.sample(s)
+    moment = DISTURBANCE_BY_NAME[name].linear.moment
+    return lambda s: moment(vehicle, s)
+
+
+def check_supported(magnitudes: dict, where: str = "disturbances") -> None:
+    """SpinoptError naming the first disturbance in ``magnitudes`` (name -> SI magnitude) that is
+    not zero and that the closed form has no term for (``DisturbanceSpec.r110_refusal``), with the
+    reason and the fix."""
+    for d in DISTURBANCES:
+        if d.r110_refusal is not None and magnitudes.get(d.name, 0.0) != 0.0:
+            raise SpinoptError(f"model r110 cannot take the {d.label}: {d.r110_refusal}; use model "
+                               "linear or sixdof, or remove it", argument=f"{where}.{d.name}")
+
+
 def check_resonance(f: R110Fit, sources=MOMENT_SOURCES) -> None:
     """SpinoptError when R-110's closed form is resonant at every spin (eq. 17 denominators).
 
@@ -295,7 +317,7 @@ def _with_spin(f: R110Fit, p0: float) -> R110Fit:
     consts = {}
     for name in MOMENT_SOURCES:
         m = f.moments[name]
-        M0 = m.value0 * (p0 * p0 if name == "principal_axis_misalignment" else 1.0)
+        M0 = m.value0 * (p0 * p0 if name in _PRODUCT_OF_INERTIA else 1.0)
         k = m.rate
         den = (c + k) ** 2 + (p0 - n) ** 2
         C1 = M0 * (p0 - n) / den if den > 0 else math.nan  # eq. 17a
@@ -370,14 +392,15 @@ def closed_form(f: R110Fit, p0, w0, u, m, t, *, attitude: bool = False):
 
 
 def _amplitudes_numpy(f: R110Fit, p0: np.ndarray, x: np.ndarray, phi: np.ndarray):
-    """w0, u, m_j (complex arrays) from magnitudes/azimuths (..., 4) in DISTURBANCE_NAMES order."""
+    """w0, u, m_j (complex arrays) from magnitudes/azimuths (..., N_DIST) in DISTURBANCE_NAMES
+    order (a refused disturbance's column is not read)."""
     z = x * np.exp(1j * phi)
     idx = {name: i for i, name in enumerate(DISTURBANCE_NAMES)}
     m = {}
     for name in MOMENT_SOURCES:
-        scale = p0 * p0 if name == "principal_axis_misalignment" else 1.0
+        scale = p0 * p0 if name in _PRODUCT_OF_INERTIA else 1.0
         m[name] = -1j * f.moments[name].value0 * scale * z[..., idx[name]]
-    return z[..., idx["initial_pitch_rate"]], z[..., idx["thrust_misalignment"]], m
+    return z[..., idx[_INITIAL_RATE]], z[..., idx[_SIDE_FORCE]], m
 
 
 # ------------------------------------------------------------------------------------------------
@@ -385,16 +408,19 @@ def _amplitudes_numpy(f: R110Fit, p0: np.ndarray, x: np.ndarray, phi: np.ndarray
 # ------------------------------------------------------------------------------------------------
 def gains(vehicle: Vehicle, spin_rates, *, fit: str = "least_squares",
           inertia_ratio: str = "ignition", fitted: R110Fit | None = None) -> np.ndarray:
-    """Per-disturbance complex gains of the closed form, (n, 4) in DISTURBANCE_NAMES order.
+    """Per-disturbance complex gains of the closed form, (n, N_DIST) in DISTURBANCE_NAMES order.
 
-    ``Y(t_b) = sum_i G_i x_i e^{i phi_i}`` exactly (R-110 notes the linearity after eq. 32).
+    ``Y(t_b) = sum_i G_i x_i e^{i phi_i}`` exactly (R-110 notes the linearity after eq. 32). A
+    disturbance the closed form has no term for gets gain 0 (``check_supported`` refuses it where
+    its magnitude is known).
     """
     f = fitted if fitted is not None else fit_constants(vehicle, fit=fit, inertia_ratio=inertia_ratio)
     p = check_spin_rates(spin_rates)
-    eye = np.eye(4)
-    out = np.empty((len(p), 4), dtype=complex)
-    for i in range(4):
-        w0, u, m = _amplitudes_numpy(f, p, np.broadcast_to(eye[i], (len(p), 4)), np.zeros((len(p), 4)))
+    eye = np.eye(N_DIST)
+    out = np.empty((len(p), N_DIST), dtype=complex)
+    for i in range(N_DIST):
+        w0, u, m = _amplitudes_numpy(f, p, np.broadcast_to(eye[i], (len(p), N_DIST)),
+                                     np.zeros((len(p), N_DIST)))
         out[:, i] = closed_form(f, p, w0, u, m, f.burn_time)
     return out
 
@@ -441,6 +467,7 @@ def sigma_batch(vehicle: Vehicle, params, *, fit: str = "least_squares",
     if P.shape[-1] != len(PARAM_NAMES):
         raise SpinoptError(f"params must have {len(PARAM_NAMES)} columns ({', '.join(PARAM_NAMES)}); "
                            f"got shape {P.shape}")
+    check_supported({n: float(np.max(np.abs(P[:, PARAM_INDEX[n]]))) for n in DISTURBANCE_NAMES}, "params")
     spins, inverse = np.unique(P[:, PARAM_INDEX["spin_rate"]], return_inverse=True)
     G = gains(vehicle, spins, fitted=f)[inverse]
     x = np.stack([P[:, PARAM_INDEX[n]] for n in DISTURBANCE_NAMES], axis=1)
@@ -482,9 +509,9 @@ def _symbolic_y(f: R110Fit, params) -> Cx:
     z = {n: Cx.polar(P[n], P[n + "_azimuth"]) for n in DISTURBANCE_NAMES}
     m = {}
     for name in MOMENT_SOURCES:
-        scale = p0 * p0 if name == "principal_axis_misalignment" else 1.0
+        scale = p0 * p0 if name in _PRODUCT_OF_INERTIA else 1.0
         m[name] = z[name] * Cx(0.0, -f.moments[name].value0) * scale
-    return closed_form(f, p0, z["initial_pitch_rate"], z["thrust_misalignment"], m, f.burn_time)
+    return closed_form(f, p0, z[_INITIAL_RATE], z[_SIDE_FORCE], m, f.burn_time)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -520,6 +547,7 @@ def fit_warnings(f: R110Fit, sources=MOMENT_SOURCES) -> list[str]:
 
 
 def _active_sources(disturbances: Disturbances):
+    check_supported({n: getattr(disturbances, n).value for n in DISTURBANCE_NAMES})
     return tuple(n for n in MOMENT_SOURCES if getattr(disturbances, n).value != 0)
 
 

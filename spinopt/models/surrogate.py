@@ -40,6 +40,7 @@ from ..checks import check_choice
 from ..errors import SpinoptError
 from ..options import R110_FIT_METHODS, R110_INERTIA_RATIOS, SURROGATE_CHOICES
 from ..units import RPM
+from ..disturbances import DISTURBANCES
 from ..vehicle import (DISTURBANCE_NAMES, N_SCALES, PARAM_INDEX, PARAM_NAMES, SCALE_NAMES, Profile, Vehicle,
                        scaled_vehicle)
 from . import linear, r110, validity
@@ -47,6 +48,7 @@ from .complex import Cx, cabs
 from .reference import burnout_velocity, has_gravity, speed_gain, speed_gain_factor, surrogate_sigma
 
 N_DIST = len(DISTURBANCE_NAMES)
+N_COMPONENTS = len(linear.COMPONENT_NAMES)
 
 # ------------------------------------------------------------------------------------------------
 # The interface
@@ -406,12 +408,12 @@ class GainTable:
             inside &= r == nodes[0]
         else:
             inside &= (r >= nodes[0]) & (r <= nodes[-1])
-        out = np.zeros((len(P), 5), dtype=complex)
+        out = np.zeros((len(P), N_COMPONENTS), dtype=complex)
         rows = np.flatnonzero(inside)
 
         def at(node: int, q: np.ndarray) -> np.ndarray:
             if single_spin:
-                return np.broadcast_to(self.component_grid[node, 0], (len(q), 5))
+                return np.broadcast_to(self.component_grid[node, 0], (len(q), N_COMPONENTS))
             return self._component_splines[node](q)
 
         if len(nodes) == 1:
@@ -440,32 +442,25 @@ class GainTable:
 
         In the stretched time ``tau = t / s_t`` a scaled vehicle is the nominal one spinning at ``P
         = p s_t`` with ``I_x / I`` times ``r = s_x / s_I`` (the ratio nodes), forced by each
-        disturbance's nominal moment times ``k_delta = s_t^2 s_l s_T / s_I`` (misalignment),
-        ``k_d = s_t^2 s_T / s_I`` (offset), ``J_xe / s_I`` with ``J_xe = (s_x I_x(0) - s_I I(0))
-        epsilon`` (principal axis), a start rate ``s_t q0``, and ``Y = (a / V) int (T/m) (X + u
+        disturbance's nominal forcing components times their registry scale laws (``scale_laws``:
+        ``s_t^2 s_l s_T / s_I`` on the misalignment's moment, ``s_t q0`` for a start rate, ...), and ``Y = (a / V) int (T/m) (X + u
         e^{i P tau}) dtau`` with ``a = s_t s_T / s_m`` and ``V = s_V V0 + a dV``. Exact for the linear
         model without jet damping; with it, the damping profile is the nominal one in stretched time.
         """
         sc = np.asarray(scales, dtype=float)
         col = {name: sc[:, i] for i, name in enumerate(SCALE_NAMES)}
-        st, sT, sI = col["burn_time"], col["thrust"], col["transverse_inertia"]
+        st = col["burn_time"]
         P = np.asarray(spins, dtype=float) * st
-        r = col["roll_inertia"] / sI
+        r = col["roll_inertia"] / col["transverse_inertia"]
         C = self.components(P, r)
         v = self.vehicle
-        ix0, i0 = v.roll_inertia.initial, v.transverse_inertia.initial
         dv = float(speed_gain(v, v.burn_time)[0])
         a = speed_gain_factor(sc)
         V = col["initial_speed"] * v.initial_speed + a * dv
         f = a * (v.initial_speed + dv) / V  # the components are over the nominal speed
-        k_delta = st * st * col["nozzle_distance"] * sT / sI
-        k_offset = st * st * sT / sI
-        k_product = (col["roll_inertia"] * ix0 - sI * i0) / sI
-        G = (k_delta[:, None] * C[:, :1] + C[:, 1:2], k_offset[:, None] * C[:, 2:3],
-             k_product[:, None] * C[:, 3:4], st[:, None] * C[:, 4:5])
-        G = np.concatenate(G, axis=1) * f[:, None]
+        G, tilt = scale_laws(v, col, C)
+        G = G * f[:, None]
         yr, yi = _summed(G, magnitudes, azimuths)
-        tilt = np.column_stack([k_delta, k_offset, k_product / (ix0 - i0) if ix0 != i0 else k_product * 0, st])
         return {"yr": yr, "yi": yi, "spins": P, "ratios": r, "speed": V, "tilt_factors": tilt}
 
     def evaluate(self, magnitudes, azimuths, spins, scales=None) -> dict[str, np.ndarray]:
@@ -542,6 +537,27 @@ class GainTable:
 # of the scaled vehicle on scout_monte_carlo.yaml, tests/test_surrogate.py, where the surrogate's
 # own error against the 6-DOF is 1e-3 to 3e-2), spanning the range plus one node each side.
 RATIO_POINTS_PER_PERIOD = 8
+
+
+def scale_laws(vehicle: Vehicle, scales: dict, components: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The gains (n, ``N_DIST``) of scaled vehicles from their component gains ``components`` (n,
+    ``N_COMPONENTS``, ``linear.COMPONENT_NAMES`` order) by each component's registry scale law
+    (``DisturbanceSpec.scale_laws``; ``scales``: name -> factors (n,)), and each disturbance's
+    factor on its nominal peak tilt (n, ``N_DIST``): its first component's factor over the factor
+    the nominal gain carries (zero where that is zero)."""
+    columns, tilts, j = [], [], 0
+    for d in DISTURBANCES:
+        total = None
+        for law in d.scale_laws:
+            k = law.factor(scales, vehicle)
+            term = (k[:, None] if np.ndim(k) else k) * components[:, j:j + 1]
+            if total is None:  # the first component: the disturbance's own tilt factor
+                nominal = None if law.nominal is None else law.nominal(vehicle)
+                tilts.append(k if nominal is None else (k / nominal if nominal != 0 else k * 0))
+            total = term if total is None else total + term
+            j += 1
+        columns.append(total)
+    return np.concatenate(columns, axis=1), np.column_stack(tilts)
 
 
 def _summed(G: np.ndarray, magnitudes: np.ndarray, azimuths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -14,6 +14,11 @@ The scheme (``SCHEME``, recorded in every manifest):
   more input never changes the others' draws (common random numbers across problem variants), and
   each uniform becomes its input by the inverse CDF of its distribution
   (``spinopt.dispersions.Distribution.ppf``), vectorised over the chunk.
+- Those 16 columns (``BLOCK0_COLUMNS``) are the scheme's first layout: the first
+  ``BLOCK0_DISTURBANCES`` disturbances of the registry, the spin and the vehicle scales. A
+  disturbance added to the registry later draws its magnitude and azimuth from a block of its own:
+  a Philox keyed by ``SeedSequence([seed, block])``, sample ``i`` owning its counter ``i + 1`` (the
+  first two of the four words), so a new disturbance shifts no existing input's numbers.
 
 Measured on this project's 2-core machine (``bench/bench_montecarlo.py``): drawing and converting
 a million samples of ``problems/scout_monte_carlo.yaml`` takes about 0.6 s; a
@@ -28,19 +33,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dispersions import Dispersions
-from ..problem import MAX_MISALIGNMENT, Problem
+from ..problem import MAX_MISALIGNMENT, SMALL_ANGLE_DISTURBANCES, Problem
 from ..vehicle import DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, SCALE_NAMES, Vehicle
 
 SCHEME = "philox4x64-counter-blocks-v1"
-# The uniform each input draws from, by column; the layout is part of SCHEME.
-COLUMNS = tuple(c for n in DISTURBANCE_NAMES for c in (n, f"{n}_azimuth")) + ("spin_rate",) + SCALE_NAMES
-N_COLUMNS = len(COLUMNS)  # 16
+# The uniform each input draws from, by column; the layout is part of SCHEME (module notes).
+BLOCK0_DISTURBANCES = 4
+BLOCK0_COLUMNS = tuple(c for n in DISTURBANCE_NAMES[:BLOCK0_DISTURBANCES] for c in (n, f"{n}_azimuth")) \
+    + ("spin_rate",) + SCALE_NAMES
+LATER_DISTURBANCES = DISTURBANCE_NAMES[BLOCK0_DISTURBANCES:]  # a block each, 1, 2, ...
+COLUMNS = BLOCK0_COLUMNS + tuple(c for n in LATER_DISTURBANCES for c in (n, f"{n}_azimuth"))
+N_COLUMNS = len(COLUMNS)
 COLUMN_INDEX = {name: j for j, name in enumerate(COLUMNS)}
 WORDS_PER_COUNTER = 4  # Philox4x64
-COUNTERS_PER_SAMPLE = N_COLUMNS // WORDS_PER_COUNTER
+COUNTERS_PER_SAMPLE = len(BLOCK0_COLUMNS) // WORDS_PER_COUNTER  # in block 0
 SMALLEST_UNIFORM = 2.0**-54  # replaces an exact 0 (probability 2^-53)
 N_DIST = len(DISTURBANCE_NAMES)
-SMALL_ANGLE = ("thrust_misalignment", "principal_axis_misalignment")
+SMALL_ANGLE = SMALL_ANGLE_DISTURBANCES  # the registry's small-angle disturbances
 
 # Per-sample status and the reasons recorded with it (a sample is never dropped silently).
 OK, REJECTED, FAILED = 0, 1, 2
@@ -78,13 +87,26 @@ def philox_key(seed: int) -> np.ndarray:
 
 
 def uniforms(seed: int, start: int, stop: int) -> np.ndarray:
-    """Uniforms in (0, 1) of samples ``start .. stop - 1``, shape (stop - start, 16) (module notes)."""
-    counter = int(start) * COUNTERS_PER_SAMPLE
-    words = [(counter >> (64 * k)) & 0xFFFF_FFFF_FFFF_FFFF for k in range(4)]
-    generator = np.random.Generator(np.random.Philox(key=philox_key(seed), counter=words))
-    u = generator.random((int(stop) - int(start), N_COLUMNS))
+    """Uniforms in (0, 1) of samples ``start .. stop - 1``, shape (stop - start, ``N_COLUMNS``)
+    in ``COLUMNS`` order (module notes)."""
+    n = int(stop) - int(start)
+    u = _block(philox_key(seed), int(start) * COUNTERS_PER_SAMPLE, (n, len(BLOCK0_COLUMNS)))
+    if LATER_DISTURBANCES:
+        later = [_block(_block_key(seed, b + 1), int(start), (n, WORDS_PER_COUNTER))[:, :2]
+                 for b in range(len(LATER_DISTURBANCES))]
+        u = np.hstack([u] + later)
     np.maximum(u, SMALLEST_UNIFORM, out=u)
     return u
+
+
+def _block_key(seed: int, block: int) -> np.ndarray:
+    """The Philox key of a later disturbance's block (module notes)."""
+    return np.random.SeedSequence([int(seed), int(block)]).generate_state(2, np.uint64)
+
+
+def _block(key: np.ndarray, counter: int, shape: tuple) -> np.ndarray:
+    words = [(counter >> (64 * k)) & 0xFFFF_FFFF_FFFF_FFFF for k in range(4)]
+    return np.random.Generator(np.random.Philox(key=key, counter=words)).random(shape)
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,7 +179,7 @@ class Sampler:
         return self.from_uniforms(uniforms(self.seed, start, stop), np.arange(start, stop, dtype=np.int64))
 
     def from_uniforms(self, u: np.ndarray, index: np.ndarray | None = None) -> Inputs:
-        """Inputs from uniforms (n, 16) in ``COLUMNS`` order; columns of undispersed inputs are
+        """Inputs from uniforms (n, ``N_COLUMNS``) in ``COLUMNS`` order; columns of undispersed inputs are
         ignored (those inputs keep their nominal value)."""
         u = np.asarray(u, dtype=float)
         n = len(u)
