@@ -257,6 +257,7 @@ class _Reader(VehicleReader):
         monte_carlo = (read_monte_carlo(data["monte_carlo"], self, trajectory)
                        if data.get("monte_carlo") is not None else None)
         warnings += self.check_dispersions(vehicle, dispersions, monte_carlo, None if aim else design)
+        self.check_surrogate_takes(None if aim else design, disturbances, dispersions, monte_carlo)
         return Problem(
             name=name,
             source=source,
@@ -274,6 +275,29 @@ class _Reader(VehicleReader):
             motor=self.motor,
             trajectory=trajectory,
         )
+
+    def check_surrogate_takes(self, design, disturbances: Disturbances, dispersions, monte_carlo) -> None:
+        """Refuse a disturbance R-110's closed form has no term for (the registry's
+        ``r110_refusal``) where R-110 would meet it (``design.surrogate: r110``, a Monte Carlo of
+        ``model: r110``): in ``disturbances``, the budget or the dispersions (the closed form
+        would give it no gain)."""
+        users = [key for key, uses in (
+            ("design.surrogate", design is not None and getattr(design, "surrogate", "linear") == "r110"),
+            ("monte_carlo.model", monte_carlo is not None and monte_carlo.model == "r110")) if uses]
+        if not users:
+            return
+        budget = getattr(design, "budget", {}) if design is not None else {}
+        for d in DISTURBANCES:
+            if d.r110_refusal is None:
+                continue
+            where = [k for k, present in (
+                (f"disturbances.{d.name}", getattr(disturbances, d.name).value != 0),
+                (f"design.budget.{d.name}", d.name in budget),
+                (f"dispersions.{d.name}", dispersions is not None and dispersions.disturbance(d.name) is not None),
+            ) if present]
+            if where:
+                self.fail(where[0], f"{users[0]} r110 cannot take the {d.label}: {d.r110_refusal}; use "
+                          f"linear (or the 6-DOF) there, or remove {d.name}")
 
     def fmt(self, value: float, name: str, dimension: str | None = None) -> str:
         return format_quantity(value, display_unit(name, dimension))
