@@ -119,6 +119,12 @@ def _inverse_inertia(vehicle, t):
     return 1.0 / vehicle.transverse_inertia.sample(t)
 
 
+def _burned_thrust(vehicle, t):
+    """Thrust-offset drift: ``T b / I`` per m of drift at burnout, ``b`` the burned fraction
+    (``M_b = -i T D b e^{i phi_D}``: the offset grows with the propellant burned)."""
+    return vehicle.thrust.sample(t) * burned_fraction(vehicle).sample(t) / vehicle.transverse_inertia.sample(t)
+
+
 def _stretched_rate(s, vehicle):
     # a rate per unit of time: q0 in the stretched time t / s_t is s_t q0
     return s["burn_time"]
@@ -177,6 +183,17 @@ DISTURBANCES: tuple[DisturbanceSpec, ...] = (
         (ScaleLaw(_stretched_rate),),
         fix="reduce the tip-off rate", symbol="q0", typical=math.radians(1.0),
         note="transverse rate q0 at ignition (tip-off)"),
+    DisturbanceSpec(
+        # b(t) is invariant under the mass scale and follows t / s_t like every profile: the
+        # offset's scale law
+        "thrust_offset_drift", "m", "mm", "length", "thrust-offset drift",
+        LinearForcing(moment=_burned_thrust),
+        (ScaleLaw(_thrust_moment),),
+        fix="reduce the lateral centre-of-mass migration (the grain's or the payload's balance)",
+        symbol="D", typical=3e-3,
+        r110_refusal="its closed form has moments only of the fitted form M/I = M0 e^(k t) (eqs. 14, 32), "
+                     "and an offset that grows from zero with the propellant burned is not one",
+        note="growth D of the offset by burnout, in proportion to the propellant burned"),
 )
 
 DISTURBANCE_BY_NAME = {d.name: d for d in DISTURBANCES}

@@ -168,6 +168,17 @@ class VehicleModel:
         # The nozzle-exit point per unit arm and its offset part, for the jet Coriolis force.
         e_d = offset * unit_vector(phi_offset)
         self.exit_offset = (e_d[0], e_d[1], e_d[2])
+        # Thrust-offset drift D at phi_D: the thrust point moves by b(t) D e(phi_D), b the burned
+        # fraction (m(0) - m(t)) / (m(0) - m(t_b)), from the scaled mass the props form anyway
+        # (invariant under the mass scale); a stage that burns no mass does not drift.
+        drift = params[PARAM_INDEX["thrust_offset_drift"]] * unit_vector(params[PARAM_INDEX["thrust_offset_drift_azimuth"]])
+        m3 = ca.cross(drift, f)
+        self.moment_drift = (m3[0], m3[1], m3[2])
+        self.exit_drift = (drift[0], drift[1], drift[2])
+        m0, mb = vehicle.mass.initial, float(vehicle.mass(vehicle.burn_time))
+        sm = s[SCALE_INDEX["mass"]]
+        self.drift_start = sm * m0
+        self.drift_per_kg = reciprocal(sm * (m0 - mb)) if m0 != mb else None
         # J_xe (R-110 eq. 31) from the scaled inertias at ignition, as Vehicle.product_of_inertia.
         ix0 = s[SCALE_INDEX["roll_inertia"]] * vehicle.roll_inertia.initial
         i0 = s[SCALE_INDEX["transverse_inertia"]] * vehicle.transverse_inertia.initial
@@ -203,7 +214,10 @@ class VehicleModel:
         else:  # mass_flow: c' = mdot (l^2 + r_n^2/4) + dI/dt (docs/conventions.md, jet damping)
             damping = -self.mass.rate(rate_time) * (arm * arm + v.nozzle_exit_radius**2 / 4.0) + \
                 self.transverse_inertia.rate(rate_time)
-        moment = tuple(thrust * (arm * a + b) for a, b in zip(self.moment_per_arm, self.moment_offset))
+        mass = self.mass(t)
+        burned = 0.0 if self.drift_per_kg is None else (self.drift_start - mass) * self.drift_per_kg
+        moment = tuple(thrust * (arm * a + b + burned * c)
+                       for a, b, c in zip(self.moment_per_arm, self.moment_offset, self.moment_drift))
         roll_damping, roll_torque, mdot = 0.0, 0.0, 0.0
         if self.free_roll:  # c'_x = mdot r_n^2 / 2 + dI_x/dt (Vehicle.roll_damping_coefficient)
             mdot = -self.mass.rate(rate_time)
@@ -212,8 +226,9 @@ class VehicleModel:
                 roll_torque = self.roll_torque(t)
         if self.coriolis and not self.free_roll:
             mdot = -self.mass.rate(rate_time)
-        exit_point = (-arm + self.exit_offset[0], self.exit_offset[1], self.exit_offset[2])
-        return Props(thrust, self.mass(t), self.roll_inertia(t), it, damping, moment,
+        exit_point = tuple(e + burned * k for e, k in
+                           zip((-arm + self.exit_offset[0], self.exit_offset[1], self.exit_offset[2]), self.exit_drift))
+        return Props(thrust, mass, self.roll_inertia(t), it, damping, moment,
                      roll_damping, roll_torque, mdot, exit_point)
 
     def coriolis_force(self, pr: Props, p, q, r):
