@@ -251,7 +251,7 @@ def _as_rows(values, width: int, what: str) -> np.ndarray:
 def transverse_rate_bound(vehicle: Vehicle, params, scales=None) -> np.ndarray:
     """An estimate from above of the peak transverse body rate [rad/s] over the burn, per sample.
 
-    ``|q0| + max(|M| / I) min(t_b, 2 / min|p0 (1 - I_x/I)|)``, with ``|M| <= T (l |sin delta| + |d|)
+    ``|q0| + max(|M| / I) min(t_b, 2 / min|p0 (1 - I_x/I)|)``, with ``|M| <= T (l |sin delta| + |d| + |D|)
     + p0^2 |J_xe|``: the small-angle rate equation in body axes, ``dw_b/dt = -i (1 - I_x/I) p0 w_b
     + M_b / I`` (docs/models.md, the linear model), gives ``|w_b - w_0| <= 2 max|M/I| / |(1 - I_x/I) p0|`` with
     frozen coefficients, and ``max|M/I| t`` at any spin. Without spin the moments tumble the body,
@@ -268,8 +268,10 @@ def transverse_rate_bound(vehicle: Vehicle, params, scales=None) -> np.ndarray:
     ix = col(s, "roll_inertia", SCALE_INDEX) * vehicle.roll_inertia.sample(grid)
     spin = np.abs(col(p, "spin_rate", PARAM_INDEX))
     jxe = 0.5 * (ix[:, :1] - it[:, :1]) * np.tan(2 * col(p, "principal_axis_misalignment", PARAM_INDEX))
+    # the drifting offset is at most its burnout value D (the burned fraction b <= 1)
     moment = thrust * (arm * np.abs(np.sin(col(p, "thrust_misalignment", PARAM_INDEX))) +
-                       np.abs(col(p, "thrust_offset", PARAM_INDEX))) + spin**2 * np.abs(jxe)
+                       np.abs(col(p, "thrust_offset", PARAM_INDEX)) +
+                       np.abs(col(p, "thrust_offset_drift", PARAM_INDEX))) + spin**2 * np.abs(jxe)
     accel = np.max(moment / it, axis=1)
     gap = (np.min(np.abs(1.0 - ix / it), axis=1) * spin[:, 0])
     with np.errstate(divide="ignore"):
