@@ -114,7 +114,7 @@ def rippled_gains(spin_rates):
     """An analytic gain model: thrust-misalignment gain 1/p^2 with a 30 % ripple of period
     10 rad/s (steep enough to turn sigma up between 15 and 55 rad/s); the other gains zero."""
     p = np.atleast_1d(spin_rates)
-    g = np.zeros((len(p), 4))
+    g = np.zeros((len(p), len(DISTURBANCE_NAMES)))
     g[:, 0] = 400.0 / p**2 * (1 + 0.3 * np.sin(2 * math.pi * p / 10.0))
     return g
 

@@ -26,7 +26,7 @@ from spinopt.codegen import CFunction, export, load_exported
 from spinopt.codegen.check import CHECK_RTOL
 from spinopt.codegen.exportables import burn_validity
 from spinopt.models.sixdof import STATE_NAMES, initial_state, rhs_function, steps_for
-from spinopt.vehicle import PARAM_NAMES
+from spinopt.vehicle import DISTURBANCE_NAMES, PARAM_NAMES
 
 RPM = 2 * math.pi / 60
 C_DIR = Path(__file__).resolve().parent / "c"
@@ -153,7 +153,7 @@ def test_manifest_fields(exported, scout):
     burn = m["functions"]["burn"]
     assert burn["symbol"] == "spinopt_burn"
     assert [p["name"] for p in burn["inputs"]] == ["x0", "params"]
-    assert [p["shape"] for p in burn["inputs"]] == [[13, 1], [9, 1]]
+    assert [p["shape"] for p in burn["inputs"]] == [[13, 1], [len(PARAM_NAMES), 1]]
     assert burn["outputs"][1] == {"name": "sigma_final", "shape": [1, 1], "units": "rad",
                                   "description": burn["outputs"][1]["description"]}
     assert burn["inputs"][1]["units"][0] == "rad/s" and burn["inputs"][1]["layout"] == list(PARAM_NAMES)
@@ -399,7 +399,7 @@ def _rippled_gains(spin_rates):
     """An analytic gain model (as in tests/test_design.py): thrust-misalignment gain 1/p^2 with a
     30 % ripple of period 10 rad/s, so sigma(p) = tol has several roots; other gains zero."""
     p = np.atleast_1d(spin_rates)
-    g = np.zeros((len(p), 4))
+    g = np.zeros((len(p), len(DISTURBANCE_NAMES)))
     g[:, 0] = 400.0 / p**2 * (1 + 0.3 * np.sin(2 * math.pi * p / 10.0))
     return g
 
@@ -429,13 +429,13 @@ def test_design_function_matches_design_solve_and_raises_when_infeasible(tmp_pat
         want = solve(prob, gains=model, verify=False, scan_points=len(grid))
         assert want.success
         for fn in (f, loaded):
-            spin, sigma = fn(tol, [x, 0, 0, 0])
+            spin, sigma = fn(tol, [x] + [0] * (len(DISTURBANCE_NAMES) - 1))
             assert float(spin) == pytest.approx(want.spin_rate, rel=1e-9)
             assert float(sigma) == pytest.approx(tol, rel=1e-7)
-    assert float(f(math.radians(10.0), [x, 0, 0, 0])[0]) == pytest.approx(5.0, rel=1e-12)  # bottom
+    assert float(f(math.radians(10.0), [x] + [0] * (len(DISTURBANCE_NAMES) - 1))[0]) == pytest.approx(5.0, rel=1e-12)  # bottom
     for fn in (f, loaded):
         with pytest.raises(RuntimeError, match="nlpsol process failed"):
-            fn(math.radians(0.001), [x, 0, 0, 0])
+            fn(math.radians(0.001), [x] + [0] * (len(DISTURBANCE_NAMES) - 1))
 
 
 def test_exported_design_matches_solve(problems_dir, tmp_path):

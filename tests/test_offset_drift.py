@@ -57,7 +57,7 @@ def rigid_body_sigma(vehicle: Vehicle, spin: float, thrust_point) -> tuple[float
     (body axes, from the cg), starting along +x at V0 spinning at ``spin``. Written here from the
     textbook equations, not from spinopt's."""
     def rhs(t, y):
-        v, q, w = y[0:3], y[3:7], y[7:10]
+        q, w = y[3:7], y[7:10]
         ix, i = vehicle.roll_inertia(t), vehicle.transverse_inertia(t)
         thrust, mass = vehicle.thrust(t), vehicle.mass(t)
         force = np.array([thrust, 0.0, 0.0])

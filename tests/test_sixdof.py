@@ -21,7 +21,7 @@ from spinopt.models.sixdof import (  # noqa: I001
     N_SCALES, N_STATES, NOMINAL_SCALES, SCALE_INDEX, SCALE_NAMES, SixDof, cvodes_integrator,
     initial_state, steps_for, steps_for_burn,
 )
-from spinopt.vehicle import Disturbance, Disturbances, Profile, Vehicle
+from spinopt.vehicle import PARAM_NAMES, Disturbance, Disturbances, Profile, Vehicle
 
 RPM = 2 * math.pi / 60
 DEG = math.pi / 180
@@ -471,7 +471,7 @@ def test_batch_matches_single_scaled_burns(lanes):
 def test_batch_rejects_mismatched_rows():
     """Bad input is an exception that names the shapes."""
     with pytest.raises(ValueError, match="3 rows but scales has 2"):
-        dp5(SCOUT_VEHICLE).batch(np.zeros((3, 9)), np.ones((2, N_SCALES)))
+        dp5(SCOUT_VEHICLE).batch(np.zeros((3, len(PARAM_NAMES))), np.ones((2, N_SCALES)))
 
 
 def test_long_tables_are_looked_up_with_the_same_result():

@@ -17,6 +17,7 @@ from builders import DEG, RPM
 from spinopt.cli import main
 from spinopt.design import solve
 from spinopt.errors import SpinoptError
+from spinopt.vehicle import PARAM_NAMES
 from spinopt.models import reference
 from spinopt.simulation import simulate, sweep
 
@@ -168,7 +169,7 @@ def test_cvodes_too_much_work_is_explained(scout, monkeypatch):
     def starved(vehicle, gravity, grid, **kw):
         import casadi as ca
 
-        t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 13), ca.SX.sym("p", 9)
+        t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 13), ca.SX.sym("p", len(PARAM_NAMES))
         ode = sixdof.rhs_expression(vehicle, gravity, t, x, p)
         return ca.integrator("starved", "cvodes", {"t": t, "x": x, "p": p, "ode": ode}, float(grid[0]),
                              list(map(float, grid[1:])), {"max_num_steps": 20})
