@@ -13,6 +13,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from spinopt.backend import Backend
+from spinopt.disturbances import DISTURBANCES
 from spinopt.models import linear, r110
 from spinopt.errors import SpinoptError
 from spinopt.vehicle import DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, Disturbance, Disturbances, Profile, Vehicle
@@ -25,6 +26,9 @@ DEG = math.pi / 180
 CLOSED_FORM_AGREEMENT = 1e-8
 # Against the linear model on a vehicle where R-110's approximations hold to the tables' accuracy.
 EXACT_CASE_AGREEMENT = 1e-5
+# The registry's disturbances the closed form has a term for, and those it refuses
+REFUSED = tuple(d.name for d in DISTURBANCES if d.r110_refusal is not None)
+TAKEN = [i for i, n in enumerate(DISTURBANCE_NAMES) if n not in REFUSED]
 
 
 def exact_vehicle(c=0.05, n=601):
@@ -97,7 +101,7 @@ def test_agrees_with_linear_model_where_r110_approximations_hold(c):
     f = r110.fit_constants(veh)
     assert f.k2 == pytest.approx(0.0, abs=1e-8) and f.damping == pytest.approx(c)
     p = np.array([0.0, 5.0, 60.0, 120.0, 400.0]) * RPM
-    GL, GR = linear.gains(veh, p), r110.gains(veh, p, fitted=f)
+    GL, GR = linear.gains(veh, p)[:, TAKEN], r110.gains(veh, p, fitted=f)[:, TAKEN]
     scale = np.abs(GL).max(axis=1, keepdims=True)
     assert np.max(np.abs(GR - GL) / scale) < EXACT_CASE_AGREEMENT
 
@@ -139,7 +143,7 @@ def test_zero_disturbance_linearity_and_azimuth():
     res = r110.simulate_r110(veh, MIXED_DISTURBANCES, p0, n_points=51)
     amp = np.array([getattr(MIXED_DISTURBANCES, n).value * np.exp(1j * getattr(MIXED_DISTURBANCES, n).azimuth) for n in DISTURBANCE_NAMES])
     assert res.directions["Y"][-1] == pytest.approx(G @ amp, rel=1e-12)
-    for name in DISTURBANCE_NAMES:
+    for name in (DISTURBANCE_NAMES[i] for i in TAKEN):
         y0 = r110.simulate_r110(veh, MIXED_DISTURBANCES.only(name, azimuth=0.0), p0, n_points=51).directions["Y"]
         y1 = r110.simulate_r110(veh, MIXED_DISTURBANCES.only(name, azimuth=2.1), p0, n_points=51).directions["Y"]
         np.testing.assert_allclose(y1, y0 * np.exp(2.1j), rtol=1e-12, atol=1e-20)
@@ -267,8 +271,11 @@ def test_casadi_functions_match_numpy_and_differentiate():
     rng = np.random.default_rng(3)
     P = np.zeros((50, len(PARAM_NAMES)))
     P[:, 0] = rng.uniform(0, 400, 50) * RPM
-    P[:, 1::2] = rng.uniform(0, 1e-3, (50, 4))
-    P[:, 2::2] = rng.uniform(-3, 3, (50, 4))
+    n = len(DISTURBANCE_NAMES)
+    P[:, 1::2] = rng.uniform(0, 1e-3, (50, n))
+    P[:, 2::2] = rng.uniform(-3, 3, (50, n))
+    for name in REFUSED:  # R-110 has no term for these (test_refuses_what_it_has_no_term_for)
+        P[:, PARAM_INDEX[name]] = 0.0
     batch = r110.sigma_batch(veh, P)
     for x, s in zip(P[:10], batch[:10]):
         assert float(sf(x)) == pytest.approx(s, rel=1e-10)
@@ -319,3 +326,16 @@ def test_r110_close_to_sixdof_on_scout():
             truth = sim.sigma_final(params, sixdof.steps_for(veh, p0, params[PARAM_INDEX["initial_pitch_rate"]]))
             got = float(r110.sigma_batch(veh, [params])[0])
             assert got == pytest.approx(truth, rel=0.15), (name, rpm)
+
+
+def test_refuses_what_it_has_no_term_for():
+    """A disturbance with the registry's ``r110_refusal`` is refused by name, with the reason and
+    the fix, wherever its magnitude is known (a run, a sweep, a batch), and has gain 0."""
+    veh = scout_vehicle()
+    for name in REFUSED:
+        d = Disturbances(**{name: Disturbance(1e-3, 0.0)})
+        for call in (lambda: r110.simulate_r110(veh, d, 10.0), lambda: r110.sweep_r110(veh, d, [10.0]),
+                     lambda: r110.sigma_batch(veh, [d.params(10.0)])):
+            with pytest.raises(SpinoptError, match=f"{name}.*linear or sixdof"):
+                call()
+        assert r110.gains(veh, [10.0])[0, DISTURBANCE_NAMES.index(name)] == 0
