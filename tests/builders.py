@@ -2,8 +2,9 @@
 
 - ``scout`` (the conftest fixture) is the Problem of problems/scout_like.yaml; ``scout_vehicle()``
   the same stage built in Python; ``spherical_vehicle()`` that of problems/spherical_motor.yaml;
-- ``MAGNITUDES``: R-110's figure magnitudes and a 0.5 mm offset; ``MIXED_DISTURBANCES`` all four
-  at those magnitudes and unequal azimuths; ``amplitudes_of`` their complex amplitudes;
+- ``MAGNITUDES``: R-110's figure magnitudes, a 0.5 mm offset and a 1 mm drift;
+  ``MIXED_DISTURBANCES`` all of them at those magnitudes and unequal azimuths,
+  ``R110_DISTURBANCES`` those R-110 takes; ``amplitudes_of`` their complex amplitudes;
 - ``SCOUT_YAML``: the Scout-like stage as problem-file text (name, vehicle, spin; no
   disturbances), for the Monte Carlo and dispersion tests to add their sections to.
 """
@@ -12,14 +13,16 @@ import math
 
 import numpy as np
 
+from spinopt.disturbances import disturbance
 from spinopt.problem import Problem
 from spinopt.vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances, Profile, Vehicle
 
 RPM = 2 * math.pi / 60
 DEG = math.pi / 180
-# R-110's figure magnitudes (docs/provenance.md), and a 0.5 mm offset.
+# R-110's figure magnitudes (docs/provenance.md), a 0.5 mm offset and a 1 mm offset drift.
 MAGNITUDES = {"thrust_misalignment": 0.1 * DEG, "thrust_offset": 0.5e-3,
-              "principal_axis_misalignment": 0.1 * DEG, "initial_pitch_rate": 0.5 * DEG}
+              "principal_axis_misalignment": 0.1 * DEG, "initial_pitch_rate": 0.5 * DEG,
+              "thrust_offset_drift": 1e-3}
 
 
 SCOUT_YAML = """
@@ -58,13 +61,16 @@ def spherical_vehicle():
 
 
 def amplitudes_of(disturbances):
-    """Complex amplitudes x e^{i phi} (4,), DISTURBANCE_NAMES order, computed here, not by spinopt."""
+    """Complex amplitudes x e^{i phi}, DISTURBANCE_NAMES order, computed here, not by spinopt."""
     return np.array([getattr(disturbances, n).value * np.exp(1j * getattr(disturbances, n).azimuth)
                      for n in DISTURBANCE_NAMES])
 
 
 MIXED_DISTURBANCES = Disturbances(**{n: Disturbance(MAGNITUDES[n], az) for n, az in
-                                     zip(DISTURBANCE_NAMES, (0.3, 1.9, -2.2, 4.0))})
+                                     zip(DISTURBANCE_NAMES, (0.3, 1.9, -2.2, 4.0, 1.2), strict=True)})
+# The same without the disturbances R-110's closed form refuses (the registry's r110_refusal)
+R110_DISTURBANCES = Disturbances(**{n: getattr(MIXED_DISTURBANCES, n) for n in DISTURBANCE_NAMES
+                                    if disturbance(n).r110_refusal is None})
 
 
 def problem(vehicle, disturbances, spin_rpm, gravity=(0.0, 0.0, 0.0)) -> Problem:

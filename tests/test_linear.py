@@ -34,9 +34,11 @@ DD_AGREEMENT = 1e-9
 def reference_y(vehicle, p0, amplitudes):
     """Y(t_b) by SciPy DOP853 (rtol 1e-10) on the model's complex ODE, written independently:
     dw/dt = (-c + i I_x p0 / I) w + (M_b/I) e^{i p0 t}, dX/dt = -i w, d(VY)/dt = (T/m)(X + u e^{i p0 t}).
-    ``amplitudes``: complex x e^{i phi} per disturbance (DISTURBANCE_NAMES order)."""
-    zd, zo, ze, zq = amplitudes
+    ``amplitudes``: complex x e^{i phi} per disturbance (DISTURBANCE_NAMES order); the offset
+    drift's thrust point moves by ``b(t) D e(phi_D)``, ``b = (m(0) - m(t)) / (m(0) - m(t_b))``."""
+    zd, zo, ze, zq, zD = amplitudes
     jxe = (vehicle.roll_inertia.initial - vehicle.transverse_inertia.initial) * ze
+    m0, mb = vehicle.mass.sample(np.array([0.0, vehicle.burn_time]))
 
     def rhs(t, y):
         w, X = y[0] + 1j * y[1], y[2] + 1j * y[3]
@@ -45,13 +47,14 @@ def reference_y(vehicle, p0, amplitudes):
         l = vehicle.nozzle_distance.sample(t)
         c = vehicle.sample_damping_coefficient(np.array([t]))[0] / I
         P = np.exp(1j * p0 * t)
-        moment = -1j * (l * T * zd + T * zo + p0**2 * jxe)  # r x F and -p0^2 J_xe (x cross e)
+        b = (m0 - m) / (m0 - mb)
+        moment = -1j * (l * T * zd + T * zo + p0**2 * jxe + T * b * zD)  # r x F and -p0^2 J_xe (x cross e)
         dw = (-c + 1j * Ix * p0 / I) * w + moment / I * P
         dX = -1j * w
         dZ = T / m * (X + zd * P)
         return [dw.real, dw.imag, dX.real, dX.imag, dZ.real, dZ.imag, T / m]
 
-    knots = sorted({0.0, vehicle.burn_time, *[t for p in (vehicle.roll_inertia, vehicle.transverse_inertia)
+    knots = sorted({0.0, vehicle.burn_time, *[t for p in (vehicle.roll_inertia, vehicle.transverse_inertia, vehicle.mass)
                                               for t in p.times if 0 < t < vehicle.burn_time]})
     y = np.array([zq.real, zq.imag, 0, 0, 0, 0, vehicle.initial_speed])
     for a, b in zip(knots[:-1], knots[1:]):
@@ -65,7 +68,7 @@ def reference_y(vehicle, p0, amplitudes):
 ])
 def test_sigma_matches_tight_scipy_integration(vehicle, rpm):
     """Oracle: independent method, SciPy DOP853 at rtol 1e-10 on the same complex ODE.
-    All four disturbances at different azimuths; sigma within 1e-4 relative."""
+    All five disturbances at different azimuths; sigma within 1e-4 relative."""
     p0 = rpm * RPM
     ref = reference_y(vehicle, p0, amplitudes_of(MIXED_DISTURBANCES))
     got = linear.simulate_linear(vehicle, MIXED_DISTURBANCES, p0).directions["Y"][-1]
@@ -78,11 +81,17 @@ def test_gains_match_scipy_per_disturbance():
     scheme is fourth order, far inside the 1e-4 asked."""
     veh, p0 = scout_vehicle("mass_flow"), 90 * RPM
     G = linear.gains(veh, [p0])[0]
-    for i in range(4):
-        unit = np.zeros(4, dtype=complex)
+    refs = []
+    for i in range(len(DISTURBANCE_NAMES)):
+        unit = np.zeros(len(DISTURBANCE_NAMES), dtype=complex)
         unit[i] = 1.0
-        ref = reference_y(veh, p0, unit)
-        assert abs(G[i] - ref) / abs(ref) < 1e-6
+        refs.append(reference_y(veh, p0, unit))
+    for i, name in enumerate(DISTURBANCE_NAMES):
+        # the drift's moment ramps up from zero and its response nearly cancels (1e-3 of the
+        # offset's here): its error is measured on the offset's scale, per metre of either (2e-9;
+        # against its own, 2e-6 at 200 segments, 1.2e-7 at 400, 9e-9 at 800: fourth order)
+        scale = abs(refs[DISTURBANCE_NAMES.index("thrust_offset")]) if name == "thrust_offset_drift" else abs(refs[i])
+        assert abs(G[i] - refs[i]) / scale < 1e-6, name
 
 
 def test_exp_divided_differences_match_mpmath_in_confluences():
@@ -117,7 +126,7 @@ def test_zero_disturbance_gives_zero_sigma():
         assert res.sigma_final == 0.0
         assert np.all(res.outputs["body_tilt"] == 0.0)
     f = linear.sigma_function(scout_vehicle())
-    assert float(f(np.r_[1.0, np.zeros(8)])) == 0.0
+    assert float(f(np.r_[1.0, np.zeros(len(PARAM_NAMES) - 1)])) == 0.0
 
 
 def test_linearity_and_superposition():
@@ -221,7 +230,7 @@ def test_casadi_functions_match_numpy_and_differentiate():
                                    rtol=1e-6)
     sf = linear.sigma_function(veh, peaks=True)
     assert sf.name_out() == ["sigma", "peak_body_tilt", "peak_angle_of_attack"]
-    x = np.array([120 * RPM, 1e-3, 0.3, 1e-3, 1.1, 2e-3, -0.5, 1e-2, 2.0])
+    x = np.array([120 * RPM, 1e-3, 0.3, 1e-3, 1.1, 2e-3, -0.5, 1e-2, 2.0, 1.5e-3, -1.3])
     G = linear.gains(veh, [x[0], grid_max])[0]
     assert float(sf(x)[0]) == pytest.approx(float(linear.sigma_from_gains(G, x)), rel=1e-6)
     p = ca.MX.sym("p", len(PARAM_NAMES))

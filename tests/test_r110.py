@@ -18,7 +18,7 @@ from spinopt.models import linear, r110
 from spinopt.errors import SpinoptError
 from spinopt.vehicle import DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, Disturbance, Disturbances, Profile, Vehicle
 
-from builders import MAGNITUDES, MIXED_DISTURBANCES, scout_vehicle, spherical_vehicle
+from builders import MAGNITUDES, R110_DISTURBANCES, scout_vehicle, spherical_vehicle
 
 RPM = 2 * math.pi / 60
 DEG = math.pi / 180
@@ -140,14 +140,14 @@ def test_zero_disturbance_linearity_and_azimuth():
     veh, p0 = scout_vehicle(), 150 * RPM
     assert r110.simulate_r110(veh, Disturbances(), p0, n_points=51).sigma_final == 0.0
     G = r110.gains(veh, [p0])[0]
-    res = r110.simulate_r110(veh, MIXED_DISTURBANCES, p0, n_points=51)
-    amp = np.array([getattr(MIXED_DISTURBANCES, n).value * np.exp(1j * getattr(MIXED_DISTURBANCES, n).azimuth) for n in DISTURBANCE_NAMES])
+    res = r110.simulate_r110(veh, R110_DISTURBANCES, p0, n_points=51)
+    amp = np.array([getattr(R110_DISTURBANCES, n).value * np.exp(1j * getattr(R110_DISTURBANCES, n).azimuth) for n in DISTURBANCE_NAMES])
     assert res.directions["Y"][-1] == pytest.approx(G @ amp, rel=1e-12)
     for name in (DISTURBANCE_NAMES[i] for i in TAKEN):
-        y0 = r110.simulate_r110(veh, MIXED_DISTURBANCES.only(name, azimuth=0.0), p0, n_points=51).directions["Y"]
-        y1 = r110.simulate_r110(veh, MIXED_DISTURBANCES.only(name, azimuth=2.1), p0, n_points=51).directions["Y"]
+        y0 = r110.simulate_r110(veh, R110_DISTURBANCES.only(name, azimuth=0.0), p0, n_points=51).directions["Y"]
+        y1 = r110.simulate_r110(veh, R110_DISTURBANCES.only(name, azimuth=2.1), p0, n_points=51).directions["Y"]
         np.testing.assert_allclose(y1, y0 * np.exp(2.1j), rtol=1e-12, atol=1e-20)
-        s2 = r110.simulate_r110(veh, MIXED_DISTURBANCES.only(name, value=2 * MAGNITUDES[name]), p0, n_points=51)
+        s2 = r110.simulate_r110(veh, R110_DISTURBANCES.only(name, value=2 * MAGNITUDES[name]), p0, n_points=51)
         assert s2.sigma_final == pytest.approx(2 * abs(y0[-1]), rel=1e-12)
 
 
@@ -251,7 +251,7 @@ def test_fit_options_and_reported_constants():
     assert m.value0 == pytest.approx(0.9 * 17.3e3 / 79.0) and m.rate == pytest.approx(54 / 30 / 79, rel=1e-6)
     # eq. 32: principal-axis moment per unit eps and p0^2 is (I_x - I)/I at ignition (negative)
     assert f.moments["principal_axis_misalignment"].value0 == pytest.approx((8.8 - 79.0) / 79.0)
-    info = r110.simulate_r110(veh, MIXED_DISTURBANCES, 120 * RPM, n_points=11, fit="ignition").info.to_dict()
+    info = r110.simulate_r110(veh, R110_DISTURBANCES, 120 * RPM, n_points=11, fit="ignition").info.to_dict()
     for key in ("fit", "inertia_ratio_option", "k1", "k2", "kbar", "C1bar", "C2bar", "n",
                 "M0_thrust_misalignment", "k_thrust_misalignment", "C1_thrust_misalignment"):
         assert key in info
@@ -300,13 +300,13 @@ def test_warnings_report_failed_assumptions():
     order-of-magnitude there), the damped Scout's c = c'/I is not constant, a slow spin breaks
     small angles, the undamped Scout at 120 rpm only carries its fit-quality notes (nearness to
     resonance alone is not a warning: it matters through the tilt and phase the rules measure)."""
-    sph = r110.simulate_r110(spherical_vehicle(), MIXED_DISTURBANCES.only("thrust_misalignment"), 200 * RPM, n_points=101)
+    sph = r110.simulate_r110(spherical_vehicle(), R110_DISTURBANCES.only("thrust_misalignment"), 200 * RPM, n_points=101)
     assert any("I_x/I varies" in w for w in sph.warnings)
-    damped = r110.sweep_r110(scout_vehicle("mass_flow"), MIXED_DISTURBANCES.only("initial_pitch_rate"), [120 * RPM])
+    damped = r110.sweep_r110(scout_vehicle("mass_flow"), R110_DISTURBANCES.only("initial_pitch_rate"), [120 * RPM])
     assert any("jet damping" in w for w in damped.warnings)
-    slow = r110.simulate_r110(scout_vehicle(), MIXED_DISTURBANCES.only("thrust_misalignment"), 20 * RPM, n_points=201)
+    slow = r110.simulate_r110(scout_vehicle(), R110_DISTURBANCES.only("thrust_misalignment"), 20 * RPM, n_points=201)
     assert any("peak body tilt" in w for w in slow.warnings)
-    ok = r110.simulate_r110(scout_vehicle(), MIXED_DISTURBANCES.only("thrust_misalignment"), 120 * RPM, n_points=201)
+    ok = r110.simulate_r110(scout_vehicle(), R110_DISTURBANCES.only("thrust_misalignment"), 120 * RPM, n_points=201)
     assert not any("tilt" in w or "resonance" in w or "I_x/I varies" in w for w in ok.warnings)
 
 
@@ -319,7 +319,7 @@ def test_r110_close_to_sixdof_on_scout():
     veh = scout_vehicle()
     sim = sixdof.SixDof.build(veh, backend=Backend())
     for name in DISTURBANCE_NAMES:
-        dist = MIXED_DISTURBANCES.only(name)
+        dist = R110_DISTURBANCES.only(name)
         for rpm in (120.0, 240.0):
             p0 = rpm * RPM
             params = dist.params(p0)
