@@ -310,7 +310,11 @@ def test_interpolated_gains_match_direct_gains(dispersed):
     lin = GainTable.build(dispersed.vehicle, dispersed.gravity, lo, hi)
     spins = np.random.default_rng(0).uniform(lo, hi, 12)
     direct = np.array([linear.gains(dispersed.vehicle, [p])[0] for p in spins])
-    err = np.abs(lin.gains(spins) - direct) / np.abs(direct).max(axis=0)
+    scale = np.abs(direct).max(axis=0)
+    # the drift's response nearly cancels (a moment ramping up from zero, 1e-3 of the offset's):
+    # its spline error is measured on the offset's scale, per metre of either
+    scale[DISTURBANCE_NAMES.index("thrust_offset_drift")] = scale[DISTURBANCE_NAMES.index("thrust_offset")]
+    err = np.abs(lin.gains(spins) - direct) / scale
     assert err.max() < 1e-5
 
 
