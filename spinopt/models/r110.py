@@ -59,13 +59,14 @@ import numpy as np
 
 from .._compat import trapezoid
 from ..checks import check_choice, check_spin_rates
+from ..disturbances import DISTURBANCE_BY_NAME, DISTURBANCES
 from ..errors import SpinoptError
 from ..options import R110_FIT_METHODS as FIT_METHODS
 from ..options import R110_INERTIA_RATIOS as INERTIA_RATIO_OPTIONS
-from ..disturbances import DISTURBANCE_BY_NAME, DISTURBANCES
 from ..vehicle import DISTURBANCE_NAMES, PARAM_INDEX, PARAM_NAMES, Disturbances, Vehicle, check_vehicle
 from .complex import Cx, cabs, cexp
 from .divided_differences import ExpDividedDifferences, exprel
+from .exponential_fit import ExponentialFit, _exp_fit, _log_slope_at_ignition  # noqa: F401  (the fits R110Fit holds)
 from .reference import apply_to_surrogate, surrogate_sigma
 from .results import ModelRun, ModelSweep, RunInfo, history_points
 from .validity import point_warnings, sweep_warnings
@@ -94,18 +95,6 @@ _PRODUCT_OF_INERTIA = tuple(d.name for d in _SUPPORTED if d.linear.spin_squared)
 _SIDE_FORCE = next(d.name for d in _SUPPORTED if d.linear.side_force)
 _INITIAL_RATE = next(d.name for d in _SUPPORTED if d.linear.initial_rate)
 N_DIST = len(DISTURBANCE_NAMES)
-
-
-@dataclass(frozen=True)
-class ExponentialFit:
-    """``y(t) ~ value0 e^{rate t}`` [SI] and the worst relative error of the fit over the burn."""
-
-    value0: float
-    rate: float  # [1/s]
-    max_relative_error: float
-
-    def __call__(self, t):
-        return self.value0 * np.exp(self.rate * np.asarray(t, dtype=float))
 
 
 @dataclass(frozen=True)
@@ -159,34 +148,6 @@ class R110Fit:
 # ------------------------------------------------------------------------------------------------
 # Fits
 # ------------------------------------------------------------------------------------------------
-def _exp_fit(t: np.ndarray, y: np.ndarray, method: str, slope0: float | None = None) -> ExponentialFit:
-    """Fit ``y = value0 e^{rate t}`` (y of one sign). ``slope0``: exact d ln y/dt at 0 (ignition)."""
-    if np.any(y == 0) or np.any(np.sign(y) != np.sign(y[0])):
-        k = int(np.argmax((y == 0) | (np.sign(y) != np.sign(y[0]))))
-        raise SpinoptError(
-            f"R-110's closed form fits exponentials (eqs. 14, 23) to quantities that keep one sign "
-            f"over the burn, but one reaches {y[k]:.3g} at t = {t[k]:.4g} s (a thrust curve that "
-            "starts or ends at zero, such as a motor file's, cannot be written k1 e^(k2 t)): use "
-            "model linear or sixdof for this stage", argument="model")
-    sign = float(np.sign(y[0]))
-    ly = np.log(np.abs(y))
-    if method == "least_squares":
-        rate, intercept = np.polyfit(t, ly, 1)
-    else:
-        rate = slope0 if slope0 is not None else float((ly[1] - ly[0]) / (t[1] - t[0]))
-        intercept = ly[0]
-    fitted = sign * np.exp(intercept + rate * t)
-    err = float(np.max(np.abs(fitted / y - 1.0)))
-    return ExponentialFit(sign * float(np.exp(intercept)), float(rate), err)
-
-
-def _log_slope_at_ignition(fn, tb: float) -> float:
-    """d ln|f|/dt at t = 0+ by a one-sided second-order difference (profiles are smooth at 0+)."""
-    h = 1e-6 * tb
-    f0, f1, f2 = (abs(float(fn(np.array([x]))[0])) for x in (0.0, h, 2 * h))
-    return (-3 * math.log(f0) + 4 * math.log(f1) - math.log(f2)) / (2 * h)
-
-
 def _speed(vehicle: Vehicle, t: np.ndarray) -> np.ndarray:
     """V(t) = V0 + int_0^t T/m (vacuum, no gravity) on increasing ``t`` starting at 0 [m/s]."""
     x, wq = np.polynomial.legendre.leggauss(8)
