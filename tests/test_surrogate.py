@@ -22,7 +22,7 @@ from spinopt.models.sixdof import reference_velocity
 from spinopt.montecarlo import SampleSet, monte_carlo
 from spinopt.montecarlo.engine import undisturbed_velocity
 from spinopt.problem import problem_from_dict
-from spinopt.vehicle import SCALE_NAMES, scaled_vehicle
+from spinopt.vehicle import DISTURBANCE_NAMES, SCALE_NAMES, scaled_vehicle
 
 RPM = 2 * math.pi / 60
 GRAVITY = (0.3, -0.2, -9.81)
@@ -144,6 +144,7 @@ def test_scale_laws_against_the_scaled_vehicles_own_gains(inertia):
 # -- the surrogate interface: both implementations, and what is derived from them -------------
 
 SPINS = np.array([20.0, 80.0, 120.0, 157.0, 300.0]) * RPM
+DRIFT, OFFSET = DISTURBANCE_NAMES.index("thrust_offset_drift"), DISTURBANCE_NAMES.index("thrust_offset")
 
 
 def _surrogates():
@@ -202,7 +203,12 @@ def test_r110_peak_tilts_are_its_sweeps_peak_tilt():
 
     s = R110Surrogate(scout_vehicle())
     peaks = s.peak_tilts(SPINS)
+    from spinopt.disturbances import disturbance
+
     for i, name in enumerate(DISTURBANCE_NAMES):
+        if disturbance(name).r110_refusal is not None:  # no term in the closed form: no tilt
+            assert np.all(peaks[:, i] == 0.0)
+            continue
         one = Disturbances().only(name, 1e-3)
         sweep = r110.sweep_r110(s.vehicle, one, SPINS)
         np.testing.assert_allclose(peaks[:, i] * 1e-3, sweep.peak_body_tilt, rtol=1e-12)
@@ -213,7 +219,7 @@ def test_gain_models_are_derived_from_the_interface():
     vectorised scan form) and |gains_function| (the NLP form) of the same ``Surrogate``; the two
     forms agree at sample spins to 1e-12 (independent paths, as above)."""
     from spinopt.backend import Backend
-    from spinopt.design.gains import linear_gain_model, r110_gain_model
+    from spinopt.design.gains import GAIN_GUARD, linear_gain_model, r110_gain_model
 
     veh = scout_vehicle()
     lin, r = _surrogates()[:2]
@@ -221,7 +227,12 @@ def test_gain_models_are_derived_from_the_interface():
         mags = model(SPINS)
         np.testing.assert_array_equal(mags, np.abs(s.complex_gains(SPINS)))
         nlp = np.array([np.array(model.function(p)).ravel() for p in SPINS])
-        np.testing.assert_allclose(nlp, mags, rtol=1e-12)
+        # each column on its own scale, but the drift's on the offset's (per metre of either: its
+        # response nearly cancels, 1e-3 of the offset's, so its rounding is the offset's)
+        scale = np.abs(mags).copy()
+        scale[:, DRIFT] = np.maximum(scale[:, DRIFT], scale[:, OFFSET])
+        # (and R-110's refused drift: gain 0, which the NLP form guards to GAIN_GUARD)
+        assert np.all(np.abs(nlp - mags) <= 1e-12 * scale + GAIN_GUARD)
 
 
 def test_r110_table_without_vehicle_dispersions_matches_sigma_batch():
