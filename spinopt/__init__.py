@@ -7,7 +7,8 @@ The public API, imported on first use (so ``import spinopt`` and the command lin
     problem = spinopt.load_problem("problems/scout_like.yaml")
     traj = spinopt.simulate(problem, "150 rpm") # Trajectory (SI, a pint Quantity or text with units)
     result = spinopt.sweep(problem, spins)      # Sweep
-    design = spinopt.solve(problem)             # Design
+    design = spinopt.solve(problem)             # Design (design.statistics, design.orbit: optional parts)
+    aimed = spinopt.aim(problem)                # AimDesign (design: {find: aim}, a trajectory)
     spinopt.export(problem, "out/")             # ExportResult
     mc = spinopt.monte_carlo(problem, probability=0.9973)  # MonteCarloResult (a dispersions section)
     spinopt.simulate(problem, backend=spinopt.Backend(compile="vm"))  # how native code runs
@@ -37,7 +38,8 @@ _API = {
     "simulate": "simulation", "sweep": "simulation", "Trajectory": "simulation", "Sweep": "simulation",
     "solve": "design", "Design": "design", "GainModel": "design", "SolverStats": "design",
     "DesignTimings": "design", "Robustness": "design", "DesignScan": "design",
-    "DesignIteration": "design",
+    "DesignIteration": "design", "DesignStatistics": "design", "OrbitCheck": "design",
+    "aim": "design.aim", "AimDesign": "design.aim_result",
     "R110Fit": "models.r110",
     "run_study": "study", "Study": "study",
     "monte_carlo": "montecarlo", "MonteCarloResult": "montecarlo", "plan": "montecarlo",

@@ -85,8 +85,8 @@ def write_plot(result, path) -> SpinoptError | None:
         # Carlo that verified an orbit-tolerance design (combine: probability)
         if hasattr(result, "plot_orbit"):
             second = result.plot_orbit if result.orbit is not None else None
-        else:
-            mc = getattr(result, "monte_carlo", None)
+        else:  # a Design: the Monte Carlo of its statistics, when it has them
+            mc = getattr(getattr(result, "statistics", None), "monte_carlo", None)
             second = mc.plot_orbit if getattr(mc, "orbit", None) is not None else None
         if second is not None:
             second(orbit_plot_path(path))
@@ -151,7 +151,7 @@ def solve_rows(problem, result) -> list[tuple[str, str]]:
     rows = [("problem", problem.name),
             ("find", f"{result.find} ({result.combine.replace('_', ' ')}, {result.surrogate} surrogate)"),
             ("tolerance", "none: the orbit tolerance's" if math.isnan(result.pointing_tolerance) else
-             f"{result.pointing_tolerance_deg:.6g} deg" + (" (equivalent)" if getattr(result, "orbit", None) else "")),
+             f"{result.pointing_tolerance_deg:.6g} deg" + (" (equivalent)" if result.orbit is not None else "")),
             ("success", "yes" if result.success else f"no ({str(result.status).replace('_', ' ')})")]
     if result.spin_rate is not None:
         rows.append(("spin rate", f"{result.spin_rate_rpm:.6g} rpm"))
@@ -165,7 +165,7 @@ def solve_rows(problem, result) -> list[tuple[str, str]]:
     if result.spin_rate is not None:
         rows.append(("corrections", ", ".join(f"{n} {c:.5g}" for n, c in result.corrections.items()
                                                if result.budget.get(n, 0) > 0)))
-    if getattr(result, "orbit", None) is not None:
+    if result.orbit is not None:
         rows += result.orbit.rows()
     s, t = result.solver, result.timings
     rows.append(("iterations", f"{result.iterations} surrogate solves, {s.ipopt_iterations} IPOPT "

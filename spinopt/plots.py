@@ -568,16 +568,17 @@ def plot_probabilistic_design(design, path=None, *, ax=None) -> Figure:
     against spin (or against the common dispersion scale, for a budget) on the fixed samples,
     the tolerance, and the answer with its 6-DOF check. Into ``ax`` when given."""
     fig, ax, own = _single(ax, (8.5, 5.8), "plot_probabilistic_design")
-    scan = design.statistic_scan
-    pct = f"{percent_text(design.probability)}th percentile"
+    stats = design.statistics
+    scan = stats.statistic_scan
+    pct = f"{percent_text(stats.probability)}th percentile"
     if scan is not None:
         x = np.asarray(scan.values)
         x = x / RPM if design.find == "min_spin_rate" else x
         ax.plot(x, np.degrees(scan.bound), color="k", lw=1.6,
-                label=f"{pct} of sigma, {percent_text(design.confidence)} % upper bound (linear surrogate, "
+                label=f"{pct} of sigma, {percent_text(stats.confidence)} % upper bound (linear surrogate, "
                       f"{scan.samples} samples, final correction)")
     ax.axhline(design.pointing_tolerance_deg, color="tab:green", ls="-.", label=_tolerance_label(design))
-    point = design.spin_rate_rpm if design.find == "min_spin_rate" else design.dispersion_scale
+    point = design.spin_rate_rpm if design.find == "min_spin_rate" else stats.dispersion_scale
     if point is not None and design.sigma:
         sig = design.sigma_deg
         if "surrogate" in sig:
@@ -593,5 +594,5 @@ def plot_probabilistic_design(design, path=None, *, ax=None) -> Figure:
     what = "minimum spin rate" if design.find == "min_spin_rate" else "dispersion budget"
     status = "" if design.success else ", not met"
     _title(ax, f"{_name(design)}: {what} for {_tolerance_text(design)} in "
-               f"{percent_text(design.probability)} % of flights ({percent_text(design.confidence)} % confidence){status}")
+               f"{percent_text(stats.probability)} % of flights ({percent_text(stats.confidence)} % confidence){status}")
     return _finish(fig, path, own)

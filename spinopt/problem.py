@@ -46,6 +46,9 @@ DEFAULT_PRECISION = 0.01
 MIN_PRECISION, MAX_PRECISION = 0.001, 0.2
 TOP_KEYS = ("name", "source", "description", "note", "vehicle", "disturbances", "spin_rate",
             "gravity", "design", "dispersions", "monte_carlo", "trajectory")
+# What combine: probability refuses (key design.find): the reader's words, and the design table's
+# (spinopt.design.methods) for a problem built in Python
+PROBABILITY_SPIN_AND_BUDGET = "spin_and_budget is not available with combine: probability; use min_spin_rate or budget"
 DESIGN_KEYS = ("find", "pointing_tolerance", "orbit_tolerance", "combine", "spin_rate_range", "surrogate",
                "verify", "budget", "spin_cost", "probability", "confidence", "precision", "note")
 BUDGET_KEYS = ("min", "max", "weight", "fixed", "note")
@@ -373,8 +376,7 @@ class _Reader(VehicleReader):
                 self.fail("design.combine", "probability needs a dispersions section (the "
                           "distributions the probability is over); add one (problems/README.md)")
             if design.find == "spin_and_budget":
-                self.fail("design.find", "spin_and_budget is not available with combine: "
-                          "probability; use min_spin_rate or budget")
+                self.fail("design.find", PROBABILITY_SPIN_AND_BUDGET)
             for name, item in design.budget.items():
                 key = f"design.budget.{name}"
                 if dispersions.disturbance(name) is None:

@@ -369,18 +369,24 @@ def read_orbit_tolerance(raw, reader, trajectory, key: str = "monte_carlo.orbit_
     return OrbitTolerance(bounds)
 
 
+# What design.orbit_tolerance refuses (key design.orbit_tolerance): the reader's words, and the
+# design table's (spinopt.design.methods) for a problem built in Python
+ORBIT_TOLERANCE_SPIN_AND_BUDGET = (
+    "applies to find: min_spin_rate or budget (the spin and budget together trade the spin against "
+    "the budget on sigma alone); set find: min_spin_rate or budget, or remove orbit_tolerance")
+ORBIT_TOLERANCE_RSS = (
+    "takes combine: worst_case (the worst flight over the azimuths) or probability (a share of the "
+    "flights); combine: rss has no orbit to bound; change combine or remove orbit_tolerance")
+
+
 def read_design_orbit_tolerance(raw, reader, trajectory, find: str, combine: str) -> OrbitTolerance:
     """``design.orbit_tolerance`` (``spinopt.design.orbit_design``): the form of
     ``monte_carlo.orbit_tolerance``, for ``find: min_spin_rate`` or ``budget``, worst case or
     probability."""
     key = "design.orbit_tolerance"
     if find == "spin_and_budget":
-        reader.fail(key, "applies to find: min_spin_rate or budget (the spin and budget together "
-                    "trade the spin against the budget on sigma alone); set find: min_spin_rate or "
-                    "budget, or remove orbit_tolerance")
+        reader.fail(key, ORBIT_TOLERANCE_SPIN_AND_BUDGET)
     if combine == "rss":
-        reader.fail(key, "takes combine: worst_case (the worst flight over the azimuths) or "
-                    "probability (a share of the flights); combine: rss has no orbit to bound; "
-                    "change combine or remove orbit_tolerance")
+        reader.fail(key, ORBIT_TOLERANCE_RSS)
     return read_orbit_tolerance(raw, reader, trajectory, key=key)
 

@@ -49,7 +49,7 @@ def burnout(injection):
 
 
 def _aim(problem, verify=True, **target):
-    return spinopt.solve(dataclasses.replace(problem, design=AimSpec(target=target, verify=verify)))
+    return spinopt.aim(dataclasses.replace(problem, design=AimSpec(target=target, verify=verify)))
 
 
 def test_horizontal_injection_against_a_root_find(injection, burnout):
@@ -231,5 +231,16 @@ def test_the_nlp_burn_is_the_undisturbed_burn(injection):
 def test_surrogate_argument_is_refused(injection):
     """Oracle: the rule (nothing silently ignored): no surrogate enters an aim."""
     with pytest.raises(SpinoptError, match="no surrogate"):
-        spinopt.solve(dataclasses.replace(injection, design=AimSpec(target={"flight_path_angle": 0.0})),
+        spinopt.aim(dataclasses.replace(injection, design=AimSpec(target={"flight_path_angle": 0.0})),
                       surrogate="r110")
+
+
+def test_solve_points_an_aim_problem_to_spinopt_aim_and_aim_refuses_a_spin_design(injection, problems_dir):
+    """Oracle: the rule that each function answers one question and returns one type: solve (a
+    Design) names spinopt.aim for find: aim, and aim (an AimDesign) names spinopt.solve for a spin
+    design; the command line's solve answers an aim file by the problem's find."""
+    aim_problem = dataclasses.replace(injection, design=AimSpec(target={"flight_path_angle": 0.0}))
+    with pytest.raises(SpinoptError, match=r"spinopt\.aim\(problem\)"):
+        spinopt.solve(aim_problem)
+    with pytest.raises(SpinoptError, match=r"spinopt\.solve\(problem\)"):
+        spinopt.aim(spinopt.load_problem(problems_dir / "scout_min_spin.yaml"))

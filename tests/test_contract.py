@@ -405,30 +405,31 @@ def test_design_constants_and_labels_have_one_copy():
     """Invariant: the probabilistic design's loop constants are the worst-case design's objects,
     and every disturbance label is the vehicle's."""
     from spinopt import plots
-    from spinopt.design import probabilistic, solver
+    from spinopt.design import SolveOptions, probabilistic, solver
     from spinopt.design.messages import LABELS as messages
     from spinopt.study.report import LABELS as report
     from spinopt.vehicle import DISTURBANCE_LABELS
 
-    for name in ("ACTIVE_RTOL", "VERIFY_MARGIN", "MAX_CORRECTIONS"):
+    for name in ("ACTIVE_RTOL", "VERIFY_MARGIN"):
         assert getattr(probabilistic, name) is getattr(solver, name)
+    assert SolveOptions().max_corrections is solver.MAX_CORRECTIONS
     assert plots.LABELS is messages is DISTURBANCE_LABELS
     assert {k: v[0] for k, v in report.items()} == DISTURBANCE_LABELS
 
 
 def test_probabilistic_design_is_a_design(problems_dir):
-    """Invariant of solve's one return type: the probabilistic design is a Design with the same
-    fields and a status from the same set (verify=False: the surrogate's answer, ok)."""
-    from dataclasses import fields
+    """Invariant of solve's one return type: the probabilistic design is a Design whose
+    ``statistics`` part holds its Monte Carlo (the worst-case design's is None), with a status
+    from the same set (verify=False: the surrogate's answer, ok), and its JSON keeps the keys it
+    always had."""
+    from spinopt.design import Design, DesignStatistics
 
-    from spinopt.design import Design
-    from spinopt.design.probabilistic import ProbabilisticDesign
-
-    assert {f.name for f in fields(Design)} <= {f.name for f in fields(ProbabilisticDesign)}
     d = spinopt.solve(spinopt.load_problem(problems_dir / "scout_probabilistic.yaml"), verify=False)
-    assert isinstance(d, Design) and d.status is Status.OK
+    assert type(d) is Design and d.status is Status.OK and isinstance(d.statistics, DesignStatistics)
     out = d.to_dict()
-    assert out["status"] == "ok" and out["probability_percent"] == 100 * d.probability
+    assert out["status"] == "ok" and out["probability_percent"] == 100 * d.statistics.probability
+    assert (out["samples"], out["seed"]) == (d.statistics.samples, d.statistics.seed)
+    assert spinopt.solve(spinopt.load_problem(problems_dir / "scout_min_spin.yaml"), verify=False).statistics is None
 
 
 def test_no_deprecation_warning_from_spinopt_itself(problems_dir):

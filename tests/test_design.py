@@ -420,6 +420,66 @@ def test_design_result_interface(min_spin_design):
     assert fig.axes
 
 
+def test_design_to_pandas_is_its_history_in_si(min_spin_design):
+    """Oracle: the history's own records (rpm, deg) converted to SI by hand: one row a surrogate
+    solve, the units in attrs, NaN where a number was not taken (no azimuth search before the
+    last round)."""
+    d = min_spin_design
+    df = d.to_pandas()
+    assert list(df["iteration"]) == [h.iteration for h in d.history]
+    for row, h in zip(df.itertuples(), d.history):
+        assert row.spin_rate == pytest.approx(h.spin_rate_rpm * 2 * math.pi / 60, rel=1e-15)
+        assert row.surrogate_sigma == pytest.approx(math.radians(h.surrogate_sigma_deg), rel=1e-15)
+        assert row.sixdof_sigma == pytest.approx(math.radians(h.sixdof_sigma_deg), rel=1e-15)
+        for n in DISTURBANCE_NAMES:
+            assert getattr(row, f"budget_{n}") == h.budget[n]
+            assert getattr(row, f"correction_{n}") == h.corrections[n]
+    assert df.attrs["units"]["spin_rate"] == "rad/s" and df.attrs["units"]["budget_thrust_offset"] == "m"
+    assert df.attrs["units"]["sixdof_sigma"] == "rad"
+
+
+def test_the_design_table_covers_every_combination_with_one_interface():
+    """Invariant: every (find, combine, tolerance) has one entry, a class with the DesignSolver
+    interface (__init__(problem, options), solve()) or a refusal; aim is not in it."""
+    import inspect
+
+    from spinopt.design.methods import COMBINES, FINDS, METHODS, TOLERANCES, Refused
+
+    assert set(METHODS) == {(f, c, t) for f in FINDS for c in COMBINES for t in TOLERANCES}
+    for key, entry in METHODS.items():
+        if isinstance(entry, Refused):
+            assert entry.key in ("design.find", "design.orbit_tolerance") and entry.message
+            continue
+        assert list(inspect.signature(entry.__init__).parameters) == ["self", "problem", "options"], key
+        assert list(inspect.signature(entry.solve).parameters) == ["self"], key
+
+
+@pytest.mark.parametrize("design, combine", [
+    ("{find: spin_and_budget, orbit_tolerance: {perigee_altitude: {min: 600 km}}, "
+     "budget: {thrust_misalignment: {max: 1 deg}}}", "worst_case"),
+    ("{find: min_spin_rate, orbit_tolerance: {perigee_altitude: {min: 600 km}}}", "rss"),
+])
+def test_a_refused_combination_is_refused_by_solve_as_by_the_file_reader(problems_dir, tmp_path, design,
+                                                                       combine):
+    """Oracle: the file reader's error for the same rule: a problem built in Python with a
+    combination the table refuses (spin_and_budget or rss with an orbit tolerance) is refused by
+    solve with the reader's key and words."""
+    from spinopt.errors import ProblemError
+
+    ok = load_problem(problems_dir / "scout_injection_min_spin.yaml")
+    written = design if combine == "worst_case" else design.replace("{find", "{combine: rss, find")
+    path = tmp_path / "p.yaml"
+    path.write_text((problems_dir / "scout_injection.yaml").read_text() + f"design: {written}\n")
+    with pytest.raises(ProblemError) as read:
+        load_problem(path)
+    find = "spin_and_budget" if "spin_and_budget" in design else "min_spin_rate"
+    built = replace(ok, design=replace(ok.design, find=find, combine=combine))
+    with pytest.raises(ProblemError) as solved:
+        solve(built)
+    assert solved.value.key == read.value.key == "design.orbit_tolerance"
+    assert solved.value.detail == read.value.detail
+
+
 def test_scan_grid_resolves_the_nutation_ripple(min_spin):
     """Independent method: the ripple of the linear model's thrust-misalignment gain against spin,
     measured on a fine grid (spacing of its local maxima), is the nutation-phase period

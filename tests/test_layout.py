@@ -26,7 +26,7 @@ LAYERS = [
     {"design"},
     {"study"},
     {"codegen", "plots"},
-    {"cli", "console"},
+    {"cli", "cli_parser", "console"},
 ]
 LAYER_OF = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 

@@ -20,7 +20,8 @@ from builders import SCOUT_YAML
 from spinopt.backend import Backend
 from spinopt.cli import main
 from spinopt.design import solve
-from spinopt.design.probabilistic import ACTIVE_RTOL, ProbabilisticDesign
+from spinopt.design import DesignStatistics
+from spinopt.design.probabilistic import ACTIVE_RTOL
 from spinopt.models import linear
 from spinopt.montecarlo import monte_carlo
 from spinopt.problem import problem_from_dict
@@ -46,7 +47,7 @@ def test_one_fixed_disturbance_gives_the_worst_case_minimum_spin():
     p = problem(FIXED, {"find": "min_spin_rate", "pointing_tolerance": "0.5 deg", "combine": "probability",
                         "probability": "99 %"}, monte_carlo={"samples": 300})
     d = solve(p, verify=False)
-    assert isinstance(d, ProbabilisticDesign) and d.success and d.active
+    assert isinstance(d.statistics, DesignStatistics) and d.success and d.active
     worst = problem_from_dict(dict(STAGE, disturbances={"thrust_misalignment": "0.1 deg"},
                                    design={"find": "min_spin_rate", "pointing_tolerance": "0.5 deg"}),
                               "worst.yaml")
@@ -64,8 +65,8 @@ def test_budget_scale_of_one_fixed_disturbance_is_closed_form(weight):
                 monte_carlo={"samples": 900})
     d = solve(p, verify=False)
     g = abs(linear.gains(p.vehicle, [p.spin_rate])[0][0])
-    assert d.success and d.dispersion_scale == pytest.approx(0.5 * DEG / (g * weight * 0.1 * DEG), rel=1e-8)
-    assert d.budget["thrust_misalignment"] == pytest.approx(d.dispersion_scale * weight * 0.1 * DEG, rel=1e-8)
+    assert d.success and d.statistics.dispersion_scale == pytest.approx(0.5 * DEG / (g * weight * 0.1 * DEG), rel=1e-8)
+    assert d.budget["thrust_misalignment"] == pytest.approx(d.statistics.dispersion_scale * weight * 0.1 * DEG, rel=1e-8)
 
 
 @pytest.mark.slow  # 10 to 25 s: the design grows its samples to design.precision
@@ -84,15 +85,15 @@ def test_verified_minimum_spin_meets_the_tolerance_on_the_6dof():
     tol = 0.5 * DEG
     assert d.success, d.message
     assert tol * (1 - ACTIVE_RTOL) <= d.sigma["sixdof"] <= tol
-    fresh = monte_carlo(p, samples=d.samples, seed=3, probability=0.99, confidence=0.9, spin_rate=d.spin_rate,
+    fresh = monte_carlo(p, samples=d.statistics.samples, seed=3, probability=0.99, confidence=0.9, spin_rate=d.spin_rate,
                         sensitivity=False, control_variate=False)
     assert fresh.statistics.percentile_upper_bound == d.sigma["sixdof"]
-    above = d.statistic_scan.values > d.spin_rate
-    assert np.all(d.statistic_scan.bound[above] <= tol)
-    assert d.sample_sizes[0] == 500 and d.samples == d.sample_sizes[-1] > 500
-    assert d.achieved_margin <= d.precision == 0.01
+    above = d.statistics.statistic_scan.values > d.spin_rate
+    assert np.all(d.statistics.statistic_scan.bound[above] <= tol)
+    assert d.statistics.sample_sizes[0] == 500 and d.statistics.samples == d.statistics.sample_sizes[-1] > 500
+    assert d.statistics.achieved_margin <= d.statistics.precision == 0.01
     # the screened verifications ran the 6-DOF on fewer samples than they had
-    assert 0 < d.solver.sixdof_burns < sum(d.sample_sizes) * len(d.history)
+    assert 0 < d.solver.sixdof_burns < sum(d.statistics.sample_sizes) * len(d.history)
 
 
 def test_infeasible_tolerance_is_reported():
@@ -141,10 +142,10 @@ def test_converged_minimum_spin_is_within_the_precision_of_the_true_requirement(
     dist = {"thrust_misalignment": {"distribution": "rayleigh", "scale": "0.05 deg"}}
     design = dict(tol, combine="probability", probability="99.73 %")
     d = solve(problem(dist, design, monte_carlo={"samples": 1000, "seed": 1}))
-    assert d.success and d.achieved_margin <= 0.01 and d.samples > 1000
+    assert d.success and d.statistics.achieved_margin <= 0.01 and d.statistics.samples > 1000
     assert -0.01 <= d.spin_rate / truth.spin_rate - 1 <= 0.015, (d.spin_rate / RPM, truth.spin_rate / RPM)
     loose = solve(problem(dist, dict(design, precision="20 %"), monte_carlo={"samples": 1000, "seed": 1}))
-    assert loose.samples == 1000 and loose.spin_rate / truth.spin_rate - 1 > 0.05
+    assert loose.statistics.samples == 1000 and loose.spin_rate / truth.spin_rate - 1 > 0.05
 
 
 @pytest.mark.slow

@@ -15,7 +15,9 @@ from scipy.optimize import brentq
 
 from spinopt.backend import Backend
 from spinopt.design import solve
-from spinopt.design.orbit_design import ACTIVE_RTOL, first_tolerance, requirements
+from spinopt.design.orbit_design import ACTIVE_RTOL
+from spinopt.design.orbit_flights import first_tolerance
+from spinopt.design.requirements import requirements
 from spinopt.errors import ProblemError
 from spinopt.models.injection import undisturbed_state
 from spinopt.models.orbit import orbital_elements, resolve_body
@@ -178,12 +180,12 @@ def test_probabilistic_min_spin_shows_the_perigee_bound_by_the_monte_carlo_s_own
     d = solve(problem)
     assert d.status is Status.OK, d.message
     assert d.orbit.method == "Monte Carlo"
-    assert len(d.sample_sizes) > 1 and d.samples == d.sample_sizes[-1] > 300
-    assert d.achieved_margin <= 0.5 * 0.04
+    assert len(d.statistics.sample_sizes) > 1 and d.statistics.samples == d.statistics.sample_sizes[-1] > 300
+    assert d.statistics.achieved_margin <= 0.5 * 0.04
     from spinopt.montecarlo import monte_carlo
 
     def upper(spin):
-        r = monte_carlo(_to_design_tolerance(problem), samples=d.samples, spin_rate=spin,
+        r = monte_carlo(_to_design_tolerance(problem), samples=d.statistics.samples, spin_rate=spin,
                         sensitivity=False, control_variate=False)
         return r.orbit.miss.upper
     assert d.active and d.spin_rate > 100 * RPM
@@ -209,13 +211,13 @@ def test_probabilistic_budget_scales_the_dispersions_to_the_orbit_bound(problems
 """)
     d = solve(problem)
     assert d.status is Status.OK, d.message
-    assert set(d.dispersion_factors) == {"thrust_misalignment", "initial_pitch_rate"}
+    assert set(d.statistics.dispersion_factors) == {"thrust_misalignment", "initial_pitch_rate"}
     from spinopt.montecarlo import monte_carlo
 
     def upper(scale):
-        factors = {n: f * scale for n, f in d.dispersion_factors.items()}
+        factors = {n: f * scale for n, f in d.statistics.dispersion_factors.items()}
         scaled = dataclasses.replace(_to_design_tolerance(problem), dispersions=problem.dispersions.scaled(factors))
-        r = monte_carlo(scaled, samples=d.samples, sensitivity=False, control_variate=False)
+        r = monte_carlo(scaled, samples=d.statistics.samples, sensitivity=False, control_variate=False)
         return r.orbit.miss.upper
     assert upper(1.0) <= 0.1
     assert upper(1.1) > 0.1
@@ -318,3 +320,27 @@ def test_flat_space_designs_take_the_flat_path(problems_dir):
     d = solve(load_problem(problems_dir / "scout_min_spin.yaml"))
     assert d.orbit is None and d.status is Status.OK
     assert "sixdof_azimuth_search" in d.sigma
+
+
+def test_calibration_finds_the_tolerance_of_a_power_law_usage_by_its_secant():
+    """Oracle: an exact solution. With usage (tau / t1)^2 (the apsides at a horizontal injection)
+    the tau whose usage is the calibration's aim is t1 sqrt(AIM); from a slope guess of 1 (wrong)
+    the secant of log usage against log tau has the exact slope after two rounds, so the third
+    round lands on it (the first step is cut to MAX_STEP), and every tau stays strictly inside the
+    bracket found so far."""
+    from spinopt.design.orbit_design import AIM, MAX_STEP, Calibration
+
+    t1 = 3e-3
+    cal = Calibration(1e-4, 1.0)
+    taus = []
+    for _ in range(2):
+        cal.record((cal.tau / t1) ** 2)
+        cal.advance()
+        taus.append(cal.tau)
+        assert (cal.good or 0.0) < cal.tau < (cal.bad or math.inf)
+    assert taus[0] == pytest.approx(1e-4 * MAX_STEP, rel=1e-15)
+    assert cal.tau == pytest.approx(t1 * math.sqrt(AIM), rel=1e-12)
+    cal.record((cal.tau / t1) ** 2)
+    assert 1 - ACTIVE_RTOL <= cal.points[-1][1] <= 1.0 and cal.good == cal.tau
+    cal.restart()
+    assert cal.good is None and cal.bad is None and len(cal.points) == 3

@@ -211,9 +211,10 @@ def _limits(nlp: AimNlp, elements: OrbitalElements, burnout: np.ndarray) -> str:
     return "; ".join(parts)
 
 
-def solve_aim(problem: Problem, *, verify: bool | None = None, surrogate: str | None = None,
-              backend: Backend | None = None, compile=None, progress=None) -> AimDesign:
-    """Solve ``design: {find: aim, target: ...}`` (``spinopt.solve`` calls it; module notes).
+def aim(problem: Problem, *, verify: bool | None = None, surrogate: str | None = None,
+        backend: Backend | None = None, compile=None, progress=None) -> AimDesign:
+    """Solve ``design: {find: aim, target: ...}``: the ignition attitude (``spinopt.aim``; module
+    notes). A spin or a budget is ``spinopt.solve``'s question; this one has its own result.
 
     Parameters
     ----------
@@ -236,6 +237,10 @@ def solve_aim(problem: Problem, *, verify: bool | None = None, surrogate: str | 
         The attitude [rad], the orbit it reaches, the miss; ``status`` infeasible with the closest
         orbit when the target is out of reach.
     """
+    if getattr(problem.design, "find", None) != "aim":
+        raise SpinoptError("spinopt.aim answers design: {find: aim, target: ...} (the ignition "
+                           "attitude); for a spin rate or a budget call spinopt.solve(problem)",
+                           path=problem.path or "problem", argument="design")
     if surrogate is not None:
         raise SpinoptError(f"find: aim solves on the undisturbed burn, which no surrogate models (no "
                            f"disturbance enters it); remove the surrogate ({surrogate!r})", argument="surrogate")

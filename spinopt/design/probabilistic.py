@@ -2,13 +2,15 @@
 
 ``design.combine: probability`` asks that the ``probability`` quantile of sigma at burnout over
 the problem's dispersions stay within ``pointing_tolerance``, shown by its one-sided upper
-confidence bound at ``confidence`` (Wilks' order statistic, ``montecarlo.statistics``), the
-statement an engineer signs off on. The method:
+confidence bound at ``confidence`` (Wilks' order statistic, ``montecarlo.bound_order_statistic``),
+the statement an engineer signs off on. ``ProbabilisticSolver`` is the design table's solver for it
+(``design.methods``); the ``Design`` it returns carries ``statistics`` (``DesignStatistics``). The
+method:
 
-1. **Common random numbers.** One fixed set of ``n`` samples (``monte_carlo.samples``, default
-   ``DEFAULT_DESIGN_SAMPLES``; sample ``i`` from its own stream of the run's seed) serves every
-   spin and every scale tried, so the statistic is a continuous function of them: the order
-   statistic ``x_(k)`` of sigma that bounds the quantile (``bound_order_statistic``).
+1. **Common random numbers** (``design.common_samples``). One fixed set of ``n`` samples
+   (``monte_carlo.samples``, default ``DEFAULT_DESIGN_SAMPLES``; sample ``i`` from its own stream of
+   the run's seed) serves every spin and every scale tried, so the statistic is a continuous
+   function of them: the order statistic ``x_(k)`` of sigma that bounds the quantile.
 2. **Surrogate solve.** On the linear surrogate (every sample's ``Y = sum_i G_i(p) x_i
    e^{i phi_i}``): ``min_spin_rate`` scans the ripple-resolving grid (``design.gains.scan_grid``)
    from the top of the range down and brackets the highest spin where the statistic breaks the
@@ -31,180 +33,38 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
 from ..backend import Backend, resolve
 from ..errors import SpinoptError
-from ..montecarlo import FAILED, OK, MonteCarloResult, SampleSet, monte_carlo
-from ..text import percent, percent_text
-from ..montecarlo.statistics import bound_order_statistic
+from ..montecarlo import FAILED, OK, MonteCarloResult, SampleSet, bound_order_statistic, monte_carlo
 from ..problem import Problem
 from ..progress import phased
 from ..status import Status
+from ..text import percent_text
 from ..units import RPM
 from ..vehicle import DISTURBANCE_NAMES
+from .common_samples import (DEFAULT_DESIGN_SAMPLES, MARGIN_SHARE, MARGIN_STEP, MAX_DESIGN_SAMPLES,
+                             CommonSamples, bisect_bracket, grown_samples)
 from .gains import scan_grid
 from .nlp import dips
+from .result import Design, DesignIteration, DesignStatistics, DesignTimings, Robustness, SolverStats, StatisticScan
 # the design loop's constants, the same as the worst-case design's (ACTIVE_RTOL, VERIFY_MARGIN)
-from .solver import ACTIVE_RTOL, MAX_CORRECTIONS, VERIFY_MARGIN, check_corrections
-from .result import Design, DesignIteration, DesignTimings, Robustness, SolverStats
+from .solver import ACTIVE_RTOL, VERIFY_MARGIN, SolveOptions, check_corrections
 
-DEFAULT_DESIGN_SAMPLES = 4000
 SCAN_CHUNK = 24  # grid spins evaluated at once in the top-down scan
 # The budget's common scale is searched on a logarithmic grid over this range.
 SCALE_RANGE = (1e-3, 1e3)
 SCALE_POINTS = 121
 SCAN_SPAN = 10.0  # the reported scan of a budget covers scales from 1/10 to 10 times the answer
 VALIDITY_SHARE = 0.01
-BISECTION_RTOL = 1e-9
-# design.precision: after a verified answer, the confidence bound's margin is costed as the spin
-# (or scale) between the bound and the percentile's point estimate meeting the tolerance, from the
-# estimate's slope over MARGIN_STEP either side. The margin may take MARGIN_SHARE of the precision:
-# the point estimate's own sampling error, at the same confidence, is as large, and the answer is
-# to be within the precision of the true requirement (measured on scout_probabilistic.yaml: with
-# the whole precision to the margin, seeds 1 to 5 answered within 2.2 % of each other). While it
-# costs more, the samples grow (the margin shrinks as 1/sqrt(n)) by SAMPLES_SAFETY times the square
-# of the excess (between SAMPLES_GROWTH), up to MAX_DESIGN_SAMPLES
-MARGIN_STEP = 0.01
-MARGIN_SHARE = 0.5
-SAMPLES_SAFETY = 1.5
-SAMPLES_GROWTH = (2.0, 32.0)
-MAX_DESIGN_SAMPLES = 1_000_000
 # Once the samples grow, each solve scans the surrogate's grid only this fraction either side of
 # the last answer (samples added near the answer): the first solve, on all the grid above it,
 # found the statistic inside the target there, by more than the sampling error that more samples
 # remove
 WINDOW = 0.1
-
-
-@dataclass(frozen=True, eq=False)
-class StatisticScan:
-    """The surrogate's bound of the percentile [rad] (final correction applied) against the spin
-    rates [rad/s] or the common dispersion scales it was evaluated at, on ``samples`` samples."""
-
-    values: np.ndarray
-    bound: np.ndarray
-    samples: int
-
-
-@dataclass(eq=False, repr=False)
-class ProbabilisticDesign(Design):
-    """A design with ``combine: probability``: a ``Design`` with the numbers of its Monte Carlo
-    attached.
-
-    ``solve`` returns one type, ``Design``; this subclass adds fields and changes nothing of the
-    base: every field of ``Design`` means the same, ``status`` is one of the same statuses
-    (``ok``, ``infeasible``, ``not_verified``, or ``failed`` when the verifying Monte Carlo gave no
-    statistics), and code written for a ``Design`` (the command line's table and JSON, the exit
-    code) works on it unchanged. A subclass rather than an optional field of ``Design``, so the
-    statistics read as ``design.probability`` and ``design.monte_carlo`` and the plot is the one
-    of a statistic against spin.
-
-    ``sigma`` holds ``surrogate`` (the linear surrogate's upper bound of the percentile at the
-    answer, uncorrected) and ``sixdof`` (the 6-DOF Monte Carlo's) [rad]; ``budget`` the RMS
-    magnitude ``sqrt(E[x^2])`` of each disturbance at the answer [SI]; ``corrections`` the
-    6-DOF to surrogate ratio of the bound applied to the surrogate.
-    """
-
-    probability: float = 0.0  # fraction (the file's percentage / 100)
-    confidence: float = 0.0
-    samples: int = 0
-    seed: int = 0
-    dispersion_scale: float | None = None  # budget: the common factor k
-    dispersion_factors: dict[str, float] = field(default_factory=dict)  # budget: k w_i
-    validity_share: float | None = None  # samples outside the linear model's validity at the answer
-    statistic_scan: StatisticScan | None = None
-    monte_carlo: MonteCarloResult | None = None  # the final 6-DOF verification
-    precision: float | None = None  # design.precision [fraction]
-    # what the confidence bound's margin costs at the answer: the fraction of the spin (or of the
-    # scale) between the bound and the percentile's point estimate meeting the tolerance
-    achieved_margin: float | None = None
-    sample_sizes: tuple[int, ...] = ()  # the common samples of each round, the last the answer's
-
-    def to_dict(self) -> dict:
-        out = super().to_dict()
-        mc = self.monte_carlo
-        # probability and confidence in percent, as the file writes them (the unit in the key
-        # names too; the unsuffixed keys are kept for scripts written before)
-        out.update(probability=percent(self.probability), confidence=percent(self.confidence),
-                   probability_percent=percent(self.probability),
-                   confidence_percent=percent(self.confidence), samples=self.samples, seed=self.seed, dispersion_scale=self.dispersion_scale,
-                   dispersion_factors=dict(self.dispersion_factors), validity_share=self.validity_share,
-                   precision=None if self.precision is None else 100.0 * self.precision,
-                   achieved_margin=None if self.achieved_margin is None else 100.0 * self.achieved_margin,
-                   sample_sizes=list(self.sample_sizes),
-                   sixdof_monte_carlo=None if mc is None else mc.to_dict())
-        return out
-
-    def plot(self, path=None, *, ax=None):
-        """The surrogate's bound against spin (or scale), the tolerance and the 6-DOF check
-        (``spinopt.plots.plot_probabilistic_design``), drawn into ``ax`` or a new ``Figure``;
-        written to ``path`` when given. Returns the Axes drawn into."""
-        from ..plots import axes_of, plot_probabilistic_design
-
-        return axes_of(plot_probabilistic_design(self, path, ax=ax), ax)
-
-
-class _CommonSamples:
-    """The fixed samples of the design (``montecarlo.SampleSet``) and the statistic on them."""
-
-    def __init__(self, problem: Problem, n: int, seed: int, spin_range: tuple[float, float]):
-        self.samples = SampleSet(problem, n, seed, spin_range)
-        self.spec = problem.design
-        self.n = n
-        mc = problem.monte_carlo
-        self.exceed = mc is not None and mc.rejected == "exceed"
-
-    def rows(self, factors: np.ndarray | None) -> tuple[np.ndarray, object]:
-        """The samples that pass the physical screen with magnitudes times ``factors``."""
-        return self.samples.physical(factors)
-
-    def _values(self, sigma: np.ndarray) -> np.ndarray:
-        """The kept values: with ``monte_carlo.rejected: exceed`` the rejected samples count as
-        exceeding every sample (+inf), else they are left out."""
-        if self.exceed and len(sigma) < self.n:
-            return np.concatenate([sigma, np.full(self.n - len(sigma), np.inf)])
-        return sigma
-
-    def estimate(self, sigma: np.ndarray) -> float:
-        """The percentile's point estimate (``numpy.percentile``) [rad] (inf when none is kept)."""
-        values = self._values(sigma)
-        if len(values) == 0:
-            return math.inf
-        with np.errstate(invalid="ignore"):
-            out = float(np.quantile(values, self.spec.probability))
-        return math.inf if math.isnan(out) else out
-
-    def sigma(self, spin: float, factors: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """The screened samples (their indices) and their linear-surrogate sigma [rad] at nominal
-        spin ``spin`` [rad/s], magnitudes times ``factors``."""
-        return self.samples.linear_sigma(spin, factors)
-
-    def bound(self, sigma: np.ndarray) -> float:
-        """The order statistic that bounds the quantile at the confidence [rad] (inf when every
-        sample is rejected, e.g. magnitudes scaled past the small-angle limit)."""
-        values = self._values(sigma)
-        if len(values) == 0:
-            return math.inf
-        order = bound_order_statistic(len(values), self.spec.probability, self.spec.confidence)
-        if order.k is None:  # too many samples rejected here for a bound: count it as broken
-            return math.inf
-        return float(np.partition(values, order.k - 1)[order.k - 1])
-
-
-def _bisect(broken, bad: float, good: float) -> float:
-    """The end of the bracket that meets the target, after bisecting [bad, good] (either order)
-    down to ``BISECTION_RTOL``: the statistic is continuous in the spin and the scale (an order
-    statistic of continuous functions on fixed samples), and bisection keeps the end that holds."""
-    while abs(good - bad) > BISECTION_RTOL * max(abs(good), abs(bad)):
-        mid = 0.5 * (bad + good)
-        if broken(mid):
-            bad = mid
-        else:
-            good = mid
-    return good
 
 
 def _rms(problem: Problem, dispersions) -> dict[str, float]:
@@ -235,7 +95,7 @@ class _ProbabilisticRun:
                                f"{order.samples_needed}", path=problem.path or "problem",
                                argument="monte_carlo.samples")
         self.spin_range = spin_range
-        self.crn = _CommonSamples(problem, self.n, self.seed, spin_range)
+        self.crn = CommonSamples(problem, self.n, self.seed, spin_range)
         self.sizes = [self.n]
         self.achieved = None
         self.setup_seconds = _time.perf_counter() - self.start
@@ -287,7 +147,7 @@ class _ProbabilisticRun:
             if len(inside) > 1 and not self.stat(float(grid[inside[-1]])) > target:
                 for j in inside[::-1][1:]:
                     if self.stat(float(grid[j])) > target:
-                        return _bisect(lambda q: self.stat(q) > target, float(grid[j]), float(grid[j + 1])), True
+                        return bisect_bracket(lambda q: self.stat(q) > target, float(grid[j]), float(grid[j + 1])), True
         end = len(grid)
         broken = None
         while end > 0 and broken is None:
@@ -301,7 +161,7 @@ class _ProbabilisticRun:
             return None, False
         if broken is None:
             return float(grid[0]), False
-        return _bisect(lambda q: self.stat(q) > target, float(grid[broken]),
+        return bisect_bracket(lambda q: self.stat(q) > target, float(grid[broken]),
                        float(grid[broken + 1])), True
 
     def solve_budget(self, window: tuple[float, float] | None = None) -> tuple[float | None, bool]:
@@ -314,12 +174,12 @@ class _ProbabilisticRun:
             if len(inside) > 1 and not self.stat(float(ks[inside[0]])) > target:
                 for j in inside[1:]:
                     if self.stat(float(ks[j])) > target:
-                        return _bisect(lambda k: self.stat(k) > target, float(ks[j]), float(ks[j - 1])), True
+                        return bisect_bracket(lambda k: self.stat(k) > target, float(ks[j]), float(ks[j - 1])), True
         if self.stat(float(ks[0])) > target:
             return None, False
         for j in range(1, len(ks)):
             if self.stat(float(ks[j])) > target:
-                return _bisect(lambda k: self.stat(k) > target, float(ks[j]),
+                return bisect_bracket(lambda k: self.stat(k) > target, float(ks[j]),
                                float(ks[j - 1])), True
         return float(ks[-1]), False
 
@@ -340,17 +200,14 @@ class _ProbabilisticRun:
         return max(excess, 0.0) / slope
 
     def grow(self, cost: float) -> bool:
-        """More common samples for a margin that costs ``cost`` (``SAMPLES_SAFETY``,
-        ``SAMPLES_GROWTH``); False at ``MAX_DESIGN_SAMPLES``. The first samples stay (sample ``i``
-        is the same in any run of the seed), with their correction ratios."""
-        if self.n >= MAX_DESIGN_SAMPLES:
+        """More common samples for a margin that costs ``cost`` (``common_samples.grown_samples``);
+        False at ``MAX_DESIGN_SAMPLES``. The first samples stay (sample ``i`` is the same in any run
+        of the seed), with their correction ratios."""
+        n = grown_samples(self.n, cost, self.spec.precision)
+        if n is None:
             return False
-        lo, hi = SAMPLES_GROWTH
-        wanted = MARGIN_SHARE * self.spec.precision
-        factor = min(hi, max(lo, SAMPLES_SAFETY * (cost / wanted) ** 2)) if math.isfinite(cost) else hi
-        n = min(MAX_DESIGN_SAMPLES, math.ceil(self.n * factor))
         SampleSet.check_size(n, (None, "design.precision"))
-        self.crn = _CommonSamples(self.problem, n, self.seed, self.spin_range)
+        self.crn = CommonSamples(self.problem, n, self.seed, self.spin_range)
         ratio = np.ones(n)
         ratio[:self.n] = self.ratio
         self.ratio, self.n, self.cache = ratio, n, {}
@@ -388,13 +245,13 @@ class _ProbabilisticRun:
 
     # -- the loop ---------------------------------------------------------------------------
 
-    def run(self, verify: bool, max_corrections: int) -> ProbabilisticDesign:
+    def run(self, verify: bool, max_corrections: int) -> Design:
         """Solve, verify and correct on the common samples, then, while the confidence bound's
         margin costs more than ``design.precision``, add samples and solve again near the answer."""
         window = None
         while True:
             out = self.solve_verified(verify, max_corrections, window)
-            if isinstance(out, ProbabilisticDesign):
+            if isinstance(out, Design):  # infeasible
                 return out
             x, active, result, converged = out
             if not (verify and converged and active and result is not None):
@@ -451,14 +308,13 @@ class _ProbabilisticRun:
     def correct(self, result: MonteCarloResult) -> None:
         """Per-sample ratios sigma_6dof / sigma_surrogate from the verification's own columns
         (the same samples); a failed 6-DOF sample counts as worse than every other (inf)."""
-        c = result.columns
-        idx = c["sample"]
+        idx, status, linear = result["sample"], result["status"], result.linear_sigma
         with np.errstate(divide="ignore", invalid="ignore"):
-            r = c["sigma"] / c["linear_sigma"]
+            r = result.sigma / linear
         ratio = np.ones(self.n)
-        good = (c["status"] == OK) & np.isfinite(r) & (c["linear_sigma"] > 0)
+        good = (status == OK) & np.isfinite(r) & (linear > 0)
         ratio[idx[good]] = r[good]
-        ratio[idx[c["status"] == FAILED]] = np.inf
+        ratio[idx[status == FAILED]] = np.inf
         self.ratio = ratio
 
     def budget_at(self, x: float) -> dict[str, float]:
@@ -484,14 +340,18 @@ class _ProbabilisticRun:
         bound = np.array([self.stat(float(v)) for v in values])
         return StatisticScan(np.asarray(values), bound, self.n)
 
-    def common(self, status: Status, message: str, **fields) -> ProbabilisticDesign:
-        return ProbabilisticDesign(
+    def common(self, status: Status, message: str, statistics: dict, **fields) -> Design:
+        """The ``Design``, with its ``statistics`` (``DesignStatistics``: ``statistics`` adds to
+        the run's own numbers)."""
+        return Design(
             status=status, message=message, find=self.spec.find, combine="probability",
             surrogate="linear", pointing_tolerance=self.tol, warnings=self.warnings,
             problem=self.problem, history=self.history,
-            corrections={n: self.corr for n in DISTURBANCE_NAMES}, probability=self.spec.probability,
-            confidence=self.spec.confidence, samples=self.n, seed=self.seed, precision=self.spec.precision,
-            achieved_margin=self.achieved, sample_sizes=tuple(self.sizes), **fields)
+            corrections={n: self.corr for n in DISTURBANCE_NAMES},
+            statistics=DesignStatistics(
+                self.spec.probability, self.spec.confidence, samples=self.n, seed=self.seed,
+                precision=self.spec.precision, achieved_margin=self.achieved,
+                sample_sizes=tuple(self.sizes), **statistics), **fields)
 
     def stats(self, result: MonteCarloResult | None = None) -> SolverStats:
         accuracy = result.integration_error() if result is not None and result.columns else None
@@ -502,7 +362,7 @@ class _ProbabilisticRun:
     def timings(self) -> DesignTimings:
         return DesignTimings(self.t_sur, self.setup_seconds, self.t_six, 0.0, _time.perf_counter() - self.start)
 
-    def infeasible(self, it: int) -> ProbabilisticDesign:
+    def infeasible(self, it: int) -> Design:
         p_text = f"{percent_text(self.spec.probability)} % of flights ({percent_text(self.spec.confidence)} % confidence)"
         if self.spec.find == "min_spin_rate":
             hi = self.spec.spin_rate_range[1]
@@ -519,12 +379,12 @@ class _ProbabilisticRun:
                    f"{math.degrees(self.tol):.4g} deg, at {self.problem.spin_rate / RPM:.4g} rpm: the "
                    "disturbances left out of the budget exceed it on their own")
             spin = self.problem.spin_rate
-        return self.common(Status.INFEASIBLE, msg, spin_rate=spin, budget=_rms(self.problem, self.problem.dispersions),
-                           iterations=it + 1, solver=self.stats(), timings=self.timings(),
-                           statistic_scan=self.scan())
+        return self.common(Status.INFEASIBLE, msg, {"statistic_scan": self.scan()}, spin_rate=spin,
+                           budget=_rms(self.problem, self.problem.dispersions),
+                           iterations=it + 1, solver=self.stats(), timings=self.timings())
 
     def finish(self, x: float, active: bool, result: MonteCarloResult | None, converged: bool,
-               report: bool = True) -> ProbabilisticDesign:
+               report: bool = True) -> Design:
         """The design at ``x``; without ``report`` (a calibration round of design.orbit_design)
         neither the validity share nor the statistic's scan, each a table of the samples."""
         find = self.spec.find
@@ -565,13 +425,13 @@ class _ProbabilisticRun:
             status = Status.FAILED
         else:
             status = Status.OK if converged and six is not None else Status.NOT_VERIFIED
-        return self.common(status, msg,
+        statistics = {"dispersion_scale": scale, "dispersion_factors": factors, "validity_share": share,
+                      "statistic_scan": scan, "monte_carlo": result}
+        return self.common(status, msg, statistics,
                            spin_rate=float(spin), budget=self.budget_at(x),
                            designed=tuple(factors) if find == "budget" else (), sigma=sigma,
                            active=bool(active), iterations=len(self.history), solver=self.stats(result),
-                           timings=self.timings(), robustness=robust,
-                           dispersion_scale=scale, dispersion_factors=factors, validity_share=share,
-                           statistic_scan=scan, monte_carlo=result)
+                           timings=self.timings(), robustness=robust)
 
     def message(self, x, sigma, converged, scale) -> str:
         p_text = (f"sigma's {percent_text(self.spec.probability)}th percentile is at most "
@@ -597,62 +457,46 @@ class _ProbabilisticRun:
         return msg
 
 
-def solve_probabilistic(problem: Problem, *, verify: bool = True, samples: int | None = None,
-                        seed: int | None = None, max_corrections: int = MAX_CORRECTIONS,
-                        backend: Backend | None = None, compile=None, progress=None) -> ProbabilisticDesign:
-    """Solve ``problem.design`` with ``combine: probability`` (module notes).
+class ProbabilisticSolver:
+    """``combine: probability`` in flat space (module notes): a ``DesignSolver`` of the design
+    table (``design.methods``). It solves on the linear surrogate's per-sample gains and verifies
+    on a 6-DOF Monte Carlo of the problem's dispersions (``progress(done, total, phase)``: the
+    samples of each); the ``Design`` it returns carries ``statistics``."""
 
-    Parameters
-    ----------
-    problem : Problem
-        With a ``design`` block whose ``combine`` is ``probability`` and a ``dispersions`` section.
-    verify : bool
-        Verify and correct on a 6-DOF Monte Carlo at the answer.
-    samples, seed : int, optional
-        The common samples (default ``monte_carlo.samples`` or ``DEFAULT_DESIGN_SAMPLES``, and
-        ``monte_carlo.seed``).
-    max_corrections : int
-        Correction rounds before the design is reported as not verified.
-    backend : Backend, optional
-        How the verifying Monte Carlo's 6-DOF runs (``spinopt.Backend``; ``compile`` is its
-        deprecated form).
-    progress : callable, optional
-        ``progress(done, total, phase)``: the samples of each 6-DOF Monte Carlo check.
+    def __init__(self, problem: Problem, options: SolveOptions):
+        if (options.surrogate or problem.design.surrogate) != "linear" or options.gains is not None:
+            raise SpinoptError("combine: probability solves on the linear surrogate's per-sample "
+                               "gains; remove surrogate: r110 (and gains)", argument="surrogate")
+        if problem.dispersions is None:
+            raise SpinoptError("combine: probability needs a dispersions section", argument="dispersions")
+        self.problem, self.options = problem, options
 
-    Returns
-    -------
-    ProbabilisticDesign
-        The spin rate [rad/s] or the common scale, the surrogate's and the 6-DOF's bound [rad], the
-        6-DOF ``MonteCarloResult``, the samples used and the time.
-    """
-    spec = problem.design
-    if spec is None or spec.combine != "probability":
-        raise SpinoptError("needs a design block with combine: probability", argument="design")
-    if problem.dispersions is None:
-        raise SpinoptError("combine: probability needs a dispersions section", argument="dispersions")
-    run = _ProbabilisticRun(problem, samples, seed, resolve(backend, compile, where="solve_probabilistic"))
-    run.progress = progress
-    return run.run(verify, check_corrections(max_corrections))
+    def solve(self) -> Design:
+        opts = self.options
+        verify = self.problem.design.verify if opts.verify is None else bool(opts.verify)
+        run = _ProbabilisticRun(self.problem, None, None, opts.backend)
+        run.progress = opts.progress
+        return run.run(verify, check_corrections(opts.max_corrections))
 
 
 def probabilistic_designs(problem: Problem, backend: Backend | None = None):
-    """``design_at(tau, report=True) -> ProbabilisticDesign``: the linear surrogate's unverified
+    """``design_at(tau, report=True) -> Design``: the linear surrogate's unverified
     design of ``problem.design`` (``combine: probability``) at the pointing tolerance ``tau``
     [rad] (without ``report``, no validity share and no scan), on one set of common samples and
     one cache of their sigma for every ``tau``
     (``design.orbit_design`` calibrates ``tau`` on the 6-DOF Monte Carlo in orbit)."""
     run = _ProbabilisticRun(problem, None, None, resolve(backend, where="probabilistic_designs"))
 
-    def design_at(tau: float, report: bool = True) -> ProbabilisticDesign:
+    def design_at(tau: float, report: bool = True) -> Design:
         run.tol = run.target = float(tau)
         run.history, run.warnings = [], list(problem.warnings)
         run.t_sur, run.start = 0.0, _time.perf_counter()
         out = run.solve_verified(False, 0, None)
-        if isinstance(out, ProbabilisticDesign):  # infeasible
+        if isinstance(out, Design):  # infeasible
             return out
         x, active, _, _ = out
         return run.finish(x, active, None, True, report)
     return design_at
 
 
-__all__ = ["ProbabilisticDesign", "StatisticScan", "probabilistic_designs", "solve_probabilistic"]
+__all__ = ["ProbabilisticSolver", "probabilistic_designs"]

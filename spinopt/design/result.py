@@ -1,4 +1,9 @@
-"""The result of a design, ``Design``, and the typed records it carries."""
+"""The result of a design, ``Design``, and the typed records it carries.
+
+One type for every design ``solve`` makes: its optional parts say what kind it was,
+``statistics`` (``DesignStatistics``) for ``combine: probability`` and ``orbit``
+(``design.requirements.OrbitCheck``) for a design flown in its orbit.
+"""
 
 from __future__ import annotations
 
@@ -9,11 +14,14 @@ from functools import cached_property
 
 import numpy as np
 
-from ..models.results import json_plain
+from ..models.results import data_frame, json_plain
+from ..montecarlo import MonteCarloResult
 from ..problem import Problem
 from ..status import Outcome
+from ..text import percent
 from ..units import DISPLAY_UNITS, RPM, format_quantity
-from ..vehicle import Disturbance, Disturbances
+from ..vehicle import DISTURBANCE_NAMES, DISTURBANCE_SI_UNITS, Disturbance, Disturbances
+from .requirements import OrbitCheck
 
 
 @dataclass(frozen=True)
@@ -95,6 +103,59 @@ class DesignIteration:
     sixdof_azimuth_search_deg: float | None = None
 
 
+@dataclass(frozen=True, eq=False)
+class StatisticScan:
+    """The surrogate's bound of the percentile [rad] (final correction applied) against the spin
+    rates [rad/s] or the common dispersion scales it was evaluated at, on ``samples`` samples."""
+
+    values: np.ndarray
+    bound: np.ndarray
+    samples: int
+
+
+@dataclass(frozen=True, eq=False)
+class DesignStatistics:
+    """The probabilistic part of a ``Design`` (``combine: probability``): its Monte Carlo.
+
+    ``probability`` and ``confidence`` are fractions (the file's percentages / 100); ``samples``
+    the common samples of the answer (``sample_sizes`` those of each round, the last the answer's)
+    and ``seed`` their stream; for ``find: budget`` the common factor ``dispersion_scale`` and
+    each budget item's factor ``dispersion_factors`` (k w_i); ``validity_share`` the samples
+    outside the linear model's validity at the answer; ``statistic_scan`` the surrogate's bound
+    around it; ``monte_carlo`` the 6-DOF Monte Carlo that verified it; ``achieved_margin`` what the
+    confidence bound's margin costs there, as a fraction of the spin (or scale) between the bound
+    and the percentile's point estimate meeting the tolerance, against ``precision``.
+    """
+
+    probability: float
+    confidence: float
+    samples: int = 0
+    seed: int = 0
+    dispersion_scale: float | None = None
+    dispersion_factors: dict[str, float] = field(default_factory=dict)
+    validity_share: float | None = None
+    statistic_scan: StatisticScan | None = None
+    monte_carlo: MonteCarloResult | None = None
+    precision: float | None = None
+    achieved_margin: float | None = None
+    sample_sizes: tuple[int, ...] = ()
+
+    def to_dict(self) -> dict:
+        """The keys a probabilistic design adds to its ``Design.to_dict``: probability and
+        confidence in percent as the file writes them (the unsuffixed keys kept for scripts
+        written before the ``_percent`` ones)."""
+        mc = self.monte_carlo
+        return dict(probability=percent(self.probability), confidence=percent(self.confidence),
+                    probability_percent=percent(self.probability),
+                    confidence_percent=percent(self.confidence), samples=self.samples, seed=self.seed,
+                    dispersion_scale=self.dispersion_scale,
+                    dispersion_factors=dict(self.dispersion_factors), validity_share=self.validity_share,
+                    precision=None if self.precision is None else 100.0 * self.precision,
+                    achieved_margin=None if self.achieved_margin is None else 100.0 * self.achieved_margin,
+                    sample_sizes=list(self.sample_sizes),
+                    sixdof_monte_carlo=None if mc is None else mc.to_dict())
+
+
 @dataclass(eq=False)
 class Design(Outcome):
     """A design: spin rate [rad/s], disturbance magnitudes [SI], sigma per model [rad].
@@ -109,6 +170,14 @@ class Design(Outcome):
     combination of single-disturbance burns: the worst case over azimuths in the linear regime, or
     the RSS) and, for the worst case, ``sixdof_azimuth_search`` (the largest sigma an azimuth search
     on the full 6-DOF found). ``corrections`` are the 6-DOF to surrogate gain ratios applied.
+
+    With ``combine: probability``, ``statistics`` holds its Monte Carlo (``DesignStatistics``);
+    ``sigma`` then holds ``surrogate`` (the linear surrogate's upper bound of the percentile at
+    the answer, uncorrected) and ``sixdof`` (the 6-DOF Monte Carlo's) [rad], ``budget`` the RMS
+    magnitude ``sqrt(E[x^2])`` of each disturbance at the answer [SI] and ``corrections`` the
+    6-DOF to surrogate ratio of the bound applied to the surrogate. A design flown in its orbit
+    (a problem with a ``trajectory``) has ``orbit`` (``OrbitCheck``: what the 6-DOF in orbit
+    met), and ``pointing_tolerance`` is then its equivalent tolerance.
     """
 
     find: str
@@ -129,9 +198,8 @@ class Design(Outcome):
     robustness: Robustness = field(default_factory=Robustness)
     scan: DesignScan | None = None
     problem: Problem | None = None
-    # a design to design.orbit_tolerance (a trajectory problem): what the 6-DOF in orbit met
-    # (design.orbit_design.OrbitCheck); pointing_tolerance is then its equivalent tolerance
-    orbit: object = None
+    statistics: DesignStatistics | None = None  # combine: probability
+    orbit: OrbitCheck | None = None  # flown in its orbit (a trajectory problem)
 
     @property
     def spin_rate_rpm(self) -> float | None:
@@ -181,7 +249,32 @@ class Design(Outcome):
             "source": self.problem.source if self.problem is not None else None,
             "options": self.problem.vehicle.options() if self.problem is not None else None,
             **({"orbit_tolerance": self.orbit.to_dict()} if self.orbit is not None else {}),
+            **(self.statistics.to_dict() if self.statistics is not None else {}),
         }
+
+    def to_pandas(self):
+        """The design's rounds as a ``pandas.DataFrame``, one row a surrogate solve (``history``)
+        [SI, angles in rad]: ``iteration``, ``spin_rate``, ``surrogate_sigma``, ``target`` (the
+        tolerance it aimed at), ``sixdof_sigma`` and ``sixdof_azimuth_search`` (NaN where not
+        checked), ``ipopt_iterations``, then ``budget_<name>`` and ``correction_<name>`` per
+        disturbance; ``df.attrs["units"]`` maps each column to its unit. Needs pandas."""
+        def column(get):
+            return np.array([math.nan if (v := get(h)) is None else float(v) for h in self.history])
+
+        columns = {"iteration": np.array([h.iteration for h in self.history], dtype=int),
+                   "spin_rate": column(lambda h: h.spin_rate_rpm) * RPM,
+                   "surrogate_sigma": np.radians(column(lambda h: h.surrogate_sigma_deg)),
+                   "target": np.radians(column(lambda h: h.target_deg)),
+                   "sixdof_sigma": np.radians(column(lambda h: h.sixdof_sigma_deg)),
+                   "sixdof_azimuth_search": np.radians(column(lambda h: h.sixdof_azimuth_search_deg)),
+                   "ipopt_iterations": np.array([h.ipopt_iterations for h in self.history], dtype=int)}
+        units = dict.fromkeys(columns, "rad")
+        units.update(iteration="1", spin_rate="rad/s", ipopt_iterations="1")
+        for name in DISTURBANCE_NAMES:
+            columns[f"budget_{name}"] = column(lambda h: h.budget.get(name))
+            columns[f"correction_{name}"] = column(lambda h: h.corrections.get(name))
+            units[f"budget_{name}"], units[f"correction_{name}"] = DISTURBANCE_SI_UNITS[name], "1"
+        return data_frame(columns, units, "Design.to_pandas")
 
     def __repr__(self) -> str:
         name = self.problem.name if self.problem is not None else "stage"
@@ -193,8 +286,12 @@ class Design(Outcome):
                 f"{self.pointing_tolerance_deg:.4g} deg; {status}; {len(self.warnings)} warnings)")
 
     def plot(self, path=None, *, ax=None):
-        """sigma against spin for the design (``spinopt.plots.plot_design``), drawn into ``ax`` or,
-        when None, a new ``Figure``; written to ``path`` when given. Returns the Axes drawn into."""
-        from ..plots import axes_of, plot_design
+        """sigma against spin for the design (``spinopt.plots.plot_design``) or, with
+        ``statistics``, the surrogate's bound of the percentile against spin or scale, the
+        tolerance and the 6-DOF check (``spinopt.plots.plot_probabilistic_design``), drawn into
+        ``ax`` or, when None, a new ``Figure``; written to ``path`` when given. Returns the Axes
+        drawn into."""
+        from ..plots import axes_of, plot_design, plot_probabilistic_design
 
-        return axes_of(plot_design(self, path, ax=ax), ax)
+        draw = plot_design if self.statistics is None else plot_probabilistic_design
+        return axes_of(draw(self, path, ax=ax), ax)

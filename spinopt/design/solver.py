@@ -1,9 +1,12 @@
-"""Design: the minimum spin rate and the misalignment budget for a pointing tolerance.
+"""The pointing design: the minimum spin rate and the misalignment budget for a pointing
+tolerance, worst case over the azimuths or RSS, in flat space.
 
-``solve(problem)`` reads ``problem.design`` (a ``DesignSpec``), solves it on a surrogate's gain
-model (``design.nlp``), verifies the answer on the 6-DOF (``design.verify``) and, if the 6-DOF
-breaks the tolerance or misses it by more than ``ACTIVE_RTOL`` where the constraint is active,
-scales each gain by its 6-DOF to surrogate ratio at the current point and solves again.
+``PointingSolver`` (the design table's solver for ``combine: worst_case`` and ``rss``) solves
+``problem.design`` (a ``DesignSpec``) on a surrogate's gain model (``design.nlp``), verifies the
+answer on the 6-DOF (``design.verify``) and, if the 6-DOF breaks the tolerance or misses it by more
+than ``ACTIVE_RTOL`` where the constraint is active, scales each gain by its 6-DOF to surrogate
+ratio at the current point and solves again. ``pointing_designs`` is the same design at any
+tolerance, unverified, for the orbit design's calibration (``design.orbit_design``).
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from functools import partial
 
 import numpy as np
 
-from ..backend import Backend, resolve
+from ..backend import Backend
 from ..checks import check_whole_number
 from ..errors import SpinoptError
 from ..models.linear import combine, peak_tilt_bound
@@ -30,30 +33,11 @@ from .gains import (N_DIST, SCAN_MAX_POINTS, SCAN_POINTS_PER_RIPPLE, GainModel, 
                     scan_grid)
 from .messages import deg, diagnose_budget, diagnose_min_spin, rpm, success_message
 from .nlp import DesignSetup, SurrogatePoint, budget, dips, fill, min_spin, spin_and_budget
+# the design loop's constants (design.protocol), shared with the probabilistic design
+from .protocol import ACTIVE_RTOL, MAX_CORRECTIONS, VERIFY_MARGIN, SolveOptions, check_corrections
 from .result import Design, DesignIteration, DesignScan, DesignTimings, SolverStats
 from .verify import SixDofCheck
 
-# Where the constraint is active the 6-DOF sigma must lie in [tol (1 - ACTIVE_RTOL), tol].
-ACTIVE_RTOL = 0.005
-# After a correction the surrogate aims this fraction inside the tolerance: the 6-DOF/surrogate
-# ratio moves a little as the design moves, and this keeps the 6-DOF on the safe side of it.
-VERIFY_MARGIN = 1e-3
-# Correction rounds before giving up (each is one surrogate solve and 4 6-DOF burns; 2 suffice on
-# the examples, since the linear model is within 0.5 % of the 6-DOF there).
-MAX_CORRECTIONS = 6
-# The most correction rounds one may ask for: each is a surrogate solve and a 6-DOF check, and the
-# examples converge in one to three; past this a design that has not converged will not.
-MAX_CORRECTIONS_LIMIT = 100
-
-
-def check_corrections(value) -> int:
-    """``max_corrections`` as a whole number from 0 to ``MAX_CORRECTIONS_LIMIT``."""
-    n = check_whole_number(value, "max_corrections", 0)
-    if n > MAX_CORRECTIONS_LIMIT:
-        raise SpinoptError(f"must be at most {MAX_CORRECTIONS_LIMIT} correction rounds (each is a "
-                           "surrogate solve and a 6-DOF check; designs converge in one to three); "
-                           f"got {n}", argument="max_corrections")
-    return n
 # A 6-DOF azimuth search that beats the sum of single-disturbance sigmas by more than this means
 # the disturbances interact (nonlinear regime); the gains are then scaled up by the excess.
 AZIMUTH_RTOL = 1e-3
@@ -221,112 +205,52 @@ class _DesignRun:
                                            partial(peak_tilt_bound, self.problem.vehicle, self.grid, x)))
 
 
-def solve(problem: Problem, *, verify: bool | None = None, surrogate: str | None = None,
-          gains: GainModel | None = None, scan_points: int | None = None,
-          azimuth_search: bool = True, max_corrections: int = MAX_CORRECTIONS,
-          backend: Backend | None = None, compile=None, progress=None) -> Design:
-    """Solve ``problem.design`` on the surrogate, then verify and correct it on the 6-DOF.
+class PointingSolver:
+    """``combine: worst_case`` or ``rss`` to a pointing tolerance, in flat space (module notes): a
+    ``DesignSolver`` of the design table (``design.methods``). Takes every ``SolveOptions``:
+    ``gains`` (a gain model instead of the named surrogate), ``scan_points`` (the spins of the
+    ripple scan), ``azimuth_search`` (also search the relative azimuths on the full 6-DOF, worst
+    case only), ``max_corrections``; ``progress(done, total, phase)`` hears each round."""
 
-    Parameters
-    ----------
-    problem : Problem
-        A problem with a ``design`` block (``DesignSpec``).
-    verify, surrogate : optional
-        Override the problem file's ``design.verify`` and ``design.surrogate``.
-    gains : GainModel, optional
-        A gain model to use instead of the named surrogate (tests, tabulated 6-DOF gains).
-    scan_points : int, optional
-        Spins in the ripple scan (default from ``scan_grid``).
-    azimuth_search : bool
-        Also search the relative azimuths on the full 6-DOF (worst case only).
-    max_corrections : int
-        Correction rounds before the design is reported as not verified.
-    backend : Backend, optional
-        How the gain function (and its Jacobian) and the 6-DOF check run (``spinopt.Backend``;
-        default ``Backend()``: loaded from the compile cache, or compiled first, a few seconds
-        once; with ``background=True``, as the command line does, the first run uses CasADi's
-        virtual machine while the native code builds for the next). The answer is the same to
-        rounding. ``compile`` (``True``, ``False``, ``"background"``) is its deprecated form.
-    progress : callable, optional
-        ``progress(done, total, phase)`` (``spinopt.progress``): the correction rounds, and with
-        ``combine: probability`` the samples of each 6-DOF Monte Carlo check.
+    def __init__(self, problem: Problem, options: SolveOptions):
+        n = options.scan_points
+        if n is not None and check_whole_number(n, "scan_points", 3) > SCAN_MAX_POINTS:
+            raise SpinoptError(f"must be at most {SCAN_MAX_POINTS} spins (the default grid resolves the "
+                               f"ripple of sigma with {SCAN_POINTS_PER_RIPPLE} points a period); got "
+                               f"{n}", argument="scan_points")
+        self.problem, self.options = problem, options
+        self.max_corrections = check_corrections(options.max_corrections)
 
-    Returns
-    -------
-    Design
-        Spin rate [rad/s], budget [SI], sigma per model [rad], and ``status``: ``ok``,
-        ``infeasible`` (the reason in ``message``) or ``not_verified`` (the 6-DOF did not confirm
-        it within ``max_corrections`` rounds). With ``combine: probability`` the ``Design`` is a
-        ``design.probabilistic.ProbabilisticDesign``: the same fields and status, with the
-        statistics of its Monte Carlo attached (``probability``, ``monte_carlo``, ...). With
-        ``find: aim`` (another question: an attitude, not a spin or a budget) an
-        ``design.aim_result.AimDesign``, with the same statuses (``design.aim.solve_aim``).
-    """
-    if getattr(problem.design, "find", None) == "aim":  # the ignition attitude: design.aim
-        from .aim import solve_aim
-
-        for name, value in (("gains", gains), ("scan_points", scan_points)):
-            if value is not None:
-                raise SpinoptError("find: aim solves on the undisturbed burn: it has no gain model and "
-                                   f"no spin scan; remove {name}", argument=name)
-        return solve_aim(problem, verify=verify, surrogate=surrogate, backend=backend, compile=compile,
-                         progress=progress)
-    spec = problem.design
-    if spec is None:
-        raise SpinoptError("the problem has no design block; add one, e.g. design: {find: "
-                           "min_spin_rate, pointing_tolerance: 0.5 deg} (problems/README.md)",
-                           path=problem.path or "problem", argument="design")
-    if problem.trajectory is not None or spec.orbit_tolerance is not None:
-        # the burn in its orbit: the pointing design at an equivalent tolerance, checked there
-        from .orbit_design import solve_orbit_design
-
-        if gains is not None or scan_points is not None:
-            raise SpinoptError("a design flown in its orbit takes the surrogate's own gains and grid; "
-                               "remove gains and scan_points", argument="gains" if gains is not None else "scan_points")
-        return solve_orbit_design(problem, verify=verify, surrogate=surrogate,
-                                  max_corrections=check_corrections(max_corrections),
-                                  backend=resolve(backend, compile, where="solve"), progress=progress)
-    verify = spec.verify if verify is None else bool(verify)
-    backend = resolve(backend, compile, where="solve")
-    if spec.combine == "probability":  # a percentile over the dispersions: design.probabilistic
-        from .probabilistic import solve_probabilistic
-
-        if (surrogate or spec.surrogate) != "linear" or gains is not None:
-            raise SpinoptError("combine: probability solves on the linear surrogate's per-sample "
-                               "gains; remove surrogate: r110 (and gains)", argument="surrogate")
-        return solve_probabilistic(problem, verify=verify, max_corrections=max_corrections,
-                                   backend=backend, progress=progress)
-    if scan_points is not None and check_whole_number(scan_points, "scan_points", 3) > SCAN_MAX_POINTS:
-        raise SpinoptError(f"must be at most {SCAN_MAX_POINTS} spins (the default grid resolves the "
-                           f"ripple of sigma with {SCAN_POINTS_PER_RIPPLE} points a period); got "
-                           f"{scan_points}", argument="scan_points")
-    max_corrections = check_corrections(max_corrections)
-    tick = adapt(progress) or (lambda *_: None)
-    t0 = _time.perf_counter()
-    if gains is None and scan_points is None:
-        check_scan_work(problem, surrogate or spec.surrogate)
-    model = gains if gains is not None else gain_model(problem, surrogate or spec.surrogate,
-                                                         backend=backend)
-    run = _DesignRun(problem, model, verify, scan_points, azimuth_search, _time.perf_counter() - t0,
-                     backend)
-    point, verified, converged = None, None, not verify
-    for it in range(max_corrections + 1):
-        tick(it, max_corrections + 1, "surrogate solve and 6-DOF check")
-        point = run.surrogate_solve(it)
-        if not point.feasible:
-            return run.infeasible(it)
-        row = DesignIteration(it + 1, point.spin_rate / RPM, _by_name(point.x),
-                              math.degrees(point.sigma), math.degrees(run.target),
-                              point.nlp.iterations, _by_name(run.corr))
-        if not verify:
+    def solve(self) -> Design:
+        problem, opts, spec = self.problem, self.options, self.problem.design
+        verify = spec.verify if opts.verify is None else bool(opts.verify)
+        tick = adapt(opts.progress) or (lambda *_: None)
+        t0 = _time.perf_counter()
+        if opts.gains is None and opts.scan_points is None:
+            check_scan_work(problem, opts.surrogate or spec.surrogate)
+        model = opts.gains if opts.gains is not None else gain_model(
+            problem, opts.surrogate or spec.surrogate, backend=opts.backend)
+        run = _DesignRun(problem, model, verify, opts.scan_points, opts.azimuth_search,
+                         _time.perf_counter() - t0, opts.backend)
+        point, verified, converged = None, None, not verify
+        rounds = self.max_corrections + 1
+        for it in range(rounds):
+            tick(it, rounds, "surrogate solve and 6-DOF check")
+            point = run.surrogate_solve(it)
+            if not point.feasible:
+                return run.infeasible(it)
+            row = DesignIteration(it + 1, point.spin_rate / RPM, _by_name(point.x),
+                                  math.degrees(point.sigma), math.degrees(run.target),
+                                  point.nlp.iterations, _by_name(run.corr))
+            if not verify:
+                run.history.append(row)
+                break
+            ok, row, *verified = run.verify_point(point, row)
             run.history.append(row)
-            break
-        ok, row, *verified = run.verify_point(point, row)
-        run.history.append(row)
-        if ok:
-            converged = True
-            break
-    return run.finish(point, converged, verified)
+            if ok:
+                converged = True
+                break
+        return run.finish(point, converged, verified)
 
 
 def pointing_designs(problem: Problem, surrogate: str | None = None, backend: Backend | None = None):
@@ -352,3 +276,5 @@ def pointing_designs(problem: Problem, surrogate: str | None = None, backend: Ba
         return run.finish(point, True, None)
     return design_at
 
+
+__all__ = ["ACTIVE_RTOL", "MAX_CORRECTIONS", "VERIFY_MARGIN", "PointingSolver", "pointing_designs"]

@@ -11,12 +11,18 @@ surrogate check), ``statistics``, ``order_statistics`` and ``sensitivity`` (the 
 ``SampleSet`` (fixed samples and the linear surrogate on them, for callers that evaluate them many
 times: the probabilistic design), and ``orbit`` (a trajectory run's orbit at burnout: its columns,
 statistics and the probability of missing an orbit tolerance).
+
+The design package (``spinopt.design``) uses only the names exported here: the order statistic
+that bounds a quantile (``bound_order_statistic``) and the orbit columns of burnout states
+(``orbit_columns``) are public for it.
 """
 
 from .result import MonteCarloInfo, MonteCarloResult, Sensitivity, SigmaStatistics, SurrogateCheck
 from .run import monte_carlo, plan
+from .orbit import ToleranceMiss, orbit_columns
 from .sample_set import SampleSet
 from .sampling import FAILED, OK, REJECTED  # a sample's status in the columns (``status``)
+from .order_statistics import OrderStatistic, bound_order_statistic
 
-__all__ = ["FAILED", "OK", "REJECTED", "MonteCarloInfo", "MonteCarloResult", "SampleSet", "Sensitivity", "SigmaStatistics",
-           "SurrogateCheck", "monte_carlo", "plan"]
+__all__ = ["FAILED", "OK", "REJECTED", "MonteCarloInfo", "MonteCarloResult", "OrderStatistic", "SampleSet", "Sensitivity",
+           "SigmaStatistics", "SurrogateCheck", "ToleranceMiss", "bound_order_statistic", "monte_carlo", "orbit_columns", "plan"]

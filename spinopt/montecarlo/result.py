@@ -301,6 +301,12 @@ class MonteCarloResult(Outcome):
         return self.columns["sigma"]
 
     @property
+    def linear_sigma(self) -> np.ndarray:
+        """Each sample's linear-surrogate sigma [rad] (the ``linear_sigma`` column: the surrogate
+        on that sample's own draws, NaN where it was not evaluated)."""
+        return self.columns["linear_sigma"]
+
+    @property
     def gamma(self) -> np.ndarray:
         return self.columns["gamma"]
 
