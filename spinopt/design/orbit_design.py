@@ -223,7 +223,8 @@ class OrbitSolver:
             outcome = self._calibrate()
             if isinstance(outcome, Unreachable):
                 return self._infeasible(outcome)
-            if not (self.probabilistic and outcome.converged and outcome.round.design.active):
+            # the confidence bound's margin, costed on the 6-DOF: a verified, active probabilistic answer
+            if not (self.verify and self.probabilistic and outcome.converged and outcome.round.design.active):
                 break
             t0 = _time.perf_counter()
             margin = self.checker.margin_cost(outcome.round.design, outcome.round.check)
@@ -249,7 +250,7 @@ class OrbitSolver:
     def _calibrate(self) -> Calibrated | Unreachable:
         """Rounds of the pointing design and its 6-DOF check, tau moved by the ``Calibration``,
         until the check's usage is met (and active) or the rounds run out."""
-        cal, spec = self.calibration, self.spec
+        cal = self.calibration
         cal.restart()
         rounds = self.max_corrections + 1 + BRACKET_ROUNDS
         current, last_met = None, None
