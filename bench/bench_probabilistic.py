@@ -77,8 +77,8 @@ def main() -> int:
           f"{d.solver.sixdof_burns:>13}")
     print(f"{'brute force, bisection on ' + format(args.samples, ',') + ' flights':<44}{true_min / RPM:>11.4f}"
           f"{t_brute:>10.1f}{burns:>13}")
-    print(f"bisection bracket [{lo / RPM:.4f}, {hi / RPM:.4f}] rpm; design samples {d.samples}, "
-          f"achieved margin {100 * (d.achieved_margin or 0):.3g} % of the spin")
+    print(f"bisection bracket [{lo / RPM:.4f}, {hi / RPM:.4f}] rpm; design samples {d.statistics.samples}, "
+          f"achieved margin {100 * (d.statistics.achieved_margin or 0):.3g} % of the spin")
     print(f"design / true minimum - 1 = {100 * ratio:+.2f} % (goal {100 * GOAL[0]:+.1f} % to "
           f"{100 * GOAL[1]:+.1f} %): {'met' if within else 'NOT met'}")
     return 0 if within else 1
