@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -65,6 +65,18 @@ VALIDITY_SHARE = 0.01
 # found the statistic inside the target there, by more than the sampling error that more samples
 # remove
 WINDOW = 0.1
+
+
+@dataclass(frozen=True)
+class Answer:
+    """The surrogate's answer on the current samples: the spin [rad/s] (``min_spin_rate``) or the
+    common scale (``budget``) ``x``, whether the target is ``active`` there, the verifying 6-DOF
+    Monte Carlo (None unverified) and whether it ``converged``."""
+
+    x: float
+    active: bool
+    result: MonteCarloResult | None
+    converged: bool
 
 
 def _rms(problem: Problem, dispersions) -> dict[str, float]:
@@ -253,7 +265,7 @@ class _ProbabilisticRun:
             out = self.solve_verified(verify, max_corrections, window)
             if isinstance(out, Design):  # infeasible
                 return out
-            x, active, result, converged = out
+            x, active, result, converged = out.x, out.active, out.result, out.converged
             if not (verify and converged and active and result is not None):
                 break
             self.achieved = self.margin_cost(x)
@@ -269,10 +281,9 @@ class _ProbabilisticRun:
             window = (x / (1 + WINDOW), x * (1 + WINDOW))
         return self.finish(x, active, result, converged)
 
-    def solve_verified(self, verify: bool, max_corrections: int, window):
+    def solve_verified(self, verify: bool, max_corrections: int, window) -> Answer | Design:
         """The surrogate solve, verified and corrected on the 6-DOF up to ``max_corrections``
-        times on the current samples: (x, active, 6-DOF result, converged), or the infeasible
-        design."""
+        times on the current samples: its ``Answer``, or the infeasible design."""
         find = self.spec.find
         x = active = result = None
         converged = not verify
@@ -303,7 +314,7 @@ class _ProbabilisticRun:
             self.correct(result)
             self.corr = six / sur if sur > 0 else 1.0
             self.target = self.tol * (1 - VERIFY_MARGIN)
-        return x, active, result, converged
+        return Answer(x, active, result, converged)
 
     def correct(self, result: MonteCarloResult) -> None:
         """Per-sample ratios sigma_6dof / sigma_surrogate from the verification's own columns
@@ -494,8 +505,7 @@ def probabilistic_designs(problem: Problem, backend: Backend | None = None):
         out = run.solve_verified(False, 0, None)
         if isinstance(out, Design):  # infeasible
             return out
-        x, active, _, _ = out
-        return run.finish(x, active, None, True, report)
+        return run.finish(out.x, out.active, None, True, report)
     return design_at
 
 
