@@ -13,14 +13,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-# the orbit quantities' table and its angle wrap: read here only (montecarlo.orbit's)
 from ..montecarlo import ToleranceMiss
+from ..orbit_quantities import ORBIT_QUANTITIES
 from ..text import percent
-from ..montecarlo.orbit import QUANTITIES, _wrap_half
+
 
 @dataclass(frozen=True)
 class Requirement:
-    """One bound of the design: ``quantity`` (a ``montecarlo.orbit.QUANTITIES`` name, or
+    """One bound of the design: ``quantity`` (an ``orbit_quantities.ORBIT_QUANTITIES`` name, or
     ``sigma``), ``rule`` (``min``, ``max``, ``max_deviation``), ``limit`` and the nominal vehicle's
     undisturbed value ``nominal`` [SI]."""
 
@@ -52,9 +52,9 @@ class Requirement:
 
     def deviation(self, values) -> np.ndarray:
         """``values - nominal`` [SI]; for a RAAN or an argument of perigee across 0 deg, in
-        (-pi, pi] (``montecarlo.orbit``'s wrap)."""
+        (-pi, pi] (``OrbitQuantity.wrap``)."""
         d = np.asarray(values, dtype=float) - self.nominal
-        return _wrap_half(d) if _orientation(self.quantity) else d
+        return ORBIT_QUANTITIES[self.quantity].wrap(d) if self.quantity in ORBIT_QUANTITIES else d
 
     def shown(self) -> tuple[str, float]:
         """The unit the quantity is shown in, and the factor from SI to it."""
@@ -70,15 +70,10 @@ class Requirement:
                 "limit": self.limit * factor, "undisturbed": self.nominal * factor}
 
 
-def _orientation(quantity: str) -> bool:
-    return quantity in QUANTITIES and QUANTITIES[quantity][3]
-
-
 def _shown(quantity: str) -> tuple[str, float]:
     if quantity == "sigma":
         return "deg", 180.0 / math.pi
-    _, unit, factor, _ = QUANTITIES[quantity]
-    return unit.replace("km2_s2", "km^2/s^2"), factor
+    return ORBIT_QUANTITIES[quantity].display_unit, ORBIT_QUANTITIES[quantity].factor
 
 
 def requirements(problem, undisturbed) -> list[Requirement]:
