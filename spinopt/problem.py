@@ -46,8 +46,7 @@ DEFAULT_PRECISION = 0.01
 MIN_PRECISION, MAX_PRECISION = 0.001, 0.2
 TOP_KEYS = ("name", "source", "description", "note", "vehicle", "disturbances", "spin_rate",
             "gravity", "design", "dispersions", "monte_carlo", "trajectory")
-# What combine: probability refuses (key design.find): the reader's words, and the design table's
-# (spinopt.design.methods) for a problem built in Python
+# combine: probability's refusal (design.find), also the design table's (spinopt.design.methods)
 PROBABILITY_SPIN_AND_BUDGET = "spin_and_budget is not available with combine: probability; use min_spin_rate or budget"
 DESIGN_KEYS = ("find", "pointing_tolerance", "orbit_tolerance", "combine", "spin_rate_range", "surrogate",
                "verify", "budget", "spin_cost", "probability", "confidence", "precision", "note")
