@@ -72,11 +72,11 @@ def main(argv=None) -> int:
     ok = result.ok
     # the orbit columns alone: the run keeps no burnout states, so a batch of the orbit-aware
     # 6-DOF on the first samples gives them
-    from spinopt.montecarlo.engine import ChunkEvaluator, evaluate_orbit_sixdof
+    from spinopt.montecarlo.engine import ChunkEvaluator, evaluate_sixdof
 
     ev = ChunkEvaluator(traj, traj.monte_carlo.seed, "sixdof", traj.spin_rate)
     inputs = ev.sampler.draw(0, min(n, 2000))
-    xf, _, _, _, ref = evaluate_orbit_sixdof(ev.sixdof, inputs.params(ev.nominal_spin), inputs.scales)
+    xf, _, _, _, ref = evaluate_sixdof(ev.sixdof, inputs.params(ev.nominal_spin), inputs.scales)
     t0 = time.perf_counter()
     orbit_columns(xf[:, :6], ref, traj.trajectory.body)
     per_sample = (time.perf_counter() - t0) / len(xf)

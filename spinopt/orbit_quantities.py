@@ -125,7 +125,7 @@ def _energy(name: str, label: str) -> OrbitQuantity:
 
 # The aim design's constraints are misses over 1 km and 1 deg, all of order one. Its tolerances:
 # 1 mm of altitude and 1e-8 rad (6e-7 deg) of angle; the undisturbed burn's velocity is within
-# 4e-13 of its converged value (models.sixdof_orbit.REFERENCE_RESOLUTION), which moves the
+# 4e-13 of its converged value (models.sixdof_reference.REFERENCE_RESOLUTION), which moves the
 # apogee by 0.05 mm and the angles by 1e-13 rad: the tolerance is far above what the burn can
 # resolve and far below what matters.
 _AIM_LENGTH = {"aim_scale": 1e3, "aim_tolerance": 1e-3}

@@ -292,7 +292,7 @@ def test_scaled_block_matches_a_scaled_vehicle_exactly(full):
     engine = SixDofEngine.from_problem(full)
     inputs = Sampler(full, 11).draw(0, 64)
     params, scales = inputs.params(full.spin_rate), inputs.scales
-    xf, steps, _ = evaluate_sixdof(engine, params, scales)
+    xf, steps = evaluate_sixdof(engine, params, scales)[:2]
     for i in range(64):
         v = scaled_vehicle(full.vehicle, scales[i])
         assert steps[i] == _bucket(int(steps_for_burn(v, params[i], method=engine.method)[0]))
@@ -410,13 +410,13 @@ def test_failed_samples_are_recorded_and_do_not_stop_the_run(dispersed, monkeypa
     def flaky(eng, params, scales, threads=None):
         if len(params) > 1:
             raise RuntimeError("batch broke")
-        xf, steps, error = real(eng, params, scales, threads=threads)
+        xf, steps, error, sigma, reference = real(eng, params, scales, threads=threads)
         spin = params[0, 0]
         if spin > dispersed.spin_rate * 1.02:
             raise RuntimeError("this sample broke")
         if spin < dispersed.spin_rate * 0.98:
             xf[:] = np.nan
-        return xf, steps, error
+        return xf, steps, error, sigma, reference
 
     monkeypatch.setattr(engine, "evaluate_sixdof", flaky)
     r = monte_carlo(dispersed, samples=40, seed=1, probability=0.9, sensitivity=False,

@@ -5,7 +5,7 @@ A problem with a ``trajectory`` section and ``design: {find: aim, target: {...}}
 flight-path angle, perigee or apogee altitude) and the ``yaw`` (the inclination) for which the
 *undisturbed* burn ends on the target. The undisturbed burn is the 6-DOF with every disturbance
 zero: no moment acts, so the body keeps its ignition attitude and the burn is the point mass of
-``sixdof_orbit.UndisturbedBurn``, thrust along the ignition body x, ``r'' = (T/m) d + g(r)``. No
+``sixdof_reference.UndisturbedBurn``, thrust along the ignition body x, ``r'' = (T/m) d + g(r)``. No
 spin enters it, so neither does the answer. ``d`` is a smooth function of pitch and yaw
 (``orbit.ignition_attitude``), so the whole map from the angles to the elements at burnout is one
 CasADi SX expression, the same Dormand-Prince 5 steps on the same schedule as the undisturbed
@@ -43,9 +43,8 @@ from ..models.orbit import (
     SMOOTH_ELEMENT_NAMES, OrbitalElements, element_function, ignition_attitude, ignition_state,
     orbital_elements,
 )
-from ..models.sixdof_orbit import (
-    REFERENCE_BLOCK_STEPS, REFERENCE_RESOLUTION, field_of, reference_block_function, thrust_direction,
-)
+from ..models.sixdof_fields import field_of, thrust_direction
+from ..models.sixdof_reference import REFERENCE_BLOCK_STEPS, REFERENCE_RESOLUTION, reference_block_function
 from ..models.sixdof_schedule import step_schedule
 from ..orbit_quantities import ORBIT_QUANTITIES
 from ..problem import Problem

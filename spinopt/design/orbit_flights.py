@@ -13,7 +13,9 @@ import numpy as np
 from ..dispersions import MonteCarloSpec
 from ..errors import SpinoptError
 from ..models.orbit import ignition
-from ..models.sixdof_orbit import field_of, ignition_row, orbit_sixdof_model
+from ..models.sixdof import sixdof_model
+from ..options import SIXDOF_METHOD
+from ..models.sixdof_fields import field_of, ignition_row
 from ..montecarlo import FAILED, OK, REJECTED, ToleranceMiss, bound_order_statistic, monte_carlo, orbit_columns
 from ..progress import phased
 from ..vehicle import DISTURBANCE_NAMES, Disturbance, Disturbances
@@ -117,7 +119,7 @@ class WorstFlights:
         traj = problem.trajectory
         self.reqs = reqs
         self.body = traj.body
-        self.model = orbit_sixdof_model(problem.vehicle, field_of(traj), backend)
+        self.model = sixdof_model(problem.vehicle, field_of(traj), backend, SIXDOF_METHOD)
         self.row = ignition_row(traj)
         self.axes = ignition(traj).attitude_matrix  # ignition body -> inertial
         self.burns = 0

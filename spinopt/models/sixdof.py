@@ -66,7 +66,7 @@ from ..options import (  # noqa: F401  (re-exported: the 6-DOF's option sets)
 )
 from .lanes import deinterleave, interleave
 from .sixdof_batch import (  # noqa: F401  (re-exported: the run loops' results and bounds)
-    MAX_RECORDED_STEPS, NEEDS_IGNITION, RECORD_CHUNK, Batch, BurnLoops, OrbitBatch,
+    MAX_RECORDED_STEPS, NEEDS_IGNITION, RECORD_CHUNK, Batch, BurnLoops,
 )
 from .sixdof_blocks import (  # noqa: F401  (re-exported: the blocks are part of this module's interface)
     BATCH_CHUNK, FRAMES, METHOD_BLOCK_STEPS, METHOD_ERROR_STATES, METHOD_SPECS, block_function,

@@ -52,7 +52,6 @@ class Batch:
     reference: np.ndarray | None = None
 
 
-OrbitBatch = Batch  # the name of a batch from an ignition before the burns were one
 
 
 

@@ -133,7 +133,7 @@ class VehicleModel:
         ts = s[SCALE_INDEX["burn_time"]]
         self.vehicle = vehicle
         # ``gravity``: a uniform field [m/s^2] (3 numbers), or a field of position with an
-        # ``acceleration(r)`` method (``sixdof_orbit.CentralField``: the orbit-aware burn)
+        # ``acceleration(r)`` method (``sixdof_fields.CentralField``: the orbit-aware burn)
         self.field = gravity if hasattr(gravity, "acceleration") else None
         self.gravity = ca.DM(gravity) if self.field is None else None
         self.spin = params[PARAM_INDEX["spin_rate"]]

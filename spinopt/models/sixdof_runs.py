@@ -98,7 +98,7 @@ def simulate_sixdof(vehicle: Vehicle, disturbances: Disturbances, spin_rate: flo
     Returns a
     ``ModelRun`` whose ``outputs`` are ``trajectory_outputs`` (sigma from the undisturbed velocity,
     reference axes, angles in rad). ``trajectory`` (a problem's ``TrajectorySpec``): the burn in
-    the field of its body from its ignition state and attitude (``sixdof_orbit``; ``gravity``
+    the field of its body from its ignition state and attitude (``sixdof_fields``; ``gravity``
     must then be zero), the histories in the ignition body axes (``orbit_histories``) and the
     orbit at burnout in ``orbit`` (``injection.Injection``).
     """
@@ -185,7 +185,7 @@ def _error_info(sim, params: np.ndarray, n: int, sigma: float, estimate: float, 
 
 def _cvodes_record(vehicle: Vehicle, gravity, params: np.ndarray, n: int, ignition=None):
     """CVODES on the same equations, recorded at ``n // 4 + 1`` times; its failures are user-facing
-    errors that say what happened and what to try. ``ignition`` (``sixdof_orbit.IGNITION_NAMES``):
+    errors that say what happened and what to try. ``ignition`` (``sixdof_fields.IGNITION_NAMES``):
     the orbit-aware burn from it, ``gravity`` its field."""
     t = np.linspace(0.0, vehicle.burn_time, max(n // 4, 64) + 1)
     f = cvodes_integrator(vehicle, as_field(gravity).equations(), t)
@@ -307,7 +307,7 @@ def trajectory_outputs(time: np.ndarray, states: np.ndarray, reference=None) -> 
 
 class OrbitRun:
     """What a run of the orbit-aware 6-DOF needs of a problem's ``trajectory``: its field, the
-    ignition row (``sixdof_orbit.IGNITION_NAMES``), the undisturbed burn, and the histories and
+    ignition row (``sixdof_fields.IGNITION_NAMES``), the undisturbed burn, and the histories and
     orbit of a recorded burn."""
 
     def __init__(self, vehicle: Vehicle, trajectory, backend: Backend):

@@ -30,6 +30,7 @@ from ..backend import Backend, with_threads
 from ..models.reference import angle_between, burnout_velocity, elementwise
 from ..models.surrogate import GainTable, LinearSurrogate, R110Surrogate, Surrogate
 from ..models.sixdof import MAX_STEPS, N_STATES, SixDof, sixdof_model, steps_for_burn
+from ..models.sixdof_fields import field_of, ignition_row
 from ..options import SIXDOF_METHOD
 from ..problem import Problem
 from ..vehicle import DISTURBANCE_NAMES, SCALE_NAMES, Vehicle
@@ -57,7 +58,7 @@ class SixDofEngine:
     gravity: tuple[float, float, float]
     method: str = SIXDOF_METHOD
     backend: Backend = field(default_factory=Backend)
-    # a problem's trajectory section: the orbit-aware 6-DOF from its ignition (models.sixdof_orbit)
+    # a problem's trajectory section: the burns then fly in its body's field from its ignition
     trajectory: object = None
     _model: SixDof | None = field(default=None, repr=False)
 
@@ -76,12 +77,8 @@ class SixDofEngine:
         """The 6-DOF, built (compiled or loaded) on first use in this process."""
         if self._model is None:
             backend = self.backend.with_(background=False)
-            if self.trajectory is not None:
-                from ..models.sixdof_orbit import field_of, orbit_sixdof_model
-
-                self._model = orbit_sixdof_model(self.vehicle, field_of(self.trajectory), backend, self.method)
-            else:
-                self._model = sixdof_model(self.vehicle, self.gravity, backend, self.method)
+            field = self.gravity if self.trajectory is None else field_of(self.trajectory)
+            self._model = sixdof_model(self.vehicle, field, backend, self.method)
         return self._model
 
     @property
@@ -102,45 +99,31 @@ class SixDofEngine:
 
 
 def evaluate_sixdof(engine: SixDofEngine, params: np.ndarray, scales: np.ndarray, *,
-                    threads: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Burnout states of many samples: ``xf`` (n, 13) [SI, reference axes, body rates], the
-    steps each burn took (n,; its schedule's, ``SixDof.schedule``) and the estimate of each sigma's integration
-    error (n,) [rad] (``models.sixdof_error``). ``params`` (n, 9) in ``PARAM_NAMES`` order,
-    ``scales`` (n, 7) in ``SCALE_NAMES`` order. The one place the Monte Carlo runs burns:
-    ``SixDof.batch``, where a sample's step count depends on that sample only, so its result does
-    not depend on the batch it came in. A sample past the 6-DOF's work bound (``MAX_STEPS``) is
-    not run: its row is NaN, its step count the one it would need. ``threads`` default: the
-    engine backend's."""
-    n = len(params)
-    xf, error = np.full((n, N_STATES), np.nan), np.full(n, np.nan)
-    steps = engine.steps(params, scales)
-    run = np.flatnonzero(steps <= MAX_STEPS)
-    if len(run):
-        burnt = engine.model().batch(params[run], scales[run],
-                                     threads=engine.backend.threads if threads is None else threads)
-        xf[run], steps[run], error[run] = burnt.xf, burnt.steps_taken, burnt.error
-    return xf, steps, error
-
-
-def evaluate_orbit_sixdof(engine: SixDofEngine, params: np.ndarray, scales: np.ndarray, *,
-                          threads: int | None = None) -> tuple[np.ndarray, ...]:
-    """``evaluate_sixdof`` of an engine with a trajectory: the burns in their orbit from the
-    trajectory's ignition state and attitude (``OrbitSixDof.batch``), and also each sample's sigma
-    (against its undisturbed burn from the same ignition, R-110's meaning) and its undisturbed
-    burnout state (n, 6) [m, m/s, inertial]: ``(xf, steps, error, sigma, reference)``, NaN rows
-    for the samples past ``MAX_STEPS``."""
-    from ..models.sixdof_orbit import ignition_row
-
+                    threads: int | None = None) -> tuple[np.ndarray, ...]:
+    """Burnout states of many samples, in the engine's field: ``(xf, steps, error, sigma,
+    reference)``. ``xf`` (n, 13) [SI, reference axes, body rates]; the steps each burn took (n,;
+    its schedule's, ``SixDof.schedule``); the estimate of each sigma's integration error (n,)
+    [rad] (``models.sixdof_error``). With a trajectory the burns fly in their orbit from its
+    ignition state and attitude, and ``sigma`` (n,) [rad] (against each sample's undisturbed burn
+    from the same ignition, R-110's meaning) and ``reference`` (n, 6) [m, m/s, inertial] (that
+    undisturbed burnout state) come with them; in a uniform field both are NaN, sigma's reference
+    being the closed form (``undisturbed_velocity``). ``params`` (n, len(PARAM_NAMES)),
+    ``scales`` (n, len(SCALE_NAMES)). The one place the Monte Carlo runs burns: ``SixDof.batch``,
+    where a sample's step count depends on that sample only, so its result does not depend on the
+    batch it came in. A sample past the 6-DOF's work bound (``MAX_STEPS``) is not run: its row is
+    NaN, its step count the one it would need. ``threads`` default: the engine backend's."""
     n = len(params)
     xf, error, sigma = np.full((n, N_STATES), np.nan), np.full(n, np.nan), np.full(n, np.nan)
     reference = np.full((n, 6), np.nan)
     steps = engine.steps(params, scales)
     run = np.flatnonzero(steps <= MAX_STEPS)
     if len(run):
-        burnt = engine.model().batch(params[run], scales[run], ignition=ignition_row(engine.trajectory),
+        ignition = None if engine.trajectory is None else {"ignition": ignition_row(engine.trajectory)}
+        burnt = engine.model().batch(params[run], scales[run], **(ignition or {}),
                                      threads=engine.backend.threads if threads is None else threads)
         xf[run], steps[run], error[run] = burnt.xf, burnt.steps_taken, burnt.error
-        sigma[run], reference[run] = burnt.sigma, burnt.reference
+        if ignition:
+            sigma[run], reference[run] = burnt.sigma, burnt.reference
     return xf, steps, error, sigma, reference
 
 
@@ -315,13 +298,12 @@ class ChunkEvaluator:
     def _sixdof(self, sub: Inputs, rows: np.ndarray, out: dict, messages: list[str]) -> None:
         params = sub.params(self.nominal_spin)
         raised = np.zeros(len(out["sigma"]), bool)
-        evaluate = evaluate_orbit_sixdof if self.orbit else evaluate_sixdof
+        evaluate = evaluate_sixdof
         try:
             burnt = evaluate(self.sixdof, params, sub.scales, threads=self.threads)
         except Exception as exc:  # isolate the samples that raise: the rest of the chunk still runs
             burnt = (np.full((len(rows), N_STATES), np.nan), np.zeros(len(rows), dtype=np.int64),
                      np.full(len(rows), np.nan), np.full(len(rows), np.nan), np.full((len(rows), 6), np.nan))
-            burnt = burnt if self.orbit else burnt[:3]
             for k in range(len(rows)):
                 try:
                     one = evaluate(self.sixdof, params[k:k + 1], sub.scales[k:k + 1], threads=1)
@@ -396,5 +378,5 @@ def evaluate_or_fail(evaluator: ChunkEvaluator, start: int, stop: int) -> Chunk:
 
 
 __all__ = ["Chunk", "ChunkEvaluator", "OUTPUT_COLUMNS", "surrogate_table", "SixDofEngine",
-           "burnout_angles", "evaluate_or_fail", "evaluate_orbit_sixdof", "evaluate_sixdof", "failed_chunk", "input_columns",
+           "burnout_angles", "evaluate_or_fail", "evaluate_sixdof", "failed_chunk", "input_columns",
            "linear_surrogate_for", "run_surrogate_for", "undisturbed_velocity"]

@@ -1,7 +1,7 @@
 """The orbit at burnout of every Monte Carlo sample of a problem with a ``trajectory`` section
 (issue 18): its columns, their statistics and the probability of missing an orbit tolerance.
 
-Each sample's burn is flown in its orbit by the orbit-aware 6-DOF (``models.sixdof_orbit``); its
+Each sample's burn is flown in its orbit by the 6-DOF in the field of its body (``models.sixdof``, ``models.sixdof_fields``); its
 burnout state (r, v) gives the osculating orbit (``models.orbit.orbital_elements``, the function
 ``simulate`` uses) and its undisturbed burnout state, the undisturbed burn of the same ignition
 state, attitude and vehicle scales, the undisturbed orbit the deviations are taken from. The
