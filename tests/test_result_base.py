@@ -15,7 +15,6 @@ import pytest
 import spinopt
 from spinopt.codegen.result import ExportResult
 from spinopt.design.aim_result import AimDesign
-from spinopt.design.probabilistic import ProbabilisticDesign
 from spinopt.design.result import Design
 from spinopt.errors import SpinoptError
 from spinopt.montecarlo.result import MonteCarloResult
@@ -24,7 +23,7 @@ from spinopt.status import Outcome, Status
 from spinopt.study.run import Study
 from spinopt.units import RPM
 
-RESULT_TYPES = [Trajectory, Sweep, MonteCarloResult, Design, ProbabilisticDesign, AimDesign,
+RESULT_TYPES = [Trajectory, Sweep, MonteCarloResult, Design, AimDesign,
                 ExportResult, Study]
 COMMON = ("status", "message", "warnings")
 
@@ -69,7 +68,6 @@ def _results(scout, tmp_path):
         MonteCarloResult(model="linear", samples=0, seed=1, spin_rate=10.0, probability=0.9973,
                          confidence=0.9, columns={}, statistics=None),
         Design(**design),
-        ProbabilisticDesign(**design),
         AimDesign({}, ("pitch",), {"pitch": 0.0, "yaw": 0.0}, _Orbit(), np.zeros(6), {}, {}),
         ExportResult(tmp_path, ("rhs",), [], {}),
         _Study(("s", None), sweep.spin_rates, sweeps={("s", "thrust_misalignment", False): sweep}),
