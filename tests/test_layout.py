@@ -42,11 +42,16 @@ def _modules():
 
 def _top_level_imports(path: Path, module: str):
     """(imported spinopt module, line) for every import at module level (not inside a function)."""
+    return _imports(path, module, everywhere=False)
+
+
+def _imports(path: Path, module: str, everywhere: bool):
+    """(imported spinopt module, line) for every import at module level, or ``everywhere``."""
     tree = ast.parse(path.read_text())
     package = module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
-    for node in tree.body:
+    for node in ([tree] if everywhere else tree.body):
         nodes = [node]
-        if isinstance(node, (ast.If, ast.Try)):  # e.g. TYPE_CHECKING or optional imports
+        if everywhere or isinstance(node, (ast.If, ast.Try)):  # e.g. TYPE_CHECKING or optional imports
             nodes = list(ast.walk(node))
         for n in nodes:
             if isinstance(n, ast.ImportFrom):
@@ -94,11 +99,12 @@ def test_no_module_imports_a_layer_above_it():
 
 
 def test_no_import_cycles_between_modules():
-    """Invariant: the module-level import graph between spinopt's modules has no cycle."""
+    """Invariant: the import graph between spinopt's modules has no cycle, counting the imports
+    inside functions too (a lazy import still ties the two modules' designs together)."""
     modules = dict(_modules())
     graph = {m: set() for m in modules}
     for module, path in modules.items():
-        for target, _ in _top_level_imports(path, module):
+        for target, _ in _imports(path, module, everywhere=True):
             # "from .x import name" may name a module or an object in x: resolve to a module
             while target and target not in modules:
                 target = target.rsplit(".", 1)[0] if "." in target else ""
@@ -132,10 +138,37 @@ def test_public_api_does_not_shadow_modules():
     assert not set(spinopt.__all__) & modules
 
 
+# A file past this many lines usually holds two concepts, and a function past this many lines of
+# code two steps (docs/style: split by concept, not by halves).
+MAX_FILE_LINES = 600
+MAX_FUNCTION_CODE_LINES = 80
+
+
 @pytest.mark.parametrize("module,path", list(_modules()), ids=[m for m, _ in _modules()])
 def test_files_stay_small(module, path):
-    """Invariant: no file of the package holds two jobs' worth of code (about 700 lines)."""
-    assert len(path.read_text().splitlines()) <= 750, module
+    """Invariant: no file of the package holds two concepts' worth of code."""
+    assert len(path.read_text().splitlines()) <= MAX_FILE_LINES, module
+
+
+def _code_lines(lines: list[str], node) -> int:
+    """Lines of code of a function: not blank, not a comment, not its docstring."""
+    doc = range(0)
+    first = node.body[0]
+    if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and isinstance(first.value.value, str):
+        doc = range(first.lineno, first.end_lineno + 1)
+    return sum(1 for i in range(node.lineno, node.end_lineno + 1)
+               if i not in doc and lines[i - 1].strip() and not lines[i - 1].strip().startswith("#"))
+
+
+@pytest.mark.parametrize("module,path", list(_modules()), ids=[m for m, _ in _modules()])
+def test_functions_stay_short(module, path):
+    """Invariant: no function of the package is longer than one step's worth of code."""
+    text = path.read_text()
+    lines = text.splitlines()
+    long = [f"{node.name} (line {node.lineno}): {n} lines of code"
+            for node in ast.walk(ast.parse(text)) if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+            for n in [_code_lines(lines, node)] if n > MAX_FUNCTION_CODE_LINES]
+    assert not long, f"{module}: " + "; ".join(long)
 
 
 def test_option_sets_are_the_registry_names():
