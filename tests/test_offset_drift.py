@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from builders import problem, scout_vehicle
+from builders import SCOUT_YAML, problem, scout_vehicle
 from spinopt import ProblemError, SpinoptError, problem_from_dict
 from spinopt.backend import Backend
 from spinopt.disturbances import burned_fraction, disturbance
@@ -224,18 +224,7 @@ def test_r110_refuses_the_drift_with_the_reason_and_the_fix():
 # ----------------------------------------------------------------------------------------------
 # The problem file
 
-STAGE = """
-name: drift test
-vehicle:
-  burn_time: 30 s
-  thrust: 17.3 kN
-  mass: [304.3 kg, 97.5 kg]
-  roll_inertia: [8.8 kg*m^2, 2.8 kg*m^2]
-  transverse_inertia: [79 kg*m^2, 25 kg*m^2]
-  nozzle_distance: 0.9 m
-  initial_speed: 4850 m/s
-spin_rate: 120 rpm
-"""
+STAGE = SCOUT_YAML.replace("Scout-like test stage", "drift test")
 
 
 def read(extra: str):
