@@ -74,7 +74,7 @@ def _load(args):
     """The command's problem file, with the plausibility lines held unless --allow-implausible."""
     from .problem import load_problem
 
-    return load_problem(args.problem, allow_implausible=args.allow_implausible)
+    return load_problem(args.problem, allow_implausible=args.allow_implausible, backend=args.backend)
 
 
 def _finish(result, args, rows, data=None, warnings=None) -> int:
@@ -275,7 +275,8 @@ def cmd_study(args) -> int:
     if args.points < 5:
         raise SpinoptError(f"command line: --points: need at least 5 spin rates; got {args.points}")
     check_study_points(args.points)
-    problems = [load_problem(p, allow_implausible=args.allow_implausible) for p in args.problems]
+    problems = [load_problem(p, allow_implausible=args.allow_implausible, backend=args.backend)
+                for p in args.problems]
     with Progress("study") as progress:
         study = run_study(problems[0], problems[1] if len(problems) > 1 else None, args.out,
                           points=args.points, progress=progress, backend=args.backend)

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 
 from .dispersions import (Dispersions, MonteCarloSpec, check_probability, parse_percent,
                           read_dispersions, read_monte_carlo)
+from .backend import Backend
 from .errors import ProblemError
 from .motors import MotorCurve
 from .plausibility import (  # noqa: F401  (re-exported: the lines were defined here)
@@ -23,7 +24,7 @@ from .plausibility import (  # noqa: F401  (re-exported: the lines were defined 
 from .options import COMBINE_CHOICES, DEFAULT_CONFIDENCE, FIND_CHOICES, SURROGATE_CHOICES
 from .trajectory_spec import AimSpec, TrajectorySpec, read_aim, read_trajectory
 from .units import (DIMENSIONS, RPM, display_unit, echo, format_quantity,
-                    parse_quantity, shorten)
+                    parse_quantity, registry, shorten)
 from .disturbances import DISTURBANCES
 from .vehicle import (DISTURBANCE_DIMENSIONS, DISTURBANCE_NAMES, Disturbance, Disturbances, Vehicle,
                       inertia_is_physical, inertia_violation, max_principal_axis_misalignment)
@@ -127,19 +128,26 @@ class Problem:
         return replace(self, disturbances=disturbances)
 
 
-def load_problem(path, *, allow_implausible: bool = False) -> Problem:
+def load_problem(path, *, allow_implausible: bool = False, backend: Backend | None = None) -> Problem:
     """Read and validate a YAML problem file (``problems/README.md`` documents the format).
 
     The file is read by ``spinopt.yaml_reader.read_yaml_file`` (size, encoding, nesting and alias
     limits), then checked by ``problem_from_dict``. A stage past a physical line (a specific
     impulse outside 50-1000 s, a thrust acceleration above 1000 g: ``spinopt.plausibility``) is
-    refused unless ``allow_implausible``, when it loads with a warning.
+    refused unless ``allow_implausible``, when it loads with a warning. ``backend``: the runtime
+    whose cache directory keeps pint's parsed unit definitions, if this read is the process's
+    first (``units.registry``); default the default Backend's.
     """
-    return problem_from_dict(read_yaml_file(path), path=str(path), allow_implausible=allow_implausible)
+    return problem_from_dict(read_yaml_file(path), path=str(path), allow_implausible=allow_implausible,
+                             backend=backend)
 
 
-def problem_from_dict(data, path: str = "<dict>", *, allow_implausible: bool = False) -> Problem:
-    """Validate a parsed problem mapping (the YAML shape) and convert it to SI."""
+def problem_from_dict(data, path: str = "<dict>", *, allow_implausible: bool = False,
+                      backend: Backend | None = None) -> Problem:
+    """Validate a parsed problem mapping (the YAML shape) and convert it to SI (``backend`` as
+    for ``load_problem``)."""
+    if backend is not None:
+        registry(backend.cache_dir)
     return _Reader(path, allow_implausible).problem(data)
 
 

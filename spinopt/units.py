@@ -14,6 +14,7 @@ import math
 import os
 import reprlib
 import sys
+import threading
 from functools import lru_cache
 from pathlib import Path
 
@@ -28,17 +29,33 @@ RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
 DEG = math.pi / 180.0  # [rad per deg]
 
 
-@lru_cache(maxsize=1)
-def registry():
+# pint's rule is one registry per application (quantities of two registries do not mix), so the
+# process builds one; the lock keeps two threads parsing at once from building two.
+_REGISTRY: list = []
+_REGISTRY_LOCK = threading.RLock()
+
+
+def registry(cache_dir: str | os.PathLike | None = None):
     """The pint unit registry, built on first use (importing pint and parsing its definitions
     costs a few tenths of a second, which ``spinopt --help`` and a cached run need not pay); its
     parsed definitions are cached on disk beside the compiled libraries (0.02 s to read back
     against 0.2-0.4 s to parse), where they are read only when nobody else could have written
-    them: pint's cache is pickles, and unpickling runs code (``spinopt.cache``)."""
+    them: pint's cache is pickles, and unpickling runs code (``spinopt.cache``).
+
+    ``cache_dir``: the compile cache of the Backend in force (``Backend.cache_dir``) where the
+    first call comes from one (``load_problem(..., backend=)``, the command line); default the
+    default Backend's (``$SPINOPT_CACHE``). The disk is touched only when the registry is built:
+    later calls return the one registry whatever directory they name."""
+    with _REGISTRY_LOCK:
+        if not _REGISTRY:
+            where = default_cache_dir() if cache_dir is None else Path(cache_dir).expanduser()
+            _REGISTRY.append(_build_registry(where.absolute()))
+        return _REGISTRY[0]
+
+
+def _build_registry(cache_dir: Path):
     pint = _import_pint()
-    # the default Backend's cache directory, read from the cache module (below backend, which
-    # imports checks and so units: no import circle)
-    folder = _pint_folder(default_cache_dir().absolute())
+    folder = _pint_folder(cache_dir)
     try:
         ureg = pint.UnitRegistry(cache_folder=str(folder)) if folder else pint.UnitRegistry()
     except Exception:  # an unwritable or damaged cache: parse the definitions again

@@ -646,3 +646,22 @@ def test_compilers_running_at_once_stay_within_the_backends_threads():
         for w in workers:
             w.join()
         assert most[0] == limit and slots.running == 0
+
+
+def test_pint_s_definitions_are_cached_in_the_callers_backend(tmp_path):
+    """Invariant: the first file read of a process with ``backend=`` keeps pint's parsed unit
+    definitions in that Backend's cache directory, not the default one ($SPINOPT_CACHE), and a
+    later read naming another directory gets the same one registry (pint: one per application)."""
+    mine, default, other = tmp_path / "mine", tmp_path / "default", tmp_path / "other"
+    code = ("import sys; from spinopt.backend import Backend; from spinopt.problem import load_problem; "
+            "from spinopt import units; "
+            "p = load_problem(sys.argv[1], backend=Backend(cache_dir=sys.argv[2])); "
+            "first = units.registry(); "
+            "load_problem(sys.argv[1], backend=Backend(cache_dir=sys.argv[3])); "
+            "print(units.registry() is first and p.spin_rate > 0)")
+    env = {**os.environ, "SPINOPT_CACHE": str(default)}
+    proc = subprocess.run([sys.executable, "-c", code, str(ROOT / "problems" / "scout_like.yaml"), str(mine),
+                           str(other)], capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0 and proc.stdout.strip() == "True", proc.stderr
+    assert list((mine / "pint").glob("*")), "pint's cache is not in the caller's cache directory"
+    assert not (default / "pint").exists() and not (other / "pint").exists()
