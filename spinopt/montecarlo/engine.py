@@ -298,15 +298,14 @@ class ChunkEvaluator:
     def _sixdof(self, sub: Inputs, rows: np.ndarray, out: dict, messages: list[str]) -> None:
         params = sub.params(self.nominal_spin)
         raised = np.zeros(len(out["sigma"]), bool)
-        evaluate = evaluate_sixdof
         try:
-            burnt = evaluate(self.sixdof, params, sub.scales, threads=self.threads)
+            burnt = evaluate_sixdof(self.sixdof, params, sub.scales, threads=self.threads)
         except Exception as exc:  # isolate the samples that raise: the rest of the chunk still runs
             burnt = (np.full((len(rows), N_STATES), np.nan), np.zeros(len(rows), dtype=np.int64),
                      np.full(len(rows), np.nan), np.full(len(rows), np.nan), np.full((len(rows), 6), np.nan))
             for k in range(len(rows)):
                 try:
-                    one = evaluate(self.sixdof, params[k:k + 1], sub.scales[k:k + 1], threads=1)
+                    one = evaluate_sixdof(self.sixdof, params[k:k + 1], sub.scales[k:k + 1], threads=1)
                     for whole, part in zip(burnt, one):
                         whole[k] = part[0]
                 except Exception as exc_k:
